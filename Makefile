@@ -1,0 +1,39 @@
+# UniBYD developer commands. `make demo` and `make test` work on a fresh machine with only Python.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+SRC := src tests benchmarks
+
+.PHONY: venv demo test lint format type bench clean
+
+venv: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[dev]'
+	touch $@
+
+demo: venv  ## describe, check and render every built-in hand into out/demo
+	$(BIN)/unibyd demo
+
+test: venv  ## the test suite (uses ../shared or $$UNIBYD_SHARED when present, skips without)
+	$(BIN)/python -m pytest -q
+
+lint: venv
+	$(BIN)/ruff check $(SRC)
+	$(BIN)/ruff format --check $(SRC)
+
+format: venv
+	$(BIN)/ruff format $(SRC)
+	$(BIN)/ruff check --fix $(SRC)
+
+type: venv  ## pyright; MuJoCo ships no stubs, so they are generated once into typings/
+	test -d typings/mujoco || $(BIN)/pybind11-stubgen mujoco -o typings --ignore-all-errors > /dev/null
+	$(BIN)/pyright
+
+bench: venv  ## speed figures, printed (not asserted)
+	$(BIN)/python benchmarks/hands_step.py
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .ruff_cache

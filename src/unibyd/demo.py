@@ -1,0 +1,45 @@
+"""`make demo` / `unibyd demo`: the pipeline on built-in defaults.
+
+At this stage of the project the pipeline is the hand layer: every built-in hand, left and right,
+is built, its morphology derived, held still under gravity for 1 s as a physics check, and rendered
+with its fingertips marked. Later stages (demonstrations, retargeting, training) extend this job.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from tqdm import tqdm
+
+from unibyd.hands import builtin
+from unibyd.hands.load import load_hand
+from unibyd.viz.render import save_hand_picture
+
+
+def run_demo(out: Path) -> dict[str, dict[str, object]]:
+    """Build, check and render every built-in hand into `out`; returns the summary it writes."""
+    out.mkdir(parents=True, exist_ok=True)
+    names = [n for n in builtin.names() if n not in builtin.BUILDERS]
+    summary: dict[str, dict[str, object]] = {}
+    for name in tqdm(names, desc="built-in hands", unit="hand"):
+        hand = load_hand(name)
+        data = hand.make_data()
+        start = data.xpos[1].copy()
+        for _ in range(round(1.0 / hand.model.opt.timestep)):
+            mujoco.mj_step(hand.model, data)
+        info = hand.describe()
+        info["hold_drift_mm"] = round(float(np.linalg.norm(data.xpos[1] - start)) * 1e3, 4)
+        info["png"] = str(save_hand_picture(hand, out / f"{name}.png"))
+        summary[name] = info
+    tmp = out / "hands.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2))
+    os.replace(tmp, out / "hands.json")
+    print(f"\n{'hand':36s} descriptor      mass[kg]  1s-hold drift[mm]")
+    for name, info in summary.items():
+        print(f"{name:36s} {info['descriptor']!s:15s} {info['mass_kg']:8.3f}  {info['hold_drift_mm']:.4f}")
+    print(f"\npictures and hands.json in {out}/")
+    return summary

@@ -1,0 +1,13 @@
+"""Exceptions raised on bad user input. Each message names the problem and what would be valid."""
+
+
+class UniBYDError(Exception):
+    """Base class of every error UniBYD raises on purpose."""
+
+
+class HandError(UniBYDError, ValueError):
+    """A robot hand could not be loaded or analysed (missing file, malformed model, no fingertips...)."""
+
+
+class RenderError(UniBYDError, RuntimeError):
+    """Offscreen rendering is not available (no OpenGL backend)."""

@@ -1,0 +1,4 @@
+"""Robot hands of any embodiment: loading (URDF, MJCF, Menagerie, built-in), morphology, mirroring.
+
+Entry point: `unibyd.hands.load.load_hand`.
+"""

@@ -1,0 +1,104 @@
+"""Offscreen pictures of hands (MuJoCo's renderer; `MUJOCO_GL=egl` works without a display)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+from PIL import Image, ImageDraw
+
+from unibyd.errors import RenderError
+from unibyd.hands.build import ROLE_COLOURS
+from unibyd.hands.spec import HandModel
+
+VIEWS: dict[str, tuple[float, float]] = {
+    "front": (0.0, -20.0),
+    "left": (90.0, -20.0),
+    "back": (180.0, -20.0),
+    "right": (270.0, -20.0),
+}
+
+
+def _marked_model(hand: HandModel) -> mujoco.MjModel:
+    """The hand with a coloured marker sphere at every fingertip and two lights."""
+    spec = hand.spec.copy()
+    for f in hand.morphology.fingers:
+        colour = ROLE_COLOURS.get(f.role, (0.5, 0.5, 0.5, 1.0))
+        spec.body(f.tip.body).add_geom(
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[0.007, 0, 0],
+            pos=list(f.tip.local_pos),
+            rgba=list(colour),
+            contype=0,
+            conaffinity=0,
+            mass=0,
+            density=0,
+        )
+    for pos in ([0.5, 0.5, 1.0], [-0.5, -0.5, 0.8]):
+        spec.worldbody.add_light(pos=pos, dir=list(-np.array(pos)), diffuse=[0.6, 0.6, 0.6])
+    spec.visual.global_.offwidth = 1024
+    spec.visual.global_.offheight = 1024
+    return spec.compile()
+
+
+def render_views(
+    hand: HandModel, size: int = 360, qpos: npt.NDArray[np.float64] | None = None
+) -> dict[str, npt.NDArray[np.uint8]]:
+    """RGB images (size, size, 3) of the hand from the four standard views, fingertips marked."""
+    model = _marked_model(hand)
+    data = mujoco.MjData(model)
+    data.qpos[:] = hand.home_qpos() if qpos is None else qpos
+    mujoco.mj_forward(model, data)
+    hand_geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] > 0]
+    points = data.geom_xpos[hand_geoms]
+    centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    radius = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0))) / 2 + 0.03
+    images = {}
+    try:
+        renderer = mujoco.Renderer(model, size, size)
+    except mujoco.FatalError as e:
+        raise RenderError(
+            f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before mujoco is imported"
+        ) from None
+    with renderer:
+        for view, (azimuth, elevation) in VIEWS.items():
+            cam = mujoco.MjvCamera()
+            cam.lookat[:] = centre
+            cam.distance = 2.6 * radius
+            cam.azimuth, cam.elevation = azimuth, elevation
+            renderer.update_scene(data, cam)
+            images[view] = renderer.render().copy()
+    return images
+
+
+def save_hand_picture(hand: HandModel, path: Path, size: int = 360) -> Path:
+    """A 2x2 picture (front, left / back, right) with a legend of fingertip roles; written atomically."""
+    views = render_views(hand, size)
+    grid = np.concatenate(
+        [
+            np.concatenate([views["front"], views["left"]], axis=1),
+            np.concatenate([views["back"], views["right"]], axis=1),
+        ],
+        axis=0,
+    )
+    img = Image.fromarray(grid)
+    draw = ImageDraw.Draw(img)
+    morph = hand.morphology
+    draw.text(
+        (8, 6), f"{hand.name} ({hand.side})  v_morph = {[int(x) for x in morph.descriptor]}", fill=(255, 255, 255)
+    )
+    for i, f in enumerate(morph.fingers):
+        colour = tuple(int(255 * c) for c in ROLE_COLOURS.get(f.role, (0.5, 0.5, 0.5, 1.0))[:3])
+        draw.rectangle((8, 24 + 14 * i, 18, 34 + 14 * i), fill=colour)
+        draw.text((24, 22 + 14 * i), f.role, fill=(255, 255, 255))
+    for i, view in enumerate(("front", "left", "back", "right")):
+        draw.text(((i % 2) * size + size - 60, (i // 2) * size + size - 16), view, fill=(200, 200, 200))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    img.save(tmp, format="PNG")
+    os.replace(tmp, path)
+    return path
