@@ -48,7 +48,7 @@ def raw_model(source: str) -> mujoco.MjModel:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description="Physics steps/s of each hand, UniBYD model vs raw source.")
     parser.add_argument("--steps", type=int, default=4000)
     args = parser.parse_args()
     sources = [n for n in builtin.BUILDERS]

@@ -17,6 +17,7 @@ def step_seconds(hand: HandModel, data: mujoco.MjData, seconds: float) -> None:
 def check_holds_pose(hand: HandModel) -> None:
     """1 s under gravity with the zero action (home targets): no NaN, wrist drift < 1 cm, joints still."""
     data = hand.make_data()
+    assert data.ncon == 0, "links touching by construction must not collide"
     wrist = data.xpos[hand.model.body(hand.morphology.root).id].copy()
     step_seconds(hand, data, 1.0)
     assert np.all(np.isfinite(data.qpos)), "NaN in qpos"
