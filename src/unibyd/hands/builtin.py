@@ -47,6 +47,25 @@ def _rot_x(angle: float) -> list[float]:
     return [float(np.cos(angle / 2)), float(np.sin(angle / 2)), 0.0, 0.0]
 
 
+def _couple(spec: mujoco.MjSpec, follower: str, leader: str, c0: float, c1: float) -> None:
+    """Mimic joint: `q_follower = c0 + c1 q_leader` as a MuJoCo joint equality."""
+    eq = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=follower, name2=leader)
+    data = np.zeros(len(eq.data))
+    data[:2] = [c0, c1]
+    eq.data = data
+
+
+def _new_hand(
+    name: str, shape: mujoco.mjtGeom, half: Sequence[float], height: float, mass: float
+) -> tuple[mujoco.MjSpec, mujoco.MjsBody]:
+    """A spec with a palm body whose single geom (`shape`, half-sizes `half`) rests on z = 0."""
+    spec = mujoco.MjSpec()
+    spec.modelname = name
+    palm = spec.worldbody.add_body(name="palm")
+    palm.add_geom(name="palm_geom", type=shape, size=list(half), pos=[0, 0, height], mass=mass, rgba=DARK)
+    return spec, palm
+
+
 def _chain(
     spec: mujoco.MjSpec,
     parent: mujoco.MjsBody,
@@ -79,34 +98,13 @@ def _chain(
             body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[link.radius, 0, 0], density=DENSITY, rgba=DARK)
         if link.mimic is not None:
             leader, c0, c1 = link.mimic
-            eq = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=joint.name, name2=f"{prefix}_{leader}_joint")
-            data = np.zeros(len(eq.data))
-            data[:2] = [c0, c1]
-            eq.data = data
+            _couple(spec, joint.name, f"{prefix}_{leader}_joint", c0, c1)
         offset, q = [0.0, 0.0, link.length], [1.0, 0.0, 0.0, 0.0]
-
-
-def _palm_box(spec: mujoco.MjSpec, half: Sequence[float], mass: float) -> mujoco.MjsBody:
-    palm = spec.worldbody.add_body(name="palm")
-    palm.add_geom(
-        name="palm_geom", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(half), pos=[0, 0, half[2]], mass=mass, rgba=DARK
-    )
-    return palm
 
 
 def parallel_gripper() -> mujoco.MjSpec:
     """Franka-like parallel jaw gripper: 0.73 kg body, 2 x 40 mm stroke, 70 N, jaws mimic-coupled."""
-    spec = mujoco.MjSpec()
-    spec.modelname = "parallel_gripper"
-    palm = spec.worldbody.add_body(name="palm")
-    palm.add_geom(
-        name="palm_geom",
-        type=mujoco.mjtGeom.mjGEOM_BOX,
-        size=[0.02, 0.1, 0.026],
-        pos=[0, 0, 0.026],
-        mass=0.73,
-        rgba=DARK,
-    )
+    spec, palm = _new_hand("parallel_gripper", mujoco.mjtGeom.mjGEOM_BOX, [0.02, 0.1, 0.026], 0.026, 0.73)
     for side, sign in (("a", 1.0), ("b", -1.0)):
         jaw = palm.add_body(name=f"jaw_{side}", pos=[0, 0, 0.058])
         joint = jaw.add_joint(name=f"jaw_{side}_joint", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, sign, 0])
@@ -114,26 +112,20 @@ def parallel_gripper() -> mujoco.MjSpec:
         joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         joint.actfrcrange = np.array([-70.0, 70.0])
         joint.damping = np.array([2.0, 0.0, 0.0])
-        jaw.add_geom(
-            name=f"jaw_{side}_base",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[0.011, 0.006, 0.012],
-            pos=[0, sign * 0.013, 0.012],
-            density=2700.0,
-            rgba=GREY,
-        )
-        jaw.add_geom(
-            name=f"jaw_{side}_pad",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[0.0095, 0.004, 0.013],
-            pos=[0, sign * 0.005, 0.038],
-            density=1200.0,
-            rgba=GREY,
-        )
-    eq = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1="jaw_b_joint", name2="jaw_a_joint")
-    data = np.zeros(len(eq.data))
-    data[1] = 1.0
-    eq.data = data
+        # (part, half-sizes [m], lateral offset [m], height [m], density [kg/m^3]): aluminium base, rubber pad
+        for part, half, y, z, density in (
+            ("base", [0.011, 0.006, 0.012], 0.013, 0.012, 2700.0),
+            ("pad", [0.0095, 0.004, 0.013], 0.005, 0.038, 1200.0),
+        ):
+            jaw.add_geom(
+                name=f"jaw_{side}_{part}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=half,
+                pos=[0, sign * y, z],
+                density=density,
+                rgba=GREY,
+            )
+    _couple(spec, "jaw_b_joint", "jaw_a_joint", 0.0, 1.0)
     return spec
 
 
@@ -143,17 +135,7 @@ def three_finger() -> mujoco.MjSpec:
     Fingers a, b: spread (b mimics a, mirrored), proximal, middle, distal flexion; finger c (the
     opposing one): proximal, middle, distal flexion. 1.1 kg.
     """
-    spec = mujoco.MjSpec()
-    spec.modelname = "three_finger"
-    palm = spec.worldbody.add_body(name="palm")
-    palm.add_geom(
-        name="palm_geom",
-        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[0.045, 0.02, 0],
-        pos=[0, 0, 0.02],
-        mass=0.7,
-        rgba=DARK,
-    )
+    spec, palm = _new_hand("three_finger", mujoco.mjtGeom.mjGEOM_CYLINDER, [0.045, 0.02, 0], 0.02, 0.7)
     flex = [
         Link("proximal", (0, 0, 0), (0.0, 1.57), 3.0, 0.055, 0.011),
         Link("middle", (0, 0, 0), (0.0, 1.57), 2.0, 0.045, 0.010),
@@ -166,88 +148,72 @@ def three_finger() -> mujoco.MjSpec:
         _chain(spec, palm, f"finger_{name}", [-0.025, y, 0.04], [spread, *ab])
     c = [dataclasses.replace(link, axis=(0, -1, 0)) for link in flex]
     _chain(spec, palm, "finger_c", [0.03, 0.0, 0.04], c)
-    eq = spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1="finger_b_spread_joint", name2="finger_a_spread_joint")
-    data = np.zeros(len(eq.data))
-    data[1] = 1.0
-    eq.data = data
+    _couple(spec, "finger_b_spread_joint", "finger_a_spread_joint", 0.0, 1.0)
     return spec
 
 
-def _four_fingers(
-    spec: mujoco.MjSpec, palm: mujoco.MjsBody, top: float, rows: Sequence[tuple[str, float, Sequence[Link]]]
-) -> None:
-    for name, y, links in rows:
-        _chain(spec, palm, name, [0.0, y, top], links)
+FingerRows = Sequence[tuple[str, float, float]]  # (name, lateral position y [m], length scale)
+HUMAN_ROWS: FingerRows = (("index", 1.0, 1.0), ("middle", 1 / 3, 1.07), ("ring", -1 / 3, 1.0), ("little", -1.0, 0.86))
+
+
+def _anthropomorphic(
+    name: str,
+    palm_half: Sequence[float],
+    palm_mass: float,
+    finger: Callable[[float], list[Link]],
+    thumb_pos: Sequence[float],
+    thumb: list[Link],
+) -> mujoco.MjSpec:
+    """A box palm with four fingers across its top edge and a thumb on its +y side."""
+    spec, palm = _new_hand(name, mujoco.mjtGeom.mjGEOM_BOX, palm_half, palm_half[2], palm_mass)
+    spread = 0.75 * palm_half[1]
+    for fname, y, scale in HUMAN_ROWS:
+        _chain(spec, palm, fname, [0.0, y * spread, 2 * palm_half[2]], finger(scale))
+    thumb_base = palm.add_body(name="thumb_base", pos=list(thumb_pos), quat=_rot_x(-0.93))
+    _chain(spec, thumb_base, "thumb", [0.0, 0.0, 0.0], thumb)
+    return spec
 
 
 def five_finger_underactuated() -> mujoco.MjSpec:
-    """Inspire-like: 6 actuated DoF (thumb yaw + pitch, one flexion per finger), 6 mimic joints. 0.55 kg."""
-    spec = mujoco.MjSpec()
-    spec.modelname = "five_finger_underactuated"
-    palm = _palm_box(spec, [0.012, 0.042, 0.048], 0.35)
-    rows = []
-    for name, y, scale in (
-        ("index", 0.028, 1.0),
-        ("middle", 0.0095, 1.08),
-        ("ring", -0.0095, 1.0),
-        ("little", -0.028, 0.85),
-    ):
-        rows.append(
-            (
-                name,
-                y,
-                [
-                    Link("proximal", (0, 1, 0), (0.0, 1.47), 1.0, 0.034 * scale, 0.0085),
-                    Link("intermediate", (0, 1, 0), (0.0, 1.6), 1.0, 0.038 * scale, 0.008, ("proximal", 0.0, 1.064)),
-                ],
-            )
-        )
-    _four_fingers(spec, palm, 0.096, rows)
-    thumb = [
-        Link("yaw", (0, 0, -1), (0.0, 1.3), 1.0, 0.0, 0.011),
-        Link("pitch", (0, 1, 0), (0.0, 0.6), 1.0, 0.035, 0.009),
-        Link("intermediate", (0, 1, 0), (0.0, 0.8), 1.0, 0.028, 0.0085, ("pitch", 0.0, 1.334)),
-        Link("distal", (0, 1, 0), (0.0, 0.4), 1.0, 0.024, 0.008, ("pitch", 0.0, 0.667)),
-    ]
-    thumb_base = palm.add_body(name="thumb_base", pos=[0.014, 0.03, 0.02], quat=_rot_x(-0.93))
-    _chain(spec, thumb_base, "thumb", [0.0, 0.0, 0.0], thumb)
-    return spec
+    """Inspire-like: 6 actuated DoF (thumb yaw + pitch, one flexion per finger), 6 mimic joints. 0.5 kg."""
+    return _anthropomorphic(
+        "five_finger_underactuated",
+        [0.012, 0.0375, 0.048],
+        0.35,
+        lambda s: [
+            Link("proximal", (0, 1, 0), (0.0, 1.47), 1.0, 0.034 * s, 0.0085),
+            Link("intermediate", (0, 1, 0), (0.0, 1.6), 1.0, 0.038 * s, 0.008, ("proximal", 0.0, 1.064)),
+        ],
+        [0.014, 0.03, 0.02],
+        [
+            Link("yaw", (0, 0, -1), (0.0, 1.3), 1.0, 0.0, 0.011),
+            Link("pitch", (0, 1, 0), (0.0, 0.6), 1.0, 0.035, 0.009),
+            Link("intermediate", (0, 1, 0), (0.0, 0.8), 1.0, 0.028, 0.0085, ("pitch", 0.0, 1.334)),
+            Link("distal", (0, 1, 0), (0.0, 0.4), 1.0, 0.024, 0.008, ("pitch", 0.0, 0.667)),
+        ],
+    )
 
 
 def five_finger_dexterous() -> mujoco.MjSpec:
-    """Shadow-like: 20 actuated DoF (thumb 4, each finger abduction + 3 flexions). 0.9 kg."""
-    spec = mujoco.MjSpec()
-    spec.modelname = "five_finger_dexterous"
-    palm = _palm_box(spec, [0.015, 0.045, 0.05], 0.4)
-    rows = []
-    for name, y, scale in (
-        ("index", 0.033, 1.0),
-        ("middle", 0.011, 1.06),
-        ("ring", -0.011, 1.0),
-        ("little", -0.033, 0.86),
-    ):
-        rows.append(
-            (
-                name,
-                y,
-                [
-                    Link("knuckle", (1, 0, 0), (-0.35, 0.35), 1.5, 0.0, 0.010),
-                    Link("proximal", (0, 1, 0), (0.0, 1.57), 2.0, 0.045 * scale, 0.0095),
-                    Link("middle", (0, 1, 0), (0.0, 1.75), 1.5, 0.026 * scale, 0.009),
-                    Link("distal", (0, 1, 0), (0.0, 1.4), 1.0, 0.024 * scale, 0.0085),
-                ],
-            )
-        )
-    _four_fingers(spec, palm, 0.1, rows)
-    thumb = [
-        Link("rotation", (0, 0, -1), (0.0, 1.2), 2.0, 0.0, 0.012),
-        Link("proximal", (0, 1, 0), (0.0, 1.0), 2.0, 0.040, 0.0105),
-        Link("middle", (0, 1, 0), (0.0, 1.0), 1.5, 0.030, 0.0095),
-        Link("distal", (0, 1, 0), (0.0, 1.4), 1.0, 0.028, 0.009),
-    ]
-    thumb_base = palm.add_body(name="thumb_base", pos=[0.018, 0.034, 0.02], quat=_rot_x(-0.93))
-    _chain(spec, thumb_base, "thumb", [0.0, 0.0, 0.0], thumb)
-    return spec
+    """Shadow-like: 20 actuated DoF (thumb 4, each finger abduction + 3 flexions). 0.66 kg."""
+    return _anthropomorphic(
+        "five_finger_dexterous",
+        [0.015, 0.044, 0.05],
+        0.4,
+        lambda s: [
+            Link("knuckle", (1, 0, 0), (-0.35, 0.35), 1.5, 0.0, 0.010),
+            Link("proximal", (0, 1, 0), (0.0, 1.57), 2.0, 0.045 * s, 0.0095),
+            Link("middle", (0, 1, 0), (0.0, 1.75), 1.5, 0.026 * s, 0.009),
+            Link("distal", (0, 1, 0), (0.0, 1.4), 1.0, 0.024 * s, 0.0085),
+        ],
+        [0.018, 0.034, 0.02],
+        [
+            Link("rotation", (0, 0, -1), (0.0, 1.2), 2.0, 0.0, 0.012),
+            Link("proximal", (0, 1, 0), (0.0, 1.0), 2.0, 0.040, 0.0105),
+            Link("middle", (0, 1, 0), (0.0, 1.0), 1.5, 0.030, 0.0095),
+            Link("distal", (0, 1, 0), (0.0, 1.4), 1.0, 0.028, 0.009),
+        ],
+    )
 
 
 BUILDERS: dict[str, Callable[[], mujoco.MjSpec]] = {

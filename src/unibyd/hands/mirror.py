@@ -64,24 +64,14 @@ def mirror_spec(spec: mujoco.MjSpec, axis: int) -> mujoco.MjSpec:
                 if k in (a, b):
                     fi[idx] = -fi[idx]
             body.fullinertia = fi
-    for geom in out.geoms:
-        _resolve(out, geom)
-        geom.pos = _reflect_vec(geom.pos, k)
-        geom.quat = _reflect_quat(geom.quat, k)
-        if not np.isnan(geom.fromto[0]):
-            ft = np.array(geom.fromto)
-            geom.fromto = np.concatenate([_reflect_vec(ft[:3], k), _reflect_vec(ft[3:], k)])
-    for site in out.sites:
-        _resolve(out, site)
-        site.pos = _reflect_vec(site.pos, k)
-        site.quat = _reflect_quat(site.quat, k)
-        if not np.isnan(site.fromto[0]):
-            ft = np.array(site.fromto)
-            site.fromto = np.concatenate([_reflect_vec(ft[:3], k), _reflect_vec(ft[3:], k)])
-    for frame in out.frames:
-        _resolve(out, frame)
-        frame.pos = _reflect_vec(frame.pos, k)
-        frame.quat = _reflect_quat(frame.quat, k)
+    for element in [*out.geoms, *out.sites, *out.frames]:
+        _resolve(out, element)
+        element.pos = _reflect_vec(element.pos, k)
+        element.quat = _reflect_quat(element.quat, k)
+        fromto = getattr(element, "fromto", None)
+        if fromto is not None and not np.isnan(fromto[0]):
+            ft = np.array(fromto)
+            element.fromto = np.concatenate([_reflect_vec(ft[:3], k), _reflect_vec(ft[3:], k)])
     for joint in out.joints:
         joint.pos = _reflect_vec(joint.pos, k)
         axis_vec = _reflect_vec(joint.axis, k)
