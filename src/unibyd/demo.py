@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from unibyd.hands import builtin
 from unibyd.hands.load import load_hand
-from unibyd.viz.render import save_hand_picture
+from unibyd.viz.render import save_contact_sheet, save_hand_picture
 
 
 def run_demo(out: Path) -> dict[str, dict[str, object]]:
@@ -25,6 +25,7 @@ def run_demo(out: Path) -> dict[str, dict[str, object]]:
     out.mkdir(parents=True, exist_ok=True)
     names = [n for n in builtin.names() if n not in builtin.BUILDERS]
     summary: dict[str, dict[str, object]] = {}
+    hands = []
     for name in tqdm(names, desc="built-in hands", unit="hand"):
         hand = load_hand(name)
         data = hand.make_data()
@@ -35,11 +36,13 @@ def run_demo(out: Path) -> dict[str, dict[str, object]]:
         info["hold_drift_mm"] = round(float(np.linalg.norm(data.xpos[1] - start)) * 1e3, 4)
         info["png"] = str(save_hand_picture(hand, out / f"{name}.png"))
         summary[name] = info
+        hands.append(hand)
+    sheet = save_contact_sheet(hands, out / "hands.png")
     tmp = out / "hands.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2))
     os.replace(tmp, out / "hands.json")
     print(f"\n{'hand':36s} descriptor      mass[kg]  1s-hold drift[mm]")
     for name, info in summary.items():
         print(f"{name:36s} {info['descriptor']!s:15s} {info['mass_kg']:8.3f}  {info['hold_drift_mm']:.4f}")
-    print(f"\npictures and hands.json in {out}/")
+    print(f"\nall hands: {sheet}; one picture per hand and hands.json in {out}/")
     return summary

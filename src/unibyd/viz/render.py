@@ -96,6 +96,25 @@ def save_hand_picture(hand: HandModel, path: Path, size: int = 360) -> Path:
         draw.text((24, 22 + 14 * i), f.role, fill=(255, 255, 255))
     for i, view in enumerate(("front", "left", "back", "right")):
         draw.text(((i % 2) * size + size - 60, (i // 2) * size + size - 16), view, fill=(200, 200, 200))
+    return _save_png(img, path)
+
+
+def save_contact_sheet(hands: list[HandModel], path: Path, size: int = 240, columns: int = 4) -> Path:
+    """Front views of several hands on one labelled grid (fingertips marked); written atomically."""
+    tiles = []
+    for hand in hands:
+        tile = Image.fromarray(render_views(hand, size)["front"])
+        draw = ImageDraw.Draw(tile)
+        draw.text((6, 6), hand.name, fill=(255, 255, 255))
+        draw.text((6, 20), f"v_morph {[int(x) for x in hand.morphology.descriptor]}", fill=(200, 200, 200))
+        tiles.append(np.asarray(tile))
+    blank = np.zeros_like(tiles[0])
+    tiles += [blank] * (-len(tiles) % columns)
+    rows = [np.concatenate(tiles[i : i + columns], axis=1) for i in range(0, len(tiles), columns)]
+    return _save_png(Image.fromarray(np.concatenate(rows, axis=0)), path)
+
+
+def _save_png(img: Image.Image, path: Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
