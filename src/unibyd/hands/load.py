@@ -19,7 +19,7 @@ from unibyd.hands.mirror import mirror_spec
 from unibyd.hands.mjcf import load_mjcf
 from unibyd.hands.morphology import analyse
 from unibyd.hands.spec import HandModel, Side
-from unibyd.hands.urdf import urdf_to_xml
+from unibyd.hands.urdf import load_urdf
 
 _LEFT = re.compile(r"(^|[^a-z])(left|lh|l)([^a-z]|$)")
 _RIGHT = re.compile(r"(^|[^a-z])(right|rh|r)([^a-z]|$)")
@@ -46,11 +46,7 @@ def _raw_spec(source: str) -> tuple[mujoco.MjSpec, str, list[str], Side | None]:
         return builtin.build_spec(base), base, [], side
     path = Path(source).expanduser()
     if path.suffix.lower() == ".urdf":
-        xml, dropped = urdf_to_xml(path)
-        try:
-            spec = mujoco.MjSpec.from_string(xml)
-        except ValueError as e:
-            raise HandError(f"MuJoCo cannot read URDF {path}: {e}") from None
+        spec, dropped = load_urdf(path)
         return spec, path.stem, dropped, infer_side(path.stem)
     if path.suffix.lower() == ".xml":
         return load_mjcf(path), path.stem, [], infer_side(path.stem)

@@ -307,7 +307,7 @@ def _union_chains(model: mujoco.MjModel, tree: _Tree, chains: list[list[int]]) -
     return list(fingers.values())
 
 
-def _tip_point(data: mujoco.MjData, points: FloatArray, base: FloatArray) -> FloatArray:
+def _tip_point(points: FloatArray, base: FloatArray) -> FloatArray:
     """Far end of `points` (P, 3) along base -> centroid, world frame (3,) [m]."""
     centroid = points.mean(axis=0)
     d = centroid - base
@@ -353,7 +353,7 @@ def analyse(model: mujoco.MjModel, name: str = "hand") -> Morphology:
             if len(pts) == 0:
                 continue
             base = palm_pos if len(chain) == 1 else base_point(chain)
-            tip = _tip_point(data, pts, base)
+            tip = _tip_point(pts, base)
             reach = float(np.linalg.norm(tip - palm_pos))
             if best is None or reach > best[0]:
                 best = (reach, chain, tip)

@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from unibyd.hands.geometry import FloatArray
-from unibyd.hands.morphology import Morphology
+from unibyd.hands.morphology import Morphology, home_qpos
 
 Side = Literal["left", "right"]
 WRIST_JOINTS: tuple[str, ...] = ("wrist_tx", "wrist_ty", "wrist_tz", "wrist_rx", "wrist_ry", "wrist_rz")
@@ -54,8 +54,6 @@ class HandModel:
 
     def home_qpos(self) -> FloatArray:
         """Construction pose (nq,): wrist at the origin, finger joints at 0 clamped into their ranges."""
-        from unibyd.hands.morphology import home_qpos
-
         return home_qpos(self.model)
 
     def ctrl_for(self, qpos: FloatArray) -> FloatArray:

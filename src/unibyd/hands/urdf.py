@@ -76,10 +76,10 @@ def urdf_to_xml(path: Path) -> tuple[str, list[str]]:
     return ET.tostring(robot, encoding="unicode"), dropped
 
 
-def load_urdf(path: Path) -> mujoco.MjSpec:
-    """A MuJoCo spec of the URDF hand at `path` (visuals kept where readable)."""
-    xml, _ = urdf_to_xml(path)
+def load_urdf(path: Path) -> tuple[mujoco.MjSpec, list[str]]:
+    """A MuJoCo spec of the URDF hand at `path` (visuals kept where readable), and the dropped visuals."""
+    xml, dropped = urdf_to_xml(path)
     try:
-        return mujoco.MjSpec.from_string(xml)
+        return mujoco.MjSpec.from_string(xml), dropped
     except ValueError as e:
         raise HandError(f"MuJoCo cannot read URDF {path}: {e}") from None
