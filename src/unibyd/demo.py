@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from unibyd.hands import builtin
 from unibyd.hands.load import load_hand
-from unibyd.viz.render import save_contact_sheet, save_hand_picture
+from unibyd.viz.render import render_views, save_contact_sheet, save_hand_picture
 
 
 def run_demo(out: Path) -> dict[str, dict[str, object]]:
@@ -25,7 +25,7 @@ def run_demo(out: Path) -> dict[str, dict[str, object]]:
     out.mkdir(parents=True, exist_ok=True)
     names = [n for n in builtin.names() if n not in builtin.BUILDERS]
     summary: dict[str, dict[str, object]] = {}
-    hands = []
+    fronts = []
     for name in tqdm(names, desc="built-in hands", unit="hand"):
         hand = load_hand(name)
         data = hand.make_data()
@@ -34,10 +34,11 @@ def run_demo(out: Path) -> dict[str, dict[str, object]]:
             mujoco.mj_step(hand.model, data)
         info = hand.describe()
         info["hold_drift_mm"] = round(float(np.linalg.norm(data.xpos[1] - start)) * 1e3, 4)
-        info["png"] = str(save_hand_picture(hand, out / f"{name}.png"))
+        views = render_views(hand)  # rendered once: the hand's own picture and the contact sheet
+        info["png"] = str(save_hand_picture(hand, out / f"{name}.png", views=views))
         summary[name] = info
-        hands.append(hand)
-    sheet = save_contact_sheet(hands, out / "hands.png")
+        fronts.append((hand, views["front"]))
+    sheet = save_contact_sheet(fronts, out / "hands.png")
     tmp = out / "hands.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2))
     os.replace(tmp, out / "hands.json")

@@ -74,9 +74,12 @@ def render_views(
     return images
 
 
-def save_hand_picture(hand: HandModel, path: Path, size: int = 360) -> Path:
+def save_hand_picture(
+    hand: HandModel, path: Path, size: int = 360, views: dict[str, npt.NDArray[np.uint8]] | None = None
+) -> Path:
     """A 2x2 picture (front, left / back, right) with a legend of fingertip roles; written atomically."""
-    views = render_views(hand, size)
+    views = render_views(hand, size) if views is None else views
+    size = views["front"].shape[0]
     grid = np.concatenate(
         [
             np.concatenate([views["front"], views["left"]], axis=1),
@@ -99,11 +102,11 @@ def save_hand_picture(hand: HandModel, path: Path, size: int = 360) -> Path:
     return _save_png(img, path)
 
 
-def save_contact_sheet(hands: list[HandModel], path: Path, size: int = 240, columns: int = 4) -> Path:
-    """Front views of several hands on one labelled grid (fingertips marked); written atomically."""
+def save_contact_sheet(fronts: list[tuple[HandModel, npt.NDArray[np.uint8]]], path: Path, columns: int = 4) -> Path:
+    """Front views (from `render_views`) of several hands on one labelled grid; written atomically."""
     tiles = []
-    for hand in hands:
-        tile = Image.fromarray(render_views(hand, size)["front"])
+    for hand, front in fronts:
+        tile = Image.fromarray(front)
         draw = ImageDraw.Draw(tile)
         draw.text((6, 6), hand.name, fill=(255, 255, 255))
         draw.text((6, 20), f"v_morph {[int(x) for x in hand.morphology.descriptor]}", fill=(200, 200, 200))
