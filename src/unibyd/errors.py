@@ -11,3 +11,7 @@ class HandError(UniBYDError, ValueError):
 
 class RenderError(UniBYDError, RuntimeError):
     """Offscreen rendering is not available (no OpenGL backend)."""
+
+
+class DemoError(UniBYDError, ValueError):
+    """A human demonstration is malformed, inconsistent or physically impossible."""

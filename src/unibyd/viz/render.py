@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import os
+import io
 from pathlib import Path
 
 import mujoco
@@ -11,6 +11,7 @@ import numpy.typing as npt
 from PIL import Image, ImageDraw
 
 from unibyd.errors import RenderError
+from unibyd.fileio import atomic_write
 from unibyd.hands.build import ROLE_COLOURS
 from unibyd.hands.spec import HandModel
 
@@ -118,9 +119,6 @@ def save_contact_sheet(fronts: list[tuple[HandModel, npt.NDArray[np.uint8]]], pa
 
 
 def _save_png(img: Image.Image, path: Path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    img.save(tmp, format="PNG")
-    os.replace(tmp, path)
-    return path
+    buf = io.BytesIO()
+    img.save(buf, format="PNG")
+    return atomic_write(path, buf.getvalue())

@@ -1,0 +1,243 @@
+"""Validation of a demo beyond its structure: problems found, each with a code and a clear message.
+
+Checks (`error`s make `check_demo` raise; `warning`s are reported):
+- quaternions of unit norm; quaternions in the other component order (x, y, z, w), found through
+  invariants, since a permuted unit quaternion is still a unit quaternion: the palm keypoints must be
+  rigid in the wrist frame, and the object mesh must stay out of the table and off the fingertips'
+  insides and must not float with no hand near it;
+- bone lengths constant over time (`skeleton.BONE_TOLERANCE`);
+- impossible speeds (a keypoint or the object jumping);
+- the object's geometry can be found;
+- the wrist frame follows UniBYD's convention for the tagged side (a mislabelled side shows here);
+- the object moving off the table with no hand near it (a warning: `segment.crop_to_window` cuts it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from unibyd.errors import DemoError
+from unibyd.human.demo import HandTrack, HumanDemo
+from unibyd.human.kinematics import angular_velocity, linear_velocity
+from unibyd.human.objects import ObjectShape
+from unibyd.human.rotations import to_local
+from unibyd.human.segment import ContactAnalysis, ContactConfig, analyse_contacts
+from unibyd.human.skeleton import BONE_TOLERANCE, BONES, KEYPOINT_NAMES, PALM_KEYPOINTS, bone_lengths
+
+FloatArray = npt.NDArray[np.float64]
+Severity = Literal["error", "warning"]
+
+
+@dataclasses.dataclass(frozen=True)
+class ValidationConfig:
+    """Limits of the validity checks."""
+
+    unit_tolerance: float = 1e-3
+    """Allowed | |q| - 1 | of a quaternion."""
+    palm_rigidity: float = 0.005
+    """Allowed spread (std) of a palm keypoint in the wrist frame [m]."""
+    max_keypoint_speed: float = 8.0
+    """Fastest plausible keypoint [m/s] (GRAB s1 peaks at 3 m/s)."""
+    max_object_speed: float = 8.0
+    """Fastest plausible object [m/s] (GRAB s1 peaks at 2.1 m/s)."""
+    max_object_ang_speed: float = 200.0
+    """Fastest plausible object rotation [rad/s] (GRAB s1 peaks at 99 rad/s, a tracking glitch)."""
+    table_penetration: float = 0.015
+    """How far the object may go below the table top [m]."""
+    deep_inside: float = 0.015
+    """A fingertip this far inside the object is implausible [m] (GRAB s1: at most 18.7 mm, in <1% of frames)."""
+    implausible_share: float = 0.05
+    """Share of frames with implausible object poses that marks the object trajectory as wrong."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """One problem found in a demo."""
+
+    code: str
+    severity: Severity
+    message: str
+    frames: tuple[int, int] | None = None
+    """[start, end) of the frames concerned, when it is a stretch of the demo."""
+
+    def as_dict(self) -> dict[str, object]:
+        return dataclasses.asdict(self)
+
+
+def validate_demo(
+    demo: HumanDemo,
+    object_dirs: Sequence[Path | str] = (),
+    config: ValidationConfig | None = None,
+    contact_config: ContactConfig | None = None,
+) -> tuple[list[Problem], ContactAnalysis | None]:
+    """All problems found in `demo` and its contact analysis (None when the object cannot be found)."""
+    cfg = config or ValidationConfig()
+    problems: list[Problem] = []
+    for hand in demo.hands:
+        problems += _hand_problems(hand, demo.fps, cfg)
+    problems += _quat_norm(demo.obj_quat, "obj_quat", cfg)
+    speed = np.linalg.norm(linear_velocity(demo.obj_pos, demo.fps), axis=1)
+    problems += _too_fast(speed, cfg.max_object_speed, "object_speed", "the object", "m/s")
+    ang = np.linalg.norm(angular_velocity(demo.obj_quat, demo.fps), axis=1)
+    problems += _too_fast(ang, cfg.max_object_ang_speed, "object_speed", "the object's rotation", "rad/s")
+    try:
+        shape = demo.shape(object_dirs)
+        _ = shape.surface_points
+    except DemoError as err:
+        return [*problems, Problem("object_missing", "error", str(err))], None
+    analysis = analyse_contacts(demo, shape, contact_config)
+    problems += _object_pose_problems(demo, shape, analysis, cfg, contact_config)
+    for a, b in analysis.impossible:
+        problems.append(
+            Problem(
+                "object_unsupported",
+                "warning",
+                f"frames {a}-{b} ({(b - a) / demo.fps:.2f} s): the object is off the table with no recorded hand "
+                "near it (handed to someone not in the data); cropping cuts this",
+                (a, b),
+            )
+        )
+    if analysis.window is None:
+        problems.append(Problem("no_manipulation", "warning", "the hands never hold the object while it moves"))
+    return problems, analysis
+
+
+def check_demo(demo: HumanDemo, object_dirs: Sequence[Path | str] = ()) -> ContactAnalysis:
+    """Validate `demo`; raise `DemoError` listing every error found. Returns the contact analysis."""
+    problems, analysis = validate_demo(demo, object_dirs)
+    errors = [p for p in problems if p.severity == "error"]
+    if errors or analysis is None:
+        name = demo.path.name if demo.path is not None else demo.source or "demo"
+        raise DemoError(f"{name} is not a valid demo:\n" + "\n".join(f"- {p.message}" for p in errors))
+    return analysis
+
+
+def _hand_problems(hand: HandTrack, fps: float, cfg: ValidationConfig) -> list[Problem]:
+    side = hand.side
+    problems = _quat_norm(hand.wrist_quat, f"{side} wrist_quat", cfg)
+    if problems:
+        return problems
+    spread = _palm_spread(hand.joints, hand.wrist_pos, hand.wrist_quat)
+    if spread > cfg.palm_rigidity:
+        swapped = _palm_spread(hand.joints, hand.wrist_pos, hand.wrist_quat[:, [3, 0, 1, 2]])
+        if swapped <= cfg.palm_rigidity:
+            msg = (
+                f"{side} wrist_quat is stored in x, y, z, w order: read as w, x, y, z the palm keypoints move "
+                f"{spread * 1e3:.1f} mm in the wrist frame, read as x, y, z, w {swapped * 1e3:.2f} mm; "
+                "store quaternions as w, x, y, z"
+            )
+            problems.append(Problem("quat_order", "error", msg))
+        else:
+            msg = (
+                f"{side} keypoints do not follow wrist_pos/wrist_quat: "
+                f"the palm keypoints move {spread * 1e3:.1f} mm in the wrist frame"
+            )
+            problems.append(Problem("wrist_mismatch", "error", msg))
+    else:
+        problems += _wrist_convention(hand)
+    lengths = bone_lengths(hand.joints)
+    spreads = np.percentile(lengths, 99.5, axis=0) - np.percentile(lengths, 0.5, axis=0)
+    for b in np.flatnonzero(spreads > BONE_TOLERANCE):
+        parent, child = BONES[b]
+        msg = (
+            f"{side} bone {KEYPOINT_NAMES[parent]}-{KEYPOINT_NAMES[child]} changes length by "
+            f"{spreads[b] * 1e3:.1f} mm over the demo (allowed {BONE_TOLERANCE[b] * 1e3:.0f} mm; "
+            f"median {np.median(lengths[:, b]) * 1e3:.1f} mm)"
+        )
+        problems.append(Problem("bone_length", "error", msg))
+    speed = np.linalg.norm(linear_velocity(hand.joints, fps), axis=-1).max(axis=1)
+    return problems + _too_fast(speed, cfg.max_keypoint_speed, "keypoint_speed", f"{side} hand keypoints", "m/s")
+
+
+def _palm_spread(joints: FloatArray, pos: FloatArray, quat: FloatArray) -> float:
+    local = to_local(joints[:, list(PALM_KEYPOINTS)], pos, quat)
+    return float(local.std(axis=0).max())
+
+
+def _wrist_convention(hand: HandTrack) -> list[Problem]:
+    local = to_local(hand.joints[:, [1, 9]], hand.wrist_pos, hand.wrist_quat).mean(axis=0)
+    thumb, middle = local
+    want = 1.0 if hand.side == "right" else -1.0
+    if middle[2] > 0.5 * np.linalg.norm(middle) and np.sign(thumb[1]) == want:
+        return []
+    msg = (
+        f"{hand.side} wrist frame differs from UniBYD's (+z to the fingers, +y to the thumb of a right hand, -y of "
+        f"a left): middle MCP at {np.round(middle, 3).tolist()}, thumb CMC at {np.round(thumb, 3).tolist()} m; "
+        "a wrong 'side' tag shows this way"
+    )
+    return [Problem("wrist_convention", "warning", msg)]
+
+
+def _quat_norm(quat: FloatArray, name: str, cfg: ValidationConfig) -> list[Problem]:
+    err = np.abs(np.linalg.norm(quat, axis=1) - 1.0)
+    bad = np.flatnonzero(err > cfg.unit_tolerance)
+    if not len(bad):
+        return []
+    norm = np.linalg.norm(quat[bad[0]])
+    return [
+        Problem(
+            "quat_norm",
+            "error",
+            f"{name} is not a unit quaternion in {len(bad)} frames (frame {bad[0]}: norm {norm:.4f})",
+        )
+    ]
+
+
+def _too_fast(speed: FloatArray, limit: float, code: str, what: str, unit: str) -> list[Problem]:
+    bad = np.flatnonzero(speed > limit)
+    if not len(bad):
+        return []
+    k = int(bad[np.argmax(speed[bad])])
+    msg = f"{what} reach {speed[k]:.1f} {unit} at frame {k} (plausible: up to {limit:g} {unit}); a jump in the data?"
+    return [Problem(code, "error", msg, (int(bad[0]), int(bad[-1]) + 1))]
+
+
+def _implausible_frames(demo: HumanDemo, analysis: ContactAnalysis, shape: ObjectShape, cfg: ValidationConfig):
+    from unibyd.human.segment import object_height
+
+    below = object_height(demo, shape, table_tolerance=0.0) < -cfg.table_penetration
+    inside = np.logical_or.reduce([d.min(axis=1) < -cfg.deep_inside for d in analysis.distance.values()])
+    floating = np.zeros(demo.num_frames, dtype=bool)
+    for a, b in analysis.impossible:
+        floating[a:b] = True
+    return below, inside, floating
+
+
+def _object_pose_problems(
+    demo: HumanDemo,
+    shape: ObjectShape,
+    analysis: ContactAnalysis,
+    cfg: ValidationConfig,
+    contact_config: ContactConfig | None,
+) -> list[Problem]:
+    below, inside, floating = _implausible_frames(demo, analysis, shape, cfg)
+    share = float((below | inside | floating).mean())
+    if share <= cfg.implausible_share:
+        return []
+    swapped_demo = dataclasses.replace(demo, obj_quat=demo.obj_quat[:, [3, 0, 1, 2]])
+    swapped = analyse_contacts(swapped_demo, shape, contact_config)
+    s_below, s_inside, s_floating = _implausible_frames(swapped_demo, swapped, shape, cfg)
+    s_share = float((s_below | s_inside | s_floating).mean())
+    if s_share < share / 3:
+        msg = (
+            f"obj_quat is stored in x, y, z, w order: read as w, x, y, z the object is implausible in {share:.0%} "
+            f"of the frames (in the table, around a fingertip, or floating), read as x, y, z, w in {s_share:.0%}; "
+            "store quaternions as w, x, y, z"
+        )
+        return [Problem("quat_order", "error", msg)]
+    out = []
+    if below.mean() > cfg.implausible_share:
+        out.append(
+            Problem("object_in_table", "error", f"the object is inside the table in {below.mean():.0%} of the frames")
+        )
+    if inside.mean() > cfg.implausible_share:
+        out.append(
+            Problem("object_in_hand", "error", f"a fingertip is inside the object in {inside.mean():.0%} of the frames")
+        )
+    return out
