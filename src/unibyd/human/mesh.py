@@ -1,8 +1,9 @@
 """Triangle meshes: STL/OBJ reading and exact signed point-to-surface distance.
 
 Distances are exact point-to-triangle distances (Ericson, *Real-Time Collision Detection*, 5.1.5)
-over the triangles whose centroids are nearest (a KD-tree from SciPy), with the sign taken from the
-normal of the nearest triangle: negative inside a closed, outward-oriented mesh. Units follow the
+to the nearest triangle, found among the triangles whose centroids are nearest (a KD-tree from
+SciPy) with a bound that proves no other triangle is closer, and signed by the normal of the nearest
+triangle: negative inside a closed, outward-oriented mesh. Units follow the
 file (GRAB meshes are in metres).
 """
 
@@ -22,7 +23,8 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
 _BRUTE_FORCE_FACES = 256
-_CANDIDATES = 32
+_CANDIDATES = 16
+_MAX_EDGE = 0.002
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,12 +51,6 @@ class TriMesh:
         tri = self._triangles
         return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
 
-    @cached_property
-    def _tree(self):
-        from scipy.spatial import KDTree
-
-        return KDTree(self._triangles.mean(axis=1))
-
     def transformed(self, scale: FloatArray) -> TriMesh:
         """The mesh with its vertices scaled per axis; a negative scale mirrors (faces are re-wound)."""
         scale = np.asarray(scale, dtype=np.float64)
@@ -72,26 +68,78 @@ class TriMesh:
         pts = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
         return pts, self.normals[face]
 
-    def signed_distance(self, points: FloatArray) -> FloatArray:
-        """Signed distance of `points` (..., 3) to the surface, (...) [m]; negative inside."""
+    @cached_property
+    def _fine(self) -> FloatArray:
+        """The triangles (F', 3, 3) with every one longer than `_MAX_EDGE` bisected along its longest edge
+        until none is: the same surface, but every triangle lies within `_MAX_EDGE` of its centroid."""
+        tri = self._triangles
+        done: list[FloatArray] = []
+        while len(tri):
+            edges = np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=-1)  # edge i runs from vertex i to i+1
+            longest = edges.argmax(axis=1)
+            long = edges[np.arange(len(tri)), longest] > _MAX_EDGE
+            done.append(tri[~long])
+            tri, longest = tri[long], longest[long]
+            # rotate each triangle so that its longest edge is (v0, v1), then split it at the midpoint
+            rolled = tri[np.arange(len(tri))[:, None], (longest[:, None] + np.arange(3)) % 3]
+            mid = 0.5 * (rolled[:, 0] + rolled[:, 1])
+            first = np.stack([rolled[:, 0], mid, rolled[:, 2]], axis=1)
+            second = np.stack([mid, rolled[:, 1], rolled[:, 2]], axis=1)
+            tri = np.concatenate([first, second])
+        return np.concatenate(done)
+
+    @cached_property
+    def _fine_normals(self) -> FloatArray:
+        tri = self._fine
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
+
+    @cached_property
+    def _tree(self):  # scipy.spatial.KDTree over the centroids of the fine triangles
+        from scipy.spatial import KDTree
+
+        return KDTree(self._fine.mean(axis=1))
+
+    def signed_distance(self, points: FloatArray, exact_within: float = np.inf) -> FloatArray:
+        """Signed distance of `points` (..., 3) to the surface, (...) [m]; negative inside.
+
+        Exact for points within `exact_within` [m] of the surface: the candidates of a point are the
+        triangles with the nearest centroids, and its answer is accepted only when no other triangle can
+        be closer (the farthest candidate centroid is farther than the best distance plus `_MAX_EDGE`);
+        the others are re-queried with four times more candidates, up to all triangles. Farther points
+        get the distance to their nearest candidate: an upper bound, within a millimetre or so.
+        """
         pts = np.asarray(points, dtype=np.float64)
         flat = pts.reshape(-1, 3)
-        if len(self.faces) <= _BRUTE_FORCE_FACES:
-            cand = np.broadcast_to(np.arange(len(self.faces)), (len(flat), len(self.faces)))
-        else:
-            _, cand = self._tree.query(flat, k=_CANDIDATES)
-        tri = self._triangles[cand]  # (P, K, 3, 3)
+        n_faces = len(self._fine)
+        dist = np.empty(len(flat))
+        todo = np.arange(len(flat))
+        k = _CANDIDATES
+        while len(todo):
+            if n_faces <= _BRUTE_FORCE_FACES or k >= n_faces:
+                dist[todo] = self._nearest(flat[todo], np.broadcast_to(np.arange(n_faces), (len(todo), n_faces)))
+                break
+            centroid_dist, cand = self._tree.query(flat[todo], k=k)
+            found = self._nearest(flat[todo], cand)
+            exact = (np.abs(found) + _MAX_EDGE <= centroid_dist[:, -1]) | (np.abs(found) > exact_within)
+            dist[todo[exact]] = found[exact]
+            todo, k = todo[~exact], 4 * k
+        return dist.reshape(pts.shape[:-1])
+
+    def _nearest(self, flat: FloatArray, cand: IntArray) -> FloatArray:
+        """Signed distance (P,) of points (P, 3) to the nearest of their candidate triangles (P, K)."""
+        tri = self._fine[cand]  # (P, K, 3, 3)
         closest = closest_point_on_triangles(flat[:, None, :], tri[..., 0, :], tri[..., 1, :], tri[..., 2, :])
         diff = flat[:, None, :] - closest
         dist = np.linalg.norm(diff, axis=-1)
         best = np.argmin(dist, axis=1)
         rows = np.arange(len(flat))
         # Sign from the nearest triangle; among triangles tied at an edge or vertex, the most facing one.
-        facing = np.einsum("pkc,pkc->pk", diff, self.normals[cand]) / np.maximum(dist, 1e-12)
+        facing = np.einsum("pkc,pkc->pk", diff, self._fine_normals[cand]) / np.maximum(dist, 1e-12)
         tied = dist <= dist[rows, best][:, None] + 1e-9
         pick = np.argmax(np.where(tied, np.abs(facing), -1.0), axis=1)
         sign = np.where(facing[rows, pick] < 0.0, -1.0, 1.0)
-        return (sign * dist[rows, best]).reshape(pts.shape[:-1])
+        return sign * dist[rows, best]
 
 
 def closest_point_on_triangles(p: FloatArray, a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:

@@ -146,12 +146,13 @@ class ObjectShape:
         dist, _ = self._surface_tree.query(p.reshape(-1, 3))
         return np.asarray(dist).reshape(p.shape[:-1])
 
-    def signed_distance(self, local: FloatArray) -> FloatArray:
-        """Signed distance (...) [m] of points (..., 3) given in the object frame; negative inside."""
+    def signed_distance(self, local: FloatArray, exact_within: float = np.inf) -> FloatArray:
+        """Signed distance (...) [m] of points (..., 3) given in the object frame; negative inside.
+        For meshes, exact within `exact_within` [m] of the surface (see `TriMesh.signed_distance`)."""
         p = np.asarray(local, dtype=np.float64)
         kind = self.geometry.kind
         if kind == "mesh":
-            return self.mesh.signed_distance(p)
+            return self.mesh.signed_distance(p, exact_within)
         p = p / np.abs(np.asarray(self.geometry.scale))  # mirroring does not change a primitive's shape
         size = np.asarray(self.geometry.size)
         if kind == "sphere":

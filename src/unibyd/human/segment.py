@@ -56,6 +56,8 @@ class ContactConfig:
     """Frames kept before the first grasp (the approach) [s]."""
     margin_after_s: float = 0.25
     """Frames kept after the release [s]."""
+    exact_within: float = 0.02
+    """Fingertip distances are exact up to this distance from the surface [m]; beyond, within ~1 mm."""
 
 
 @dataclasses.dataclass
@@ -102,7 +104,7 @@ def analyse_contacts(
     near = np.zeros(demo.num_frames, dtype=bool)
     for hand in demo.hands:
         local = to_local(hand.joints, demo.obj_pos, demo.obj_quat)  # (T, 21, 3)
-        distance[hand.side] = shape.signed_distance(local[:, list(TIPS)])
+        distance[hand.side] = shape.signed_distance(local[:, list(TIPS)], cfg.exact_within)
         touching = _bridge(distance[hand.side] < cfg.contact_dist, round(cfg.gap_s * fps))
         contact[hand.side] = touching
         grasp = touching.sum(axis=1) >= cfg.grasp_fingers

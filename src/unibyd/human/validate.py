@@ -26,7 +26,7 @@ from unibyd.errors import DemoError
 from unibyd.human.demo import HandTrack, HumanDemo
 from unibyd.human.kinematics import angular_velocity, linear_velocity
 from unibyd.human.objects import ObjectShape
-from unibyd.human.rotations import to_local
+from unibyd.human.rotations import rotation, to_local
 from unibyd.human.segment import ContactAnalysis, ContactConfig, analyse_contacts
 from unibyd.human.skeleton import BONE_TOLERANCE, BONES, KEYPOINT_NAMES, PALM_KEYPOINTS, bone_lengths
 
@@ -42,18 +42,26 @@ class ValidationConfig:
     """Allowed | |q| - 1 | of a quaternion."""
     palm_rigidity: float = 0.005
     """Allowed spread (std) of a palm keypoint in the wrist frame [m]."""
-    max_keypoint_speed: float = 8.0
-    """Fastest plausible keypoint [m/s] (GRAB s1 peaks at 3 m/s)."""
-    max_object_speed: float = 8.0
-    """Fastest plausible object [m/s] (GRAB s1 peaks at 2.1 m/s)."""
-    max_object_ang_speed: float = 200.0
-    """Fastest plausible object rotation [rad/s] (GRAB s1 peaks at 99 rad/s, a tracking glitch)."""
+    max_keypoint_speed: float = 15.0
+    """Fastest plausible keypoint from one frame to the next [m/s] (GRAB s1 peaks at 8.5 m/s)."""
+    max_object_speed: float = 10.0
+    """Fastest plausible object from one frame to the next [m/s] (GRAB s1 peaks at 3.4 m/s)."""
+    max_object_ang_speed: float = 1000.0
+    """Fastest plausible object rotation from one frame to the next [rad/s] (GRAB s1 peaks at 372 rad/s,
+    a tracking glitch)."""
     table_penetration: float = 0.015
     """How far the object may go below the table top [m]."""
     deep_inside: float = 0.015
     """A fingertip this far inside the object is implausible [m] (GRAB s1: at most 18.7 mm, in <1% of frames)."""
     implausible_share: float = 0.05
     """Share of frames with implausible object poses that marks the object trajectory as wrong."""
+    carry_speed: float = 0.05
+    """An object moving this fast [m/s] within `carry_reach` of a wrist is taken as carried by that hand."""
+    carry_reach: float = 0.2
+    """Largest wrist-object distance [m] of a carried object."""
+    rotation_order_ratio: float = 1.3
+    """obj_quat is flagged as x, y, z, w when, read that way, it follows the carrying wrist's rotation this many
+    times better (GRAB s1: the true order is never worse than 1.05 times; a swapped order is caught in 91%)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,9 +90,10 @@ def validate_demo(
     for hand in demo.hands:
         problems += _hand_problems(hand, demo.fps, cfg)
     problems += _quat_norm(demo.obj_quat, "obj_quat", cfg)
-    speed = np.linalg.norm(linear_velocity(demo.obj_pos, demo.fps), axis=1)
+    speed = np.linalg.norm(np.diff(demo.obj_pos, axis=0), axis=1) * demo.fps
     problems += _too_fast(speed, cfg.max_object_speed, "object_speed", "the object", "m/s")
-    ang = np.linalg.norm(angular_velocity(demo.obj_quat, demo.fps), axis=1)
+    rot = rotation(demo.obj_quat)
+    ang = (rot[1:] * rot[:-1].inv()).magnitude() * demo.fps
     problems += _too_fast(ang, cfg.max_object_ang_speed, "object_speed", "the object's rotation", "rad/s")
     try:
         shape = demo.shape(object_dirs)
@@ -151,7 +160,7 @@ def _hand_problems(hand: HandTrack, fps: float, cfg: ValidationConfig) -> list[P
             f"median {np.median(lengths[:, b]) * 1e3:.1f} mm)"
         )
         problems.append(Problem("bone_length", "error", msg))
-    speed = np.linalg.norm(linear_velocity(hand.joints, fps), axis=-1).max(axis=1)
+    speed = np.linalg.norm(np.diff(hand.joints, axis=0), axis=-1).max(axis=1) * fps
     return problems + _too_fast(speed, cfg.max_keypoint_speed, "keypoint_speed", f"{side} hand keypoints", "m/s")
 
 
@@ -209,6 +218,27 @@ def _implausible_frames(demo: HumanDemo, analysis: ContactAnalysis, shape: Objec
     return below, inside, floating
 
 
+def _rotation_mismatch(demo: HumanDemo, cfg: ValidationConfig) -> tuple[float, float]:
+    """How much the object's angular velocity differs from the carrying wrist's, relative to the wrist's
+    (median over carried frames), with obj_quat read as stored and as x, y, z, w. (0, 0) when never carried."""
+    speed = np.linalg.norm(linear_velocity(demo.obj_pos, demo.fps), axis=1)
+    stored, swapped = np.inf, np.inf
+    for hand in demo.hands:
+        carried = (speed > cfg.carry_speed) & (np.linalg.norm(demo.obj_pos - hand.wrist_pos, axis=1) < cfg.carry_reach)
+        if carried.sum() < demo.fps * 0.25:
+            continue
+        wrist = angular_velocity(hand.wrist_quat, demo.fps)[carried]
+        scale = max(float(np.median(np.linalg.norm(wrist, axis=1))), 1e-6)
+        for quat, best in ((demo.obj_quat, "stored"), (demo.obj_quat[:, [3, 0, 1, 2]], "swapped")):
+            diff = np.linalg.norm(angular_velocity(quat, demo.fps)[carried] - wrist, axis=1)
+            value = float(np.median(diff)) / scale
+            if best == "stored":
+                stored = min(stored, value)
+            else:
+                swapped = min(swapped, value)
+    return (0.0, 0.0) if np.isinf(stored) else (stored, swapped)
+
+
 def _object_pose_problems(
     demo: HumanDemo,
     shape: ObjectShape,
@@ -216,6 +246,14 @@ def _object_pose_problems(
     cfg: ValidationConfig,
     contact_config: ContactConfig | None,
 ) -> list[Problem]:
+    follow, follow_swapped = _rotation_mismatch(demo, cfg)
+    if follow > cfg.rotation_order_ratio * follow_swapped:
+        msg = (
+            "obj_quat is stored in x, y, z, w order: while a hand carries the object, its rotation differs from the "
+            f"wrist's by {follow:.2f} (relative) read as w, x, y, z but by {follow_swapped:.2f} read as x, y, z, w; "
+            "store quaternions as w, x, y, z"
+        )
+        return [Problem("quat_order", "error", msg)]
     below, inside, floating = _implausible_frames(demo, analysis, shape, cfg)
     share = float((below | inside | floating).mean())
     if share <= cfg.implausible_share:
