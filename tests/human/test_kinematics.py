@@ -16,7 +16,8 @@ def test_linear_velocity_of_a_sine() -> None:
     pos = np.stack([0.1 * np.sin(2 * np.pi * t), 0.05 * t**2, np.full_like(t, 0.3)], axis=1)
     expected = np.stack([0.2 * np.pi * np.cos(2 * np.pi * t), 0.1 * t, np.zeros_like(t)], axis=1)
     vel = linear_velocity(pos, fps)
-    np.testing.assert_allclose(vel[5:-5], expected[5:-5], atol=1e-3)  # 0.2 % of the peak speed
+    # the 0.05 s smoothing window costs at most 0.5 % of the peak speed (0.63 m/s) on a 1 Hz sine
+    np.testing.assert_allclose(vel[5:-5], expected[5:-5], atol=3e-3)
     np.testing.assert_allclose(vel, expected, atol=1e-2)  # the ends are fitted one-sided
 
 
