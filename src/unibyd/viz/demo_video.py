@@ -1,0 +1,167 @@
+"""Pictures and videos of human demonstrations: the table, the object, and each hand's skeleton.
+
+The object is a mocap body of a small MuJoCo scene (its mesh, scaled and mirrored as the demo says,
+or its primitive); the skeletons are drawn per frame as capsules and spheres added to the scene
+(`mjv_connector`). Right hands are drawn orange, left hands blue; fingertips in contact are green.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from unibyd.errors import RenderError
+from unibyd.fileio import atomic_write
+from unibyd.human.demo import HumanDemo
+from unibyd.human.objects import ObjectShape
+from unibyd.human.rotations import matrices
+from unibyd.human.skeleton import BONES, TIPS
+
+HAND_COLOURS = {"right": (0.95, 0.55, 0.2, 1.0), "left": (0.25, 0.55, 0.95, 1.0)}
+CONTACT_COLOUR = (0.2, 0.85, 0.3, 1.0)
+VIDEO_SUFFIXES = (".gif", ".mp4")
+
+
+def _scene(demo: HumanDemo, shape: ObjectShape, size: tuple[int, int]) -> mujoco.MjModel:
+    spec = mujoco.MjSpec()
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = size
+    spec.add_texture(
+        name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.85, 0.88, 0.92], rgb2=[0.45, 0.5, 0.58], width=64, height=64,
+    )
+    world = spec.worldbody
+    world.add_light(pos=[0.3, 0.6, 2.5], dir=[0, -0.2, -1], diffuse=[0.7, 0.7, 0.7])
+    world.add_light(pos=[-0.6, -0.4, 2.0], dir=[0.3, 0.2, -1], diffuse=[0.3, 0.3, 0.3])
+    top = float(demo.table_pos[2])
+    world.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.6, 0.45, 0.02],
+        pos=[float(demo.obj_pos[0, 0]), float(demo.obj_pos[0, 1]), top - 0.02],
+        rgba=[0.55, 0.45, 0.35, 1],
+    )
+    body = world.add_body(name="object", mocap=True)
+    geom = shape.geometry
+    colour = [0.75, 0.75, 0.8, 1.0]
+    if geom.kind == "mesh":
+        assert shape.mesh_path is not None
+        spec.add_mesh(name="object", file=str(shape.mesh_path), scale=list(geom.scale))
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="object", rgba=colour)
+    else:
+        kinds = {
+            "box": mujoco.mjtGeom.mjGEOM_BOX,
+            "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+            "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+            "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
+        }
+        body.add_geom(type=kinds[geom.kind], size=[*geom.size, 0, 0][:3], rgba=colour)
+    try:
+        return spec.compile()
+    except ValueError as e:
+        raise RenderError(f"cannot build the scene of object {geom.name!r}: {e}") from None
+
+
+def render_demo_frames(
+    demo: HumanDemo,
+    shape: ObjectShape,
+    frames: npt.ArrayLike,
+    size: tuple[int, int] = (480, 360),
+    contacts: dict[str, npt.NDArray[np.bool_]] | None = None,
+    azimuth: float = 120.0,
+    elevation: float = -25.0,
+    distance: float | None = None,
+) -> list[npt.NDArray[np.uint8]]:
+    """RGB images (H, W, 3) of `demo` at the given frame indices, seen from a fixed camera."""
+    model = _scene(demo, shape, size)
+    data = mujoco.MjData(model)
+    idx = np.asarray(frames, dtype=np.int64)
+    # frame the object's path (where the manipulation happens), not the far approach of the hands
+    path = demo.obj_pos[idx]
+    cam = mujoco.MjvCamera()
+    cam.lookat[:] = 0.5 * (path.min(axis=0) + path.max(axis=0)) + [0.0, 0.0, 0.0 if distance else 0.05]
+    cam.distance = distance or 0.75 + 1.2 * float(np.linalg.norm(path.max(axis=0) - path.min(axis=0)))
+    cam.azimuth, cam.elevation = azimuth, elevation
+    try:
+        renderer = mujoco.Renderer(model, size[1], size[0])
+    except mujoco.FatalError as e:
+        raise RenderError(f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before importing mujoco")
+    images = []
+    with renderer:
+        for t in idx:
+            data.mocap_pos[0] = demo.obj_pos[t]
+            data.mocap_quat[0] = demo.obj_quat[t]
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, cam)
+            for hand in demo.hands:
+                touching = contacts[hand.side][t] if contacts is not None else np.zeros(5, dtype=bool)
+                _draw_skeleton(renderer.scene, hand.joints[t], HAND_COLOURS[hand.side], touching)
+            images.append(renderer.render().copy())
+    return images
+
+
+def _draw_skeleton(scene: mujoco.MjvScene, joints: npt.NDArray[np.float64], colour: tuple, touching: np.ndarray) -> None:
+    for parent, child in BONES:
+        _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.004, joints[parent], joints[child], colour)
+    for k, point in enumerate(joints):
+        tip = TIPS.index(k) if k in TIPS else -1
+        rgba = CONTACT_COLOUR if tip >= 0 and touching[tip] else colour
+        _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, 0.007 if tip >= 0 else 0.006, point, point, rgba)
+
+
+def _add_geom(scene: mujoco.MjvScene, kind: int, width: float, a: np.ndarray, b: np.ndarray, rgba: tuple) -> None:
+    if scene.ngeom >= scene.maxgeom:
+        return
+    geom = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(geom, kind, np.array([width, 0, 0]), np.zeros(3), np.eye(3).ravel(), np.array(rgba, np.float32))
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        geom.pos[:] = a
+    else:
+        mujoco.mjv_connector(geom, kind, width, a, b)
+    scene.ngeom += 1
+
+
+def save_demo_media(
+    demo: HumanDemo,
+    shape: ObjectShape,
+    path: Path | str,
+    fps: float = 20.0,
+    size: tuple[int, int] = (480, 360),
+    contacts: dict[str, npt.NDArray[np.bool_]] | None = None,
+    max_frames: int = 400,
+) -> Path:
+    """Write `demo` as a GIF or MP4 (sampled at `fps`, at most `max_frames`), or as a PNG strip of six
+    moments; written atomically. Returns the path."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (*VIDEO_SUFFIXES, ".png"):
+        raise RenderError(f"{path}: unsupported picture format {suffix!r}; use .gif, .mp4 or .png")
+    import imageio.v3 as iio
+
+    if suffix == ".png":
+        idx = np.linspace(0, demo.num_frames - 1, 6).round().astype(np.int64)
+        images = render_demo_frames(demo, shape, idx, (size[0] // 2 * 2, size[1]), contacts)
+        strip = np.concatenate([np.concatenate(images[:3], axis=1), np.concatenate(images[3:], axis=1)], axis=0)
+        payload = iio.imwrite("<bytes>", strip, extension=".png")
+        return atomic_write(path, payload)
+    step = max(1, round(demo.fps / fps))
+    idx = np.arange(0, demo.num_frames, step)[:max_frames]
+    images = render_demo_frames(demo, shape, idx, size, contacts)
+    rate = demo.fps / step
+    if suffix == ".gif":
+        payload = iio.imwrite("<bytes>", np.stack(images), extension=".gif", duration=1000.0 / rate, loop=0)
+        return atomic_write(path, payload)
+    # ffmpeg writes files, not bytes: write beside the target, then rename into place
+    tmp = path.with_name(f".{path.stem}.tmp.mp4")
+    try:
+        import imageio.v2 as iio2
+
+        with iio2.get_writer(tmp, fps=rate, codec="libx264", macro_block_size=8) as writer:
+            for image in images:
+                writer.append_data(image)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
