@@ -23,7 +23,7 @@ def object_dirs(shared: Path) -> list[Path]:
 
 
 @pytest.fixture(scope="session")
-def grab(grab_dir: Path):  # noqa: ANN201 - a loader function
+def grab(grab_dir: Path):
     """Load a GRAB sequence by name, e.g. `grab("apple_lift")`."""
 
     def load(name: str) -> HumanDemo:

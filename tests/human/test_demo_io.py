@@ -80,7 +80,7 @@ def test_bad_files(tmp_path: Path) -> None:
     with pytest.raises(DemoError, match="does not exist"):
         load_demo(tmp_path / "nope.npz")
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
-    with pytest.raises(DemoError, match="not a readable .npz"):
+    with pytest.raises(DemoError, match=r"not a readable \.npz"):
         load_demo(tmp_path / "junk.npz")
     np.savez(tmp_path / "partial.npz", joints=np.zeros((5, 21, 3)))
     with pytest.raises(DemoError, match="has no 'wrist_pos' array"):

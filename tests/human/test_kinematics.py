@@ -24,12 +24,13 @@ def test_linear_velocity_of_a_sine() -> None:
 def test_angular_velocity_of_a_constant_rotation() -> None:
     fps, omega = 100.0, np.array([0.5, -1.0, 2.0])  # rad/s, world frame
     t = np.arange(150) / fps
-    base = rotation([0.9, 0.1, 0.3, -0.3] / np.linalg.norm([0.9, 0.1, 0.3, -0.3]))
+    q = np.array([0.9, 0.1, 0.3, -0.3])
+    base = rotation(q / np.linalg.norm(q))
     quat = quat_wxyz(_exp(omega, t) * base)
     np.testing.assert_allclose(angular_velocity(quat, fps), np.tile(omega, (len(t), 1)), atol=1e-9)
 
 
-def _exp(omega: np.ndarray, t: np.ndarray):  # noqa: ANN202 - scipy Rotation
+def _exp(omega: np.ndarray, t: np.ndarray):
     from scipy.spatial.transform import Rotation
 
     return Rotation.from_rotvec(omega[None] * t[:, None])

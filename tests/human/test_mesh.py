@@ -31,10 +31,13 @@ def _cube_mesh(half: np.ndarray, n: int) -> TriMesh:
                     p = np.zeros(3)
                     p[axis], p[u], p[v] = sign, i, j
                     verts.append(p * half)
-            idx = lambda a, b: base + a * (n + 1) + b  # noqa: E731
+            idx = lambda a, b, base=base: base + a * (n + 1) + b
             for a in range(n):
                 for b in range(n):
-                    faces += [(idx(a, b), idx(a + 1, b), idx(a + 1, b + 1)), (idx(a, b), idx(a + 1, b + 1), idx(a, b + 1))]
+                    faces += [
+                        (idx(a, b), idx(a + 1, b), idx(a + 1, b + 1)),
+                        (idx(a, b), idx(a + 1, b + 1), idx(a, b + 1)),
+                    ]
     mesh = TriMesh(np.array(verts), np.array(faces, dtype=np.int64))
     # outward: the normal of every face points away from the centre
     centres = mesh.vertices[mesh.faces].mean(axis=1)
@@ -76,9 +79,14 @@ def test_readers_agree(tmp_path: Path) -> None:
     mesh = _cube_mesh(HALF, 2)
     _write_binary_stl(tmp_path / "b.stl", mesh)
     tri = mesh.vertices[mesh.faces]
-    facets = "".join("facet normal 0 0 0\nouter loop\n" + "".join(f"vertex {x} {y} {z}\n" for x, y, z in t) + "endloop\nendfacet\n" for t in tri)
+    facets = "".join(
+        "facet normal 0 0 0\nouter loop\n" + "".join(f"vertex {x} {y} {z}\n" for x, y, z in t) + "endloop\nendfacet\n"
+        for t in tri
+    )
     (tmp_path / "a.stl").write_text(f"solid s\n{facets}endsolid s\n")
-    obj = "".join(f"v {x} {y} {z}\n" for x, y, z in mesh.vertices) + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in mesh.faces)
+    obj = "".join(f"v {x} {y} {z}\n" for x, y, z in mesh.vertices) + "".join(
+        f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in mesh.faces
+    )
     (tmp_path / "m.obj").write_text(obj)
     pts = np.random.default_rng(3).uniform(-0.08, 0.08, size=(200, 3))
     for name in ("b.stl", "a.stl", "m.obj"):
@@ -111,7 +119,9 @@ def test_bad_meshes(tmp_path: Path) -> None:
         ("capsule", (0.02, 0.05), (0.05, 0.0, 0.01), 0.03),  # beside the cylinder part
     ],
 )
-def test_primitive_signed_distance(kind: str, size: tuple[float, ...], point: tuple[float, ...], expected: float) -> None:
+def test_primitive_signed_distance(
+    kind: str, size: tuple[float, ...], point: tuple[float, ...], expected: float
+) -> None:
     shape = ObjectShape(ObjectGeometry("p", kind=kind, size=size))  # type: ignore[arg-type]
     assert shape.signed_distance(np.array(point)) == pytest.approx(expected, abs=1e-12)
 
@@ -125,6 +135,9 @@ def test_grab_mesh_distance_is_exact(shared: Path) -> None:
 
     tri = mesh.vertices[mesh.faces]
     brute = np.min(
-        np.linalg.norm(pts[:, None] - closest_point_on_triangles(pts[:, None], tri[:, 0], tri[:, 1], tri[:, 2]), axis=-1), axis=1
+        np.linalg.norm(
+            pts[:, None] - closest_point_on_triangles(pts[:, None], tri[:, 0], tri[:, 1], tri[:, 2]), axis=-1
+        ),
+        axis=1,
     )
     np.testing.assert_allclose(np.abs(mesh.signed_distance(pts)), brute, atol=1e-9)

@@ -51,7 +51,9 @@ def test_stretched_bone(grab, object_dirs: list[Path]) -> None:
     joints = demo.hands[0].joints.copy()
     # the index fingertip drifts 6 mm further along its last bone in the second half
     bone = joints[:, 8] - joints[:, 7]
-    joints[demo.num_frames // 2 :, 8] += 0.006 * (bone / np.linalg.norm(bone, axis=1, keepdims=True))[demo.num_frames // 2 :]
+    joints[demo.num_frames // 2 :, 8] += (
+        0.006 * (bone / np.linalg.norm(bone, axis=1, keepdims=True))[demo.num_frames // 2 :]
+    )
     with pytest.raises(DemoError, match=r"right bone index_dip-index_tip changes length by \d\.\d mm"):
         check_demo(_with_hand(demo, joints=joints), object_dirs)
 

@@ -120,6 +120,7 @@ class TriMesh:
                 dist[todo] = self._nearest(flat[todo], np.broadcast_to(np.arange(n_faces), (len(todo), n_faces)))
                 break
             centroid_dist, cand = self._tree.query(flat[todo], k=k)
+            cand = np.asarray(cand, dtype=np.int64)
             found = self._nearest(flat[todo], cand)
             exact = (np.abs(found) + _MAX_EDGE <= centroid_dist[:, -1]) | (np.abs(found) > exact_within)
             dist[todo[exact]] = found[exact]

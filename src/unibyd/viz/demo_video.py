@@ -18,7 +18,6 @@ from unibyd.errors import RenderError
 from unibyd.fileio import atomic_write
 from unibyd.human.demo import HumanDemo
 from unibyd.human.objects import ObjectShape
-from unibyd.human.rotations import matrices
 from unibyd.human.skeleton import BONES, TIPS
 
 HAND_COLOURS = {"right": (0.95, 0.55, 0.2, 1.0), "left": (0.25, 0.55, 0.95, 1.0)}
@@ -30,8 +29,13 @@ def _scene(demo: HumanDemo, shape: ObjectShape, size: tuple[int, int]) -> mujoco
     spec = mujoco.MjSpec()
     spec.visual.global_.offwidth, spec.visual.global_.offheight = size
     spec.add_texture(
-        name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-        rgb1=[0.85, 0.88, 0.92], rgb2=[0.45, 0.5, 0.58], width=64, height=64,
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.85, 0.88, 0.92],
+        rgb2=[0.45, 0.5, 0.58],
+        width=64,
+        height=64,
     )
     world = spec.worldbody
     world.add_light(pos=[0.3, 0.6, 2.5], dir=[0, -0.2, -1], diffuse=[0.7, 0.7, 0.7])
@@ -87,7 +91,9 @@ def render_demo_frames(
     try:
         renderer = mujoco.Renderer(model, size[1], size[0])
     except mujoco.FatalError as e:
-        raise RenderError(f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before importing mujoco")
+        raise RenderError(
+            f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before importing mujoco"
+        ) from None
     images = []
     with renderer:
         for t in idx:
@@ -102,7 +108,9 @@ def render_demo_frames(
     return images
 
 
-def _draw_skeleton(scene: mujoco.MjvScene, joints: npt.NDArray[np.float64], colour: tuple, touching: np.ndarray) -> None:
+def _draw_skeleton(
+    scene: mujoco.MjvScene, joints: npt.NDArray[np.float64], colour: tuple, touching: np.ndarray
+) -> None:
     for parent, child in BONES:
         _add_geom(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.004, joints[parent], joints[child], colour)
     for k, point in enumerate(joints):
@@ -111,7 +119,9 @@ def _draw_skeleton(scene: mujoco.MjvScene, joints: npt.NDArray[np.float64], colo
         _add_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, 0.007 if tip >= 0 else 0.006, point, point, rgba)
 
 
-def _add_geom(scene: mujoco.MjvScene, kind: int, width: float, a: np.ndarray, b: np.ndarray, rgba: tuple) -> None:
+def _add_geom(
+    scene: mujoco.MjvScene, kind: mujoco.mjtGeom, width: float, a: np.ndarray, b: np.ndarray, rgba: tuple
+) -> None:
     if scene.ngeom >= scene.maxgeom:
         return
     geom = scene.geoms[scene.ngeom]
@@ -160,7 +170,7 @@ def save_demo_media(
 
         with iio2.get_writer(tmp, fps=rate, codec="libx264", macro_block_size=8) as writer:
             for image in images:
-                writer.append_data(image)
+                writer.append_data(image)  # type: ignore[attr-defined]
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

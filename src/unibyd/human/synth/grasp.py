@@ -25,6 +25,8 @@ from unibyd.human.skeleton import FINGER_KEYPOINTS, FINGERS, PALM_KEYPOINTS, TIP
 from unibyd.human.synth.hand import OPEN, hand_keypoints
 
 FloatArray = npt.NDArray[np.float64]
+_EXACT_WITHIN = 0.03
+"""Distances beyond this [m] need not be exact to place a hand (all gaps are ~1 cm)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,6 +47,8 @@ class GraspConfig:
     """Thumb oppositions tried."""
     shifts: tuple[float, ...] = (-0.02, 0.0, 0.02)
     """Offsets of the palm centre along the finger direction tried [m]."""
+    tilts_deg: tuple[float, ...] = (0.0, 30.0, -30.0, 60.0)
+    """Tilts of the approach about the finger direction, tried in turn until one gives a grasp [deg]."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,18 +118,27 @@ def synthesize_grasp(
     """
     cfg = config or GraspConfig()
     approach, fingers, target = (np.asarray(v, dtype=np.float64) for v in (approach, fingers, target))
+    obstacles = _Obstacles(shape, floor)
     best: Grasp | None = None
-    for roll, opposition, shift in itertools.product(cfg.rolls_deg, cfg.oppositions, cfg.shifts):
-        rot = _frame(approach, fingers, np.radians(roll))
-        grasp = _candidate(_Obstacles(shape, floor), rot, target + rot[:, 2] * shift, opposition, side, cfg)
-        if grasp is not None and (best is None or grasp.score > best.score):
-            best = grasp
-    if best is None or "thumb" not in best.contacts or len(best.contacts) < 2:
+    for tilt in cfg.tilts_deg:
+        tilted = _frame(approach, fingers, 0.0) @ [np.cos(np.radians(tilt)), np.sin(np.radians(tilt)), 0.0]
+        for roll, opposition, shift in itertools.product(cfg.rolls_deg, cfg.oppositions, cfg.shifts):
+            rot = _frame(tilted, fingers, np.radians(roll))
+            grasp = _candidate(obstacles, rot, target + rot[:, 2] * shift, opposition, side, cfg)
+            if grasp is not None and (best is None or grasp.score > best.score):
+                best = grasp
+        if best is not None and _valid(best):
+            break
+    if best is None or not _valid(best):
         raise DemoError(
             f"grasp: no hand placement touches object {shape.geometry.name!r} with the thumb and another finger "
             f"(approach {approach.round(2).tolist()}, best contacts: {best.contacts if best else 'none'})"
         )
     return best
+
+
+def _valid(grasp: Grasp) -> bool:
+    return "thumb" in grasp.contacts and len(grasp.contacts) >= 2
 
 
 class _Obstacles:
@@ -136,7 +149,7 @@ class _Obstacles:
         self.floor = None if floor is None else (np.asarray(floor[0], dtype=np.float64), float(floor[1]))
 
     def signed_distance(self, points: FloatArray) -> FloatArray:
-        sd = self.shape.signed_distance(points)
+        sd = self.shape.signed_distance(points, exact_within=_EXACT_WITHIN)
         if self.floor is None:
             return sd
         n, c = self.floor

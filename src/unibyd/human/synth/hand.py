@@ -48,8 +48,8 @@ _THUMB_TOWARDS = np.array([0.3, -1.0, 0.25])
 _THUMB_OPEN = np.radians([5.0, 5.0])
 _THUMB_FIST = np.radians([40.0, 46.0])
 
-assert (_FINGER_OPEN >= FINGER_FLEX_LIMITS[:, 0]).all() and (_FINGER_FIST <= FINGER_FLEX_LIMITS[:, 1]).all()
-assert (_THUMB_FIST <= THUMB_FLEX_LIMITS[1:, 1]).all()
+assert (FINGER_FLEX_LIMITS[:, 0] <= _FINGER_OPEN).all() and (FINGER_FLEX_LIMITS[:, 1] >= _FINGER_FIST).all()
+assert (THUMB_FLEX_LIMITS[1:, 1] >= _THUMB_FIST).all()
 
 
 def _unit(v: FloatArray) -> FloatArray:

@@ -37,12 +37,14 @@ def min_jerk(u: FloatArray) -> FloatArray:
     return u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
 
 
-def compose(pos: FloatArray, quat: FloatArray, rel_pos: FloatArray, rel_quat: FloatArray) -> tuple[FloatArray, FloatArray]:
+def compose(
+    pos: FloatArray, quat: FloatArray, rel_pos: FloatArray, rel_quat: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """The pose (pos, quat) of a frame given relative to the frame (pos, quat)."""
     return pos + matrices(quat) @ rel_pos, quat_wxyz(rotation(quat) * rotation(rel_quat))
 
 
-def relative(pos: FloatArray, quat: FloatArray, other_pos: FloatArray, other_quat: FloatArray):  # noqa: ANN201
+def relative(pos: FloatArray, quat: FloatArray, other_pos: FloatArray, other_quat: FloatArray):
     """The pose of frame `other` in frame (pos, quat): the inverse of `compose`."""
     r = matrices(quat)
     return r.T @ (other_pos - pos), quat_wxyz(rotation(quat).inv() * rotation(other_quat))
@@ -61,14 +63,14 @@ class _Hand:
 class Timeline:
     """Frames of one synthetic demonstration, built primitive by primitive."""
 
-    def __init__(self, fps: float, obj_pos: FloatArray, obj_quat: FloatArray) -> None:
+    def __init__(self, fps: float, obj_pos: npt.ArrayLike, obj_quat: npt.ArrayLike) -> None:
         self.fps = fps
         self.obj_pos, self.obj_quat = np.asarray(obj_pos, float), np.asarray(obj_quat, float)
         self.hands: dict[Side, _Hand] = {}
         self.obj_frames: list[tuple[FloatArray, FloatArray]] = []
         self.phases: list[tuple[str, int, int]] = []
 
-    def add_hand(self, side: Side, pos: FloatArray, quat: FloatArray, pose: FloatArray) -> None:
+    def add_hand(self, side: Side, pos: npt.ArrayLike, quat: npt.ArrayLike, pose: npt.ArrayLike) -> None:
         if self.obj_frames:
             raise DemoError("hands are added before the first frame")
         self.hands[side] = _Hand(np.asarray(pos, float), np.asarray(quat, float), np.asarray(pose, float))
@@ -102,10 +104,10 @@ class Timeline:
     def move_hand(
         self,
         side: Side,
-        pos: FloatArray,
-        quat: FloatArray,
+        pos: npt.ArrayLike,
+        quat: npt.ArrayLike,
         duration: float,
-        pose: FloatArray | None = None,
+        pose: npt.ArrayLike | None = None,
         name: str = "move_hand",
     ) -> None:
         """A free hand travels to the wrist pose (pos, quat), its hand parameters to `pose`."""
@@ -121,7 +123,7 @@ class Timeline:
             self._record()
         self._phase(name, start)
 
-    def shape_hand(self, side: Side, pose: FloatArray, duration: float, name: str = "shape_hand") -> None:
+    def shape_hand(self, side: Side, pose: npt.ArrayLike, duration: float, name: str = "shape_hand") -> None:
         """The hand parameters of `side` go to `pose` while the wrist stays (or follows the object)."""
         hand = self.hands[side]
         start = self.num_frames
@@ -131,7 +133,7 @@ class Timeline:
             self._record()
         self._phase(name, start)
 
-    def move_object(self, pos: FloatArray, quat: FloatArray, duration: float, name: str = "move_object") -> None:
+    def move_object(self, pos: npt.ArrayLike, quat: npt.ArrayLike, duration: float, name: str = "move_object") -> None:
         """The object travels to (pos, quat); attached hands move rigidly with it."""
         if not any(h.grip is not None for h in self.hands.values()):
             raise DemoError("the object cannot move on its own: attach a hand first")

@@ -31,9 +31,9 @@ from unibyd.errors import DemoError
 from unibyd.human.demo import HumanDemo, Side
 from unibyd.human.mirror import mirror_demo
 from unibyd.human.objects import ObjectGeometry, ObjectShape
-from unibyd.human.rotations import from_matrices, matrices, quat_wxyz, rotation
+from unibyd.human.rotations import from_matrices, matrices, quat_wxyz, rotation, to_local
 from unibyd.human.synth.grasp import Grasp, GraspConfig, synthesize_grasp
-from unibyd.human.synth.hand import OPEN
+from unibyd.human.synth.hand import OPEN, hand_keypoints
 from unibyd.human.synth.motion import Timeline, compose
 
 FloatArray = npt.NDArray[np.float64]
@@ -103,37 +103,71 @@ def _rest_pose(side: Side) -> tuple[FloatArray, FloatArray]:
     return np.array([0.28 * sign, 0.32, 0.2]), from_matrices(np.stack([x, y, z], axis=1))
 
 
-def _grasp(ctx: _Context, side: Side, approach_world: FloatArray, fingers_world: FloatArray, target: FloatArray) -> Grasp:
+def _grasp(
+    ctx: _Context, side: Side, approach_world: FloatArray, fingers_world: FloatArray, target: FloatArray
+) -> Grasp:
     """A grasp of the object at its current pose, directions given in the world frame."""
     r = matrices(ctx.obj_quat)
     height_above_table = ctx.obj_pos[2] - TABLE_HEIGHT
     up = r.T @ np.array([0.0, 0.0, 1.0])
     floor = (up, float(-height_above_table)) if height_above_table < ctx.rest_height + 0.02 else None
-    grasp = synthesize_grasp(ctx.shape, r.T @ approach_world, r.T @ fingers_world, side, target, ctx.grasp_config, floor)
+    grasp = synthesize_grasp(
+        ctx.shape, r.T @ approach_world, r.T @ fingers_world, side, target, ctx.grasp_config, floor
+    )
     ctx.grasps.append({"side": side, "frame": ctx.timeline.num_frames, "fingers": list(grasp.contacts)})
     return grasp
 
 
-def _reach_and_grasp(ctx: _Context, side: Side, grasp: Grasp, approach_world: FloatArray) -> None:
-    """Reach the pre-grasp (backed off along the approach, fingers open), approach, close, attach."""
+def _backed_off(pos: FloatArray, quat: FloatArray, distance: float = 0.08) -> FloatArray:
+    """A wrist position `distance` [m] back from the palm's facing direction (the wrist's +x), 3 cm up."""
+    return pos - distance * matrices(quat)[:, 0] + [0.0, 0.0, 0.03]
+
+
+def _reach_and_grasp(ctx: _Context, side: Side, grasp: Grasp) -> None:
+    """Reach the pre-grasp (backed off from the palm, fingers open), approach, close, attach."""
     tl = ctx.timeline
     pos, quat = compose(ctx.obj_pos, ctx.obj_quat, grasp.wrist_pos, grasp.wrist_quat)
-    pre = pos - 0.08 * approach_world + [0.0, 0.0, 0.03]
+    pre = _backed_off(pos, quat)
     tl.move_hand(side, pre, quat, ctx.jitter(1.0), grasp.open_pose, name=f"reach_{side}")
     tl.move_hand(side, pos, quat, ctx.jitter(0.5), name=f"approach_{side}")
     tl.shape_hand(side, grasp.pose, ctx.jitter(0.4), name=f"grasp_{side}")
     tl.attach(side)
 
 
-def _release_and_retreat(ctx: _Context, side: Side, approach_world: FloatArray, rest: bool = True) -> None:
+def _path_clearance(ctx: _Context, side: Side, a: FloatArray, b: FloatArray, quat: FloatArray) -> float:
+    """Smallest object distance [m] of the hand's keypoints (current hand pose) moving from a to b."""
+    from unibyd.human.rotations import to_world
+
+    local = hand_keypoints(ctx.timeline.hands[side].pose, side)
+    path = a[None] + np.linspace(0.0, 1.0, 25)[:, None] * (b - a)[None]
+    world = to_world(local, path, np.tile(quat, (len(path), 1)))
+    obj = to_local(world, np.tile(ctx.obj_pos, (len(path), 1)), np.tile(ctx.obj_quat, (len(path), 1)))
+    return float(ctx.shape.signed_distance(obj, exact_within=0.05).min())
+
+
+def _release_and_retreat(ctx: _Context, side: Side, rest: bool = True) -> None:
+    """Open the fingers, back off from the palm (further if needed to clear the object on the way to the
+    resting place), then go sideways to above the resting place and down into it."""
     tl = ctx.timeline
     hand = tl.hands[side]
     tl.detach(side)
     tl.shape_hand(side, np.concatenate([OPEN[:5], hand.pose[5:]]), ctx.jitter(0.4), name=f"release_{side}")
-    tl.move_hand(side, hand.pos - 0.08 * approach_world + [0.0, 0.0, 0.03], hand.quat, ctx.jitter(0.5), name=f"retreat_{side}")
+    pos, quat = _rest_pose(side)
+    rest_pos = ctx.obj_pos * [1, 1, 0] + pos + [0, 0, TABLE_HEIGHT]
+    start = hand.pos.copy()
+    for distance in (0.08, 0.12, 0.16, 0.2, 0.25):
+        back = _backed_off(start, hand.quat, distance)
+        back[2] = max(back[2], TABLE_HEIGHT + 0.06)
+        clear = np.array([rest_pos[0], rest_pos[1], max(back[2], TABLE_HEIGHT + 0.1)])
+        if (
+            min(_path_clearance(ctx, side, start, back, hand.quat), _path_clearance(ctx, side, back, clear, hand.quat))
+            > 0.01
+        ):
+            break
+    tl.move_hand(side, back, hand.quat, ctx.jitter(0.5), name=f"retreat_{side}")
     if rest:
-        pos, quat = _rest_pose(side)
-        tl.move_hand(side, ctx.obj_pos * [1, 1, 0] + pos + [0, 0, TABLE_HEIGHT], quat, ctx.jitter(0.9), OPEN, f"rest_{side}")
+        tl.move_hand(side, clear, hand.quat, ctx.jitter(0.6), name=f"clear_{side}")
+        tl.move_hand(side, rest_pos, quat, ctx.jitter(0.6), OPEN, f"rest_{side}")
 
 
 def _turn(quat: FloatArray, axis: npt.ArrayLike, degrees: float) -> FloatArray:
@@ -156,13 +190,13 @@ def _one_hand(ctx: _Context, manipulate: Callable[[_Context], None]) -> None:
     tl.wait(ctx.jitter(0.3), "rest")
     target = np.array([0.0, 0.0, min(0.01, 0.3 * ctx.rest_height)])
     grasp = _grasp(ctx, "right", SIDE_APPROACH, FORWARD, target)
-    _reach_and_grasp(ctx, "right", grasp, SIDE_APPROACH)
-    lifted = ctx.obj_pos + [0.0, 0.0, ctx.jitter(0.12)]
+    _reach_and_grasp(ctx, "right", grasp)
+    lifted = [*ctx.obj_pos, 0.0, 0.0, ctx.jitter(0.12)]
     tl.move_object(lifted, ctx.obj_quat, ctx.jitter(0.8), "lift")
     tl.wait(ctx.jitter(0.3), "hold")
     manipulate(ctx)
     tl.move_object(_on_table(ctx, ctx.obj_pos), ctx.obj_quat, ctx.jitter(0.8), "place")
-    _release_and_retreat(ctx, "right", SIDE_APPROACH)
+    _release_and_retreat(ctx, "right")
     tl.wait(ctx.jitter(0.3), "rest")
 
 
@@ -180,7 +214,8 @@ def _move(ctx: _Context) -> None:
 
 def _rotate(ctx: _Context) -> None:
     def turn(c: _Context) -> None:
-        c.timeline.move_object(c.obj_pos, _turn(c.obj_quat, [0, 0, 1], c.jitter(80.0)), c.jitter(1.2), "rotate")
+        # clockwise seen from above: the hand turns towards the person
+        c.timeline.move_object(c.obj_pos, _turn(c.obj_quat, [0, 0, 1], -c.jitter(80.0)), c.jitter(1.2), "rotate")
 
     _one_hand(ctx, turn)
 
@@ -188,7 +223,9 @@ def _rotate(ctx: _Context) -> None:
 def _pour(ctx: _Context) -> None:
     def pour(c: _Context) -> None:
         upright = c.obj_quat
-        c.timeline.move_object(c.obj_pos + [0.03, 0, 0.02], _turn(upright, [0, 1, 0], c.jitter(95.0)), c.jitter(1.2), "tilt")
+        c.timeline.move_object(
+            [*c.obj_pos, 0.03, 0, 0.02], _turn(upright, [0, 1, 0], c.jitter(95.0)), c.jitter(1.2), "tilt"
+        )
         c.timeline.wait(c.jitter(0.8), "pour")
         c.timeline.move_object(c.obj_pos - [0.03, 0, 0.02], upright, c.jitter(1.0), "tilt_back")
 
@@ -201,14 +238,14 @@ def _two_hand_large(ctx: _Context, manipulate: Callable[[_Context], None]) -> No
     tl.wait(ctx.jitter(0.3), "rest")
     approach = {"right": SIDE_APPROACH, "left": -SIDE_APPROACH}
     grasps = {s: _grasp(ctx, s, approach[s], FORWARD, np.array([0.0, 0.0, 0.0])) for s in ("right", "left")}
-    _reach_and_grasp(ctx, "right", grasps["right"], approach["right"])
-    _reach_and_grasp(ctx, "left", grasps["left"], approach["left"])
-    tl.move_object(ctx.obj_pos + [0, 0, ctx.jitter(0.15)], ctx.obj_quat, ctx.jitter(1.0), "lift")
+    _reach_and_grasp(ctx, "right", grasps["right"])
+    _reach_and_grasp(ctx, "left", grasps["left"])
+    tl.move_object([*ctx.obj_pos, 0, 0, ctx.jitter(0.15)], ctx.obj_quat, ctx.jitter(1.0), "lift")
     tl.wait(ctx.jitter(0.4), "hold")
     manipulate(ctx)
     tl.move_object(_on_table(ctx, ctx.obj_pos), ctx.obj_quat, ctx.jitter(1.0), "place")
-    _release_and_retreat(ctx, "right", approach["right"])
-    _release_and_retreat(ctx, "left", approach["left"])
+    _release_and_retreat(ctx, "right")
+    _release_and_retreat(ctx, "left")
 
 
 def _lift_large(ctx: _Context) -> None:
@@ -217,7 +254,7 @@ def _lift_large(ctx: _Context) -> None:
 
 def _carry_large(ctx: _Context) -> None:
     def carry(c: _Context) -> None:
-        c.timeline.move_object(c.obj_pos + [0.0, -c.jitter(0.2), 0.0], c.obj_quat, c.jitter(1.4), "carry")
+        c.timeline.move_object([*c.obj_pos, 0.0, -c.jitter(0.2), 0.0], c.obj_quat, c.jitter(1.4), "carry")
 
     _two_hand_large(ctx, carry)
 
@@ -238,17 +275,17 @@ def _handover_r2l(ctx: _Context) -> None:
     tl.wait(ctx.jitter(0.3), "rest")
     h = ctx.rest_height
     grasp_r = _grasp(ctx, "right", SIDE_APPROACH, FORWARD, np.array([0.0, 0.0, -0.45 * h]))
-    _reach_and_grasp(ctx, "right", grasp_r, SIDE_APPROACH)
+    _reach_and_grasp(ctx, "right", grasp_r)
     middle = np.array([0.0, ctx.obj_pos[1], ctx.obj_pos[2] + ctx.jitter(0.15)])
     tl.move_object(middle, ctx.obj_quat, ctx.jitter(1.2), "lift_to_middle")
     grasp_l = _grasp(ctx, "left", -SIDE_APPROACH, FORWARD, np.array([0.0, 0.0, 0.45 * h]))
-    _reach_and_grasp(ctx, "left", grasp_l, -SIDE_APPROACH)
+    _reach_and_grasp(ctx, "left", grasp_l)
     tl.wait(ctx.jitter(0.3), "both_hold")
-    _release_and_retreat(ctx, "right", SIDE_APPROACH)
+    _release_and_retreat(ctx, "right")
     target = _on_table(ctx, [ctx.jitter(0.18), ctx.obj_pos[1]])
-    tl.move_object(target + [0, 0, 0.05], ctx.obj_quat, ctx.jitter(1.0), "carry_left")
+    tl.move_object([*target, 0, 0, 0.05], ctx.obj_quat, ctx.jitter(1.0), "carry_left")
     tl.move_object(target, ctx.obj_quat, ctx.jitter(0.6), "place")
-    _release_and_retreat(ctx, "left", -SIDE_APPROACH)
+    _release_and_retreat(ctx, "left")
 
 
 def _regrasp_rotate(ctx: _Context) -> None:
@@ -260,17 +297,17 @@ def _regrasp_rotate(ctx: _Context) -> None:
     down, up, towards_right = np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0]), np.array([-1.0, 0.0, 0.0])
     # the hands wrap different faces: the left's fingers the -x face, the right's the front (-y) face
     grasp = _grasp(ctx, "left", down, towards_right, np.array([0.0, 0.0, 0.5 * h]))
-    _reach_and_grasp(ctx, "left", grasp, down)
-    tl.move_object(ctx.obj_pos + [0.0, 0.0, ctx.jitter(0.18)], ctx.obj_quat, ctx.jitter(1.0), "lift")
+    _reach_and_grasp(ctx, "left", grasp)
+    tl.move_object([*ctx.obj_pos, 0.0, 0.0, ctx.jitter(0.18)], ctx.obj_quat, ctx.jitter(1.0), "lift")
     grasp = _grasp(ctx, "right", up, FORWARD, np.array([0.0, 0.0, -0.5 * h]))
-    _reach_and_grasp(ctx, "right", grasp, up)
-    _release_and_retreat(ctx, "left", down, rest=False)
+    _reach_and_grasp(ctx, "right", grasp)
+    _release_and_retreat(ctx, "left", rest=False)
     tl.move_object(ctx.obj_pos, _turn(ctx.obj_quat, [0, 0, 1], ctx.jitter(90.0, 0.1)), ctx.jitter(1.2), "rotate")
     grasp = _grasp(ctx, "left", down, towards_right, np.array([0.0, 0.0, 0.5 * h]))
-    _reach_and_grasp(ctx, "left", grasp, down)
-    _release_and_retreat(ctx, "right", up)
+    _reach_and_grasp(ctx, "left", grasp)
+    _release_and_retreat(ctx, "right")
     tl.move_object(_on_table(ctx, ctx.obj_pos), ctx.obj_quat, ctx.jitter(0.9), "place")
-    _release_and_retreat(ctx, "left", down)
+    _release_and_retreat(ctx, "left")
 
 
 TASKS: dict[str, SynthTask] = {
@@ -346,8 +383,14 @@ def synthesize(
         demo = mirror_demo(demo)
         other = {"right": "left", "left": "right"}
         grasps = [{**g, "side": other[str(g["side"])]} for g in ctx.grasps]
-        demo = dataclasses.replace(demo, meta={**demo.meta, "grasping_fingers": grasps})
+        phases = [[_swap_side(name), a, b] for name, a, b in tl.phases]
+        demo = dataclasses.replace(demo, meta={**demo.meta, "grasping_fingers": grasps, "phases": phases})
     return demo
+
+
+def _swap_side(phase: str) -> str:
+    stem, _, side = phase.rpartition("_")
+    return f"{stem}_{'left' if side == 'right' else 'right'}" if side in ("right", "left") else phase
 
 
 def _object(obj: ObjectGeometry | str) -> ObjectGeometry:
