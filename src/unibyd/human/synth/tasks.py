@@ -191,7 +191,7 @@ def _one_hand(ctx: _Context, manipulate: Callable[[_Context], None]) -> None:
     target = np.array([0.0, 0.0, min(0.01, 0.3 * ctx.rest_height)])
     grasp = _grasp(ctx, "right", SIDE_APPROACH, FORWARD, target)
     _reach_and_grasp(ctx, "right", grasp)
-    lifted = [*ctx.obj_pos, 0.0, 0.0, ctx.jitter(0.12)]
+    lifted = ctx.obj_pos + np.array([0.0, 0.0, ctx.jitter(0.12)])
     tl.move_object(lifted, ctx.obj_quat, ctx.jitter(0.8), "lift")
     tl.wait(ctx.jitter(0.3), "hold")
     manipulate(ctx)
@@ -224,7 +224,7 @@ def _pour(ctx: _Context) -> None:
     def pour(c: _Context) -> None:
         upright = c.obj_quat
         c.timeline.move_object(
-            [*c.obj_pos, 0.03, 0, 0.02], _turn(upright, [0, 1, 0], c.jitter(95.0)), c.jitter(1.2), "tilt"
+            c.obj_pos + np.array([0.03, 0, 0.02]), _turn(upright, [0, 1, 0], c.jitter(95.0)), c.jitter(1.2), "tilt"
         )
         c.timeline.wait(c.jitter(0.8), "pour")
         c.timeline.move_object(c.obj_pos - [0.03, 0, 0.02], upright, c.jitter(1.0), "tilt_back")
@@ -240,7 +240,7 @@ def _two_hand_large(ctx: _Context, manipulate: Callable[[_Context], None]) -> No
     grasps = {s: _grasp(ctx, s, approach[s], FORWARD, np.array([0.0, 0.0, 0.0])) for s in ("right", "left")}
     _reach_and_grasp(ctx, "right", grasps["right"])
     _reach_and_grasp(ctx, "left", grasps["left"])
-    tl.move_object([*ctx.obj_pos, 0, 0, ctx.jitter(0.15)], ctx.obj_quat, ctx.jitter(1.0), "lift")
+    tl.move_object(ctx.obj_pos + np.array([0, 0, ctx.jitter(0.15)]), ctx.obj_quat, ctx.jitter(1.0), "lift")
     tl.wait(ctx.jitter(0.4), "hold")
     manipulate(ctx)
     tl.move_object(_on_table(ctx, ctx.obj_pos), ctx.obj_quat, ctx.jitter(1.0), "place")
@@ -254,7 +254,7 @@ def _lift_large(ctx: _Context) -> None:
 
 def _carry_large(ctx: _Context) -> None:
     def carry(c: _Context) -> None:
-        c.timeline.move_object([*c.obj_pos, 0.0, -c.jitter(0.2), 0.0], c.obj_quat, c.jitter(1.4), "carry")
+        c.timeline.move_object(c.obj_pos + np.array([0.0, -c.jitter(0.2), 0.0]), c.obj_quat, c.jitter(1.4), "carry")
 
     _two_hand_large(ctx, carry)
 
@@ -283,7 +283,7 @@ def _handover_r2l(ctx: _Context) -> None:
     tl.wait(ctx.jitter(0.3), "both_hold")
     _release_and_retreat(ctx, "right")
     target = _on_table(ctx, [ctx.jitter(0.18), ctx.obj_pos[1]])
-    tl.move_object([*target, 0, 0, 0.05], ctx.obj_quat, ctx.jitter(1.0), "carry_left")
+    tl.move_object(target + np.array([0, 0, 0.05]), ctx.obj_quat, ctx.jitter(1.0), "carry_left")
     tl.move_object(target, ctx.obj_quat, ctx.jitter(0.6), "place")
     _release_and_retreat(ctx, "left")
 
@@ -298,7 +298,7 @@ def _regrasp_rotate(ctx: _Context) -> None:
     # the hands wrap different faces: the left's fingers the -x face, the right's the front (-y) face
     grasp = _grasp(ctx, "left", down, towards_right, np.array([0.0, 0.0, 0.5 * h]))
     _reach_and_grasp(ctx, "left", grasp)
-    tl.move_object([*ctx.obj_pos, 0.0, 0.0, ctx.jitter(0.18)], ctx.obj_quat, ctx.jitter(1.0), "lift")
+    tl.move_object(ctx.obj_pos + np.array([0.0, 0.0, ctx.jitter(0.18)]), ctx.obj_quat, ctx.jitter(1.0), "lift")
     grasp = _grasp(ctx, "right", up, FORWARD, np.array([0.0, 0.0, -0.5 * h]))
     _reach_and_grasp(ctx, "right", grasp)
     _release_and_retreat(ctx, "left", rest=False)
