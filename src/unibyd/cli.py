@@ -1,4 +1,4 @@
-"""`unibyd` command line: `unibyd demo`, `unibyd hands`, `unibyd hands show HAND`.
+"""`unibyd` command line: `unibyd demo`, `unibyd hands [list|show HAND]`, `unibyd human [inspect|synth|show|convert]`.
 
 Every command is a config dataclass; tyro turns its fields (and their docstrings) into options.
 """
@@ -14,6 +14,7 @@ from typing import Annotated, Literal
 import tyro
 
 from unibyd.errors import UniBYDError
+from unibyd.human.cli import Human
 
 
 @dataclasses.dataclass
@@ -105,7 +106,7 @@ class Demo:
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the `unibyd` command."""
     cmd = tyro.extras.subcommand_cli_from_dict(
-        {"demo": Demo, "hands": Hands},
+        {"demo": Demo, "hands": Hands, "human": Human},
         args=argv,
         prog="unibyd",
         config=(tyro.conf.OmitSubcommandPrefixes,),

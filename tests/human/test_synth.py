@@ -179,3 +179,11 @@ def test_mesh_object(shared: Path) -> None:
     demo = synthesize("lift", obj="cubesmall", object_dirs=(str(shared / "assets" / "objects"),))
     problems, ana = validate_demo(demo, [shared / "assets" / "objects"])
     assert not problems and ana is not None and ana.window is not None
+
+
+@pytest.mark.parametrize("name", [n for n, t in TASKS.items() if t.hands == 2])
+def test_hands_do_not_pass_through_each_other(demos, name: str) -> None:
+    demo, _ = demos[name]
+    a, b = demo.hands
+    gap = np.linalg.norm(a.joints[:, :, None] - b.joints[:, None], axis=-1).min()
+    assert gap >= 0.012, f"joint centres of the two hands come {gap * 1e3:.1f} mm apart (fingers are ~16 mm thick)"

@@ -8,6 +8,7 @@ or its primitive); the skeletons are drawn per frame as capsules and spheres add
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from pathlib import Path
 
 import mujoco
@@ -16,7 +17,7 @@ import numpy.typing as npt
 
 from unibyd.errors import RenderError
 from unibyd.fileio import atomic_write
-from unibyd.human.demo import HumanDemo
+from unibyd.human.demo import HumanDemo, Side
 from unibyd.human.objects import ObjectShape
 from unibyd.human.skeleton import BONES, TIPS
 
@@ -73,7 +74,7 @@ def render_demo_frames(
     shape: ObjectShape,
     frames: npt.ArrayLike,
     size: tuple[int, int] = (480, 360),
-    contacts: dict[str, npt.NDArray[np.bool_]] | None = None,
+    contacts: Mapping[Side, npt.NDArray[np.bool_]] | None = None,
     azimuth: float = 120.0,
     elevation: float = -25.0,
     distance: float | None = None,
@@ -139,7 +140,7 @@ def save_demo_media(
     path: Path | str,
     fps: float = 20.0,
     size: tuple[int, int] = (480, 360),
-    contacts: dict[str, npt.NDArray[np.bool_]] | None = None,
+    contacts: Mapping[Side, npt.NDArray[np.bool_]] | None = None,
     max_frames: int = 400,
 ) -> Path:
     """Write `demo` as a GIF or MP4 (sampled at `fps`, at most `max_frames`), or as a PNG strip of six

@@ -25,6 +25,8 @@ from unibyd.human.skeleton import FINGER_KEYPOINTS, FINGERS, PALM_KEYPOINTS, TIP
 from unibyd.human.synth.hand import OPEN, hand_keypoints
 
 FloatArray = npt.NDArray[np.float64]
+_HAND_GAP = 0.01
+"""Extra clearance kept from the other hand's bone points [m] (on top of `joint_gap`)."""
 _EXACT_WITHIN = 0.03
 """Distances beyond this [m] need not be exact to place a hand (all gaps are ~1 cm)."""
 
@@ -108,17 +110,19 @@ def synthesize_grasp(
     target: npt.ArrayLike = (0.0, 0.0, 0.0),
     config: GraspConfig | None = None,
     floor: tuple[npt.ArrayLike, float] | None = None,
+    avoid: npt.ArrayLike | None = None,
 ) -> Grasp:
     """The best grasp of `shape` with the palm facing `approach` (object frame, from the hand into the
     object) and the fingers along `fingers`; the palm centre aims at `target` (object frame) [m].
     `floor` = (n, c): the table as the plane n.p = c in the object frame (unit n pointing up), which
-    every keypoint keeps `joint_gap` above.
+    every keypoint keeps `joint_gap` above. `avoid` (N, 3): points along the other hand's bones (object
+    frame), which every keypoint keeps `joint_gap + 1 cm` from.
 
     Raises `DemoError` when no candidate touches the object with the thumb and another finger.
     """
     cfg = config or GraspConfig()
     approach, fingers, target = (np.asarray(v, dtype=np.float64) for v in (approach, fingers, target))
-    obstacles = _Obstacles(shape, floor)
+    obstacles = _Obstacles(shape, floor, None if avoid is None else np.asarray(avoid, dtype=np.float64))
     best: Grasp | None = None
     for tilt in cfg.tilts_deg:
         tilted = _frame(approach, fingers, 0.0) @ [np.cos(np.radians(tilt)), np.sin(np.radians(tilt)), 0.0]
@@ -144,16 +148,22 @@ def _valid(grasp: Grasp) -> bool:
 class _Obstacles:
     """The object and, optionally, the table plane: `signed_distance` is the distance to the nearer."""
 
-    def __init__(self, shape: ObjectShape, floor: tuple[npt.ArrayLike, float] | None) -> None:
+    def __init__(
+        self, shape: ObjectShape, floor: tuple[npt.ArrayLike, float] | None, avoid: FloatArray | None = None
+    ) -> None:
         self.shape = shape
         self.floor = None if floor is None else (np.asarray(floor[0], dtype=np.float64), float(floor[1]))
+        self.avoid = avoid
 
     def signed_distance(self, points: FloatArray) -> FloatArray:
         sd = self.shape.signed_distance(points, exact_within=_EXACT_WITHIN)
-        if self.floor is None:
-            return sd
-        n, c = self.floor
-        return np.minimum(sd, points @ n - c)
+        if self.floor is not None:
+            n, c = self.floor
+            sd = np.minimum(sd, points @ n - c)
+        if self.avoid is not None and len(self.avoid):
+            gap = np.linalg.norm(points[..., None, :] - self.avoid, axis=-1).min(axis=-1) - _HAND_GAP
+            sd = np.minimum(sd, gap)
+        return sd
 
     @property
     def radius(self) -> float:

@@ -111,8 +111,11 @@ def _grasp(
     height_above_table = ctx.obj_pos[2] - TABLE_HEIGHT
     up = r.T @ np.array([0.0, 0.0, 1.0])
     floor = (up, float(-height_above_table)) if height_above_table < ctx.rest_height + 0.02 else None
+    # the other hand, where it is now, is an obstacle too
+    others = [_bone_points(h.pos, h.quat, h.pose, s) for s, h in ctx.timeline.hands.items() if s != side]
+    avoid = to_local(np.concatenate(others)[None], ctx.obj_pos[None], ctx.obj_quat[None])[0] if others else None
     grasp = synthesize_grasp(
-        ctx.shape, r.T @ approach_world, r.T @ fingers_world, side, target, ctx.grasp_config, floor
+        ctx.shape, r.T @ approach_world, r.T @ fingers_world, side, target, ctx.grasp_config, floor, avoid
     )
     ctx.grasps.append({"side": side, "frame": ctx.timeline.num_frames, "fingers": list(grasp.contacts)})
     return grasp
@@ -121,6 +124,17 @@ def _grasp(
 def _backed_off(pos: FloatArray, quat: FloatArray, distance: float = 0.08) -> FloatArray:
     """A wrist position `distance` [m] back from the palm's facing direction (the wrist's +x), 3 cm up."""
     return pos - distance * matrices(quat)[:, 0] + [0.0, 0.0, 0.03]
+
+
+def _bone_points(pos: FloatArray, quat: FloatArray, pose: FloatArray, side: Side) -> FloatArray:
+    """Points every 1/4 along the bones of a hand (world frame) (80, 3)."""
+    from unibyd.human.rotations import to_world
+    from unibyd.human.skeleton import BONES
+
+    kp = to_world(hand_keypoints(pose, side), pos[None], quat[None])[0]
+    parents, children = (np.array(x) for x in zip(*BONES, strict=True))
+    u = np.linspace(0.0, 1.0, 5)[1:, None, None]
+    return (kp[parents][None] * (1 - u) + kp[children][None] * u).reshape(-1, 3)
 
 
 def _reach_and_grasp(ctx: _Context, side: Side, grasp: Grasp) -> None:
@@ -274,11 +288,11 @@ def _handover_r2l(ctx: _Context) -> None:
     tl = ctx.timeline
     tl.wait(ctx.jitter(0.3), "rest")
     h = ctx.rest_height
-    grasp_r = _grasp(ctx, "right", SIDE_APPROACH, FORWARD, np.array([0.0, 0.0, -0.45 * h]))
+    grasp_r = _grasp(ctx, "right", SIDE_APPROACH, FORWARD, np.array([0.0, 0.0, -0.25 * h]))
     _reach_and_grasp(ctx, "right", grasp_r)
     middle = np.array([0.0, ctx.obj_pos[1], ctx.obj_pos[2] + ctx.jitter(0.15)])
     tl.move_object(middle, ctx.obj_quat, ctx.jitter(1.2), "lift_to_middle")
-    grasp_l = _grasp(ctx, "left", -SIDE_APPROACH, FORWARD, np.array([0.0, 0.0, 0.45 * h]))
+    grasp_l = _grasp(ctx, "left", -SIDE_APPROACH, FORWARD, np.array([0.0, 0.0, 0.55 * h]))
     _reach_and_grasp(ctx, "left", grasp_l)
     tl.wait(ctx.jitter(0.3), "both_hold")
     _release_and_retreat(ctx, "right")

@@ -1,0 +1,143 @@
+"""`unibyd human ...`: inspect, synthesize and look at human demonstrations."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import numpy.typing as npt
+import tyro
+
+
+@dataclasses.dataclass
+class HumanInspect:
+    """Frames, fps, duration, object, manipulation window, contacts per finger and problems of a demo."""
+
+    file: tyro.conf.Positional[Path]
+    """The demo (.npz: UniBYD's layout or GRAB's)."""
+    json: bool = False
+    """Print JSON (with `window` and `problems`) instead of text."""
+    plot: Path | None = None
+    """Also write the contact analysis over time to this PNG."""
+    objects: tuple[Path, ...] = ()
+    """Extra folders searched for object meshes (before the demo's folder, $UNIBYD_OBJECT_PATH, ~/.local/share)."""
+
+    def run(self) -> None:
+        from unibyd.human.demo import load_demo
+        from unibyd.human.inspect import format_summary, summarize
+
+        demo = load_demo(self.file)
+        info, analysis = summarize(demo, self.objects)
+        if self.plot is not None and analysis is not None:
+            from unibyd.viz.plots import plot_contacts
+
+            info["plot"] = str(plot_contacts(demo, analysis, self.plot))
+        print(json.dumps(info, indent=2) if self.json else format_summary(info))
+        if "plot" in info and not self.json:
+            print(f"  plot: {info['plot']}")
+
+
+@dataclasses.dataclass
+class HumanSynth:
+    """Make a synthetic demonstration (one or two hands); `--list` shows the tasks."""
+
+    task: tyro.conf.Positional[str | None] = None
+    """The task (see --list)."""
+    out: Path | None = None
+    """The .npz file to write (default out/human/<task>_s<seed>.npz)."""
+    seed: int = 0
+    """Random seed: the same seed gives the same demo."""
+    object: str | None = None
+    """Object: a built-in one (box, ball, can, bottle, large_box) or a mesh name on the search path."""
+    side: Literal["right", "left"] = "right"
+    """The hand of a one-hand task."""
+    fps: float = 120.0
+    """Frame rate [Hz]."""
+    objects: tuple[Path, ...] = ()
+    """Extra folders searched for object meshes."""
+    list: bool = False
+    """List the tasks and exit."""
+
+    def run(self) -> None:
+        from unibyd.human.synth import OBJECTS, TASKS, synthesize
+
+        if self.list or self.task is None:
+            print(f"{'task':16s} hands  object     description")
+            for t in TASKS.values():
+                print(f"{t.name:16s} {t.hands:5d}  {t.default_object:10s} {t.description}")
+            print(f"\nbuilt-in objects: {', '.join(OBJECTS)} (or any mesh name found on the search path)")
+            return
+        demo = synthesize(self.task, self.seed, self.object, self.side, self.fps, tuple(str(p) for p in self.objects))
+        out = self.out or Path("out/human") / f"{self.task}_s{self.seed}.npz"
+        demo.save(out)
+        print(f"{out}: {demo.num_frames} frames ({demo.duration:.1f} s), hands {', '.join(demo.sides)}")
+
+
+@dataclasses.dataclass
+class HumanShow:
+    """Render a demo (hand skeletons and the object over time) to a GIF, MP4 or PNG strip."""
+
+    file: tyro.conf.Positional[Path]
+    """The demo (.npz)."""
+    out: Path
+    """Output: .gif or .mp4 (a video), or .png (six moments)."""
+    fps: float = 20.0
+    """Frame rate of the video [Hz]."""
+    width: int = 480
+    height: int = 360
+    window: bool = False
+    """Show only the manipulation window."""
+    objects: tuple[Path, ...] = ()
+    """Extra folders searched for object meshes."""
+
+    def run(self) -> None:
+        from unibyd.human.demo import Side, load_demo
+        from unibyd.human.segment import analyse_contacts
+        from unibyd.viz.demo_video import save_demo_media
+
+        demo = load_demo(self.file)
+        shape = demo.shape(self.objects)
+        analysis = analyse_contacts(demo, shape)
+        contacts: Mapping[Side, npt.NDArray[np.bool_]] = analysis.contact
+        if self.window and analysis.window is not None:
+            a, b = analysis.window
+            demo = demo.frames(slice(a, b))
+            contacts = {side: c[a:b] for side, c in analysis.contact.items()}
+        path = save_demo_media(demo, shape, self.out, self.fps, (self.width, self.height), contacts)
+        print(f"{path}: {demo.num_frames} frames of {self.file.name}")
+
+
+@dataclasses.dataclass
+class HumanConvert:
+    """Convert a raw dataset that needs the MANO model (OakInk-V2, GRAB raw) into demo files."""
+
+    dataset: tyro.conf.Positional[str]
+    source: tyro.conf.Positional[Path]
+    out: Path = Path("out/human")
+    mano_dir: Path | None = None
+    """The folder with the user's MANO model files (MANO_RIGHT.pkl, MANO_LEFT.pkl)."""
+
+    def run(self) -> None:
+        from unibyd.human.convert import convert
+
+        for path in convert(self.dataset, self.source, self.out, self.mano_dir):
+            print(path)
+
+
+@dataclasses.dataclass
+class Human:
+    """Human demonstrations: inspect a file, make synthetic ones, render one, convert raw datasets."""
+
+    cmd: (
+        Annotated[HumanInspect, tyro.conf.subcommand("inspect")]
+        | Annotated[HumanSynth, tyro.conf.subcommand("synth")]
+        | Annotated[HumanShow, tyro.conf.subcommand("show")]
+        | Annotated[HumanConvert, tyro.conf.subcommand("convert")]
+    )
+
+    def run(self) -> None:
+        self.cmd.run()
