@@ -48,32 +48,14 @@ PALM_TEMPLATE = np.array(
 )
 """Positions of `PALM_KEYPOINTS` in the right-hand wrist frame [m]."""
 
-BONE_LENGTHS = (
-    np.array(
-        [
-            38.3,
-            31.2,
-            27.2,
-            36.2,
-            87.2,
-            33.4,
-            23.4,
-            26.4,
-            93.3,
-            31.8,
-            24.7,
-            28.9,
-            86.6,
-            29.4,
-            24.8,
-            26.5,
-            82.4,
-            20.4,
-            20.0,
-            25.3,
-        ]
-    )
-    * 1e-3
+BONE_LENGTHS = 1e-3 * np.array(
+    [
+        *(38.3, 31.2, 27.2, 36.2),  # thumb: wrist-CMC, CMC-MCP, MCP-IP, IP-tip
+        *(87.2, 33.4, 23.4, 26.4),  # index: wrist-MCP, MCP-PIP, PIP-DIP, DIP-tip
+        *(93.3, 31.8, 24.7, 28.9),  # middle
+        *(86.6, 29.4, 24.8, 26.5),  # ring
+        *(82.4, 20.4, 20.0, 25.3),  # little
+    ]
 )
 """Median length of each bone in `BONES` order over the 142 GRAB s1 sequences [m]."""
 

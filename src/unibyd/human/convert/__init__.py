@@ -3,8 +3,9 @@
 Raw OakInk-V2 and GRAB store MANO parameters (pose, shape, translation), not keypoints: turning them
 into the 21 keypoints needs the MANO hand model, whose files each user downloads under MANO's own
 licence (https://mano.is.tue.mpg.de) and which UniBYD can neither ship nor fetch. A converter is a
-`Converter` registered in `CONVERTERS`; it imports its heavy dependencies (the `mano` extra:
-`pip install 'unibyd[mano]'`) only when it runs, and checks the user's MANO folder first.
+`Converter` registered in `CONVERTERS`; it imports its heavy dependencies (a MANO layer such as
+`smplx`, to be declared as the `mano` extra with the first converter) only when it runs, and checks
+the user's MANO folder first (`check_mano_dir`).
 
 None is registered yet: no raw dataset or MANO files are available where UniBYD is built and
 tested, and a converter that was never run against real data is not offered. The GRAB layout of
