@@ -1,10 +1,10 @@
 """Triangle meshes: STL/OBJ reading and exact signed point-to-surface distance.
 
-Distances are exact point-to-triangle distances (Ericson, *Real-Time Collision Detection*, 5.1.5)
-to the nearest triangle, found among the triangles whose centroids are nearest (a KD-tree from
-SciPy) with a bound that proves no other triangle is closer, and signed by the normal of the nearest
-triangle: negative inside a closed, outward-oriented mesh. Units follow the
-file (GRAB meshes are in metres).
+Distances are exact point-to-triangle distances (the closest point found by the Voronoi regions of
+the triangle's vertices, edges and face) to the nearest triangle, found among the triangles whose
+centroids are nearest (a KD-tree from SciPy) with a bound that proves no other triangle is closer,
+and signed by the normal of the nearest triangle: negative inside a closed, outward-oriented mesh.
+Units follow the file (GRAB meshes are in metres).
 """
 
 from __future__ import annotations

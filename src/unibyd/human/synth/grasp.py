@@ -27,7 +27,7 @@ from unibyd.human.synth.hand import OPEN, hand_keypoints
 FloatArray = npt.NDArray[np.float64]
 _HAND_GAP = 0.01
 """Extra clearance kept from the other hand's bone points [m] (on top of `joint_gap`)."""
-_EXACT_WITHIN = 0.03
+_EXACT_WITHIN = 0.016
 """Distances beyond this [m] need not be exact to place a hand (all gaps are ~1 cm)."""
 
 
@@ -188,7 +188,7 @@ def _place(shape: _Obstacles, rot: FloatArray, target: FloatArray, pose: FloatAr
     near = 0.0
     if clearance(near) > 0:  # the palm reaches the target without touching: a thin object
         return target - rot @ centre
-    for _ in range(24):
+    for _ in range(16):
         mid = 0.5 * (near + far)
         near, far = (near, mid) if clearance(mid) > 0 else (mid, far)
     return target - rot[:, 0] * far - rot @ centre
@@ -242,7 +242,7 @@ def _close_finger(
     if hit[0] == 0:
         return float(pose[k])
     lo, hi = grid[hit[0] - 1], grid[hit[0]]
-    for _ in range(16):
+    for _ in range(10):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if margin(np.array([mid]))[0] > 0 else (lo, mid)
     return float(lo)

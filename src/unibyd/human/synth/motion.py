@@ -11,7 +11,7 @@ parameters of `synth.hand`). Each primitive appends frames at the timeline's rat
 - `wait`: nothing moves.
 
 Positions follow the minimum-jerk profile `s(u) = 10 u^3 - 15 u^4 + 6 u^5` (zero velocity and
-acceleration at both ends; Flash & Hogan's model of human reaching), orientations the same `s` through
+acceleration at both ends: the classic model of smooth human reaching), orientations the same `s` through
 spherical linear interpolation, hand parameters the same `s` linearly.
 """
 
