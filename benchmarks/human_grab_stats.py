@@ -114,9 +114,8 @@ def grab_stats(shared: Path, limit: int | None, scramble: bool) -> None:
         missed = [r["name"] for r in rows if not r["caught"]]
         print(f"  obj_quat stored x, y, z, w caught in {len(caught)} / {len(rows)}; missed: {missed}")
     per_frame = 1e3 / frames
-    print(
-        f"  time: contact analysis {t_analysis * per_frame:.3f} ms/frame, validation {t_validate * per_frame:.3f} ms/frame"
-    )
+    print(f"  time: contact analysis {t_analysis * per_frame:.3f} ms/frame", end="")
+    print(f", validation {t_validate * per_frame:.3f} ms/frame")
 
 
 def synth_stats() -> None:
