@@ -102,3 +102,13 @@ def test_errors_exit_with_message(tmp_path: Path, capsys: pytest.CaptureFixture[
     with pytest.raises(SystemExit) as exc:
         main(["human", "convert", "oakink2", str(tmp_path)])
     assert "no converter for dataset 'oakink2'" in capsys.readouterr().err
+
+
+def test_show_mp4(lift_file: Path, tmp_path: Path) -> None:
+    import imageio.v3 as iio
+
+    out = tmp_path / "lift.mp4"
+    main(["human", "show", str(lift_file), "--out", str(out), "--fps", "4", "--width", "160", "--height", "120"])
+    frames = iio.imread(out, index=None)
+    assert frames.shape[0] > 20 and frames.shape[1:3] == (120, 160)
+    assert not list(tmp_path.glob(".*tmp*")), "the temporary video was left behind"
