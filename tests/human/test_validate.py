@@ -86,4 +86,21 @@ def test_missing_mesh(grab, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> 
 
 def test_object_sunk_into_table(grab, object_dirs: list[Path]) -> None:
     demo = grab("apple_lift")
-    assert _codes(dataclasses.replace(demo, obj_pos=demo.obj_pos - [0, 0, 0.05]), object_dirs) == ["object_in_table"]
+    pos = demo.obj_pos.copy()
+    pos[200:, 2] -= 0.05  # after resting on the table, the object drops 5 cm into it
+    assert _codes(dataclasses.replace(demo, obj_pos=pos), object_dirs) == ["object_in_table"]
+    # all of it 5 cm low: it never was on the table, which is said, not rejected (a door knob is like that)
+    problems, _ = validate_demo(dataclasses.replace(demo, obj_pos=demo.obj_pos - [0, 0, 0.05]), object_dirs)
+    assert "object_below_table" in [p.code for p in problems if p.severity == "warning"]
+
+
+def test_fixed_object_below_the_table_is_valid(grab, object_dirs: list[Path]) -> None:
+    problems, _ = validate_demo(grab("doorknob_use_1"), object_dirs)
+    assert [p.code for p in problems if p.severity == "error"] == []
+    assert "object_below_table" in [p.code for p in problems]
+
+
+def test_object_handed_below_the_table_edge_is_valid(grab, object_dirs: list[Path]) -> None:
+    """cubemedium_pass_1 hands the cube to someone beside the table, 18 cm below its top."""
+    problems, _ = validate_demo(grab("cubemedium_pass_1"), object_dirs)
+    assert [p.code for p in problems if p.severity == "error"] == []

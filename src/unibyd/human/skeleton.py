@@ -64,8 +64,8 @@ BONE_TOLERANCE[TIP_BONES[-1]] = 20e-3
 """Allowed spread (99.5th minus 0.5th percentile) of a bone's length within one demo [m].
 
 Joint-to-joint bones are exactly rigid in MANO data (spread 0.0 mm in GRAB s1); the last bone ends
-at a surface vertex and stretches with the skin: up to 3.7 mm for the thumb and 1.7 mm for the
-index, middle and ring fingers, and up to 14 mm for the little finger in GRAB s1.
+at a surface vertex and stretches with the skin: up to 4.2 mm for the thumb to ring fingers and up
+to 14.3 mm for the little finger in GRAB s1.
 """
 
 # Joint ranges [rad] of the procedural hand, inside the 0.5-99.5 percentiles measured on GRAB s1

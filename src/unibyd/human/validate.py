@@ -27,7 +27,7 @@ from unibyd.human.demo import HandTrack, HumanDemo
 from unibyd.human.kinematics import angular_velocity, linear_velocity
 from unibyd.human.objects import ObjectShape
 from unibyd.human.rotations import rotation, to_local
-from unibyd.human.segment import ContactAnalysis, ContactConfig, analyse_contacts
+from unibyd.human.segment import ContactAnalysis, ContactConfig, analyse_contacts, object_height
 from unibyd.human.skeleton import BONE_TOLERANCE, BONES, KEYPOINT_NAMES, PALM_KEYPOINTS, bone_lengths
 
 FloatArray = npt.NDArray[np.float64]
@@ -51,6 +51,8 @@ class ValidationConfig:
     a tracking glitch)."""
     table_penetration: float = 0.015
     """How far the object may go below the table top [m]."""
+    table_reach: float = 0.3
+    """The table is taken to extend this far [m] around the object's start (its size is not recorded)."""
     deep_inside: float = 0.015
     """A fingertip this far inside the object is implausible [m] (GRAB s1: at most 18.7 mm, in <1% of frames)."""
     implausible_share: float = 0.05
@@ -208,13 +210,20 @@ def _too_fast(speed: FloatArray, limit: float, code: str, what: str, unit: str) 
 
 
 def _implausible_frames(demo: HumanDemo, analysis: ContactAnalysis, shape: ObjectShape, cfg: ValidationConfig):
-    from unibyd.human.segment import object_height
+    """Frames with the object inside the table, a fingertip deep inside the object, or the object floating.
 
-    below = object_height(demo, shape, table_tolerance=0.0) < -cfg.table_penetration
-    inside = np.logical_or.reduce([d.min(axis=1) < -cfg.deep_inside for d in analysis.distance.values()])
+    The table's extent is not recorded: the object counts as inside it only within `table_reach` of
+    where it started (GRAB's `pass` sequences hand it to someone beside the table, below its top), and
+    only when it started on the table at all (a door knob does not).
+    """
+    height = object_height(demo, shape, table_tolerance=0.0)
+    over_table = np.linalg.norm(demo.obj_pos[:, :2] - demo.obj_pos[0, :2], axis=1) < cfg.table_reach
     floating = np.zeros(demo.num_frames, dtype=bool)
     for a, b in analysis.impossible:
         floating[a:b] = True
+    on_table_at_start = abs(float(height[0])) < cfg.table_penetration
+    below = (height < -cfg.table_penetration) & over_table & ~floating & on_table_at_start
+    inside = np.logical_or.reduce([d.min(axis=1) < -cfg.deep_inside for d in analysis.distance.values()])
     return below, inside, floating
 
 
@@ -254,10 +263,18 @@ def _object_pose_problems(
             "store quaternions as w, x, y, z"
         )
         return [Problem("quat_order", "error", msg)]
+    warnings = []
+    start = float(object_height(demo, shape, table_tolerance=0.0)[0])
+    if start < -cfg.table_penetration:
+        msg = (
+            f"the object starts {-start * 1e2:.1f} cm below the table top (table_pos): a fixed object (a door "
+            "knob), or wrong table or object heights; it is not checked against the table"
+        )
+        warnings.append(Problem("object_below_table", "warning", msg))
     below, inside, floating = _implausible_frames(demo, analysis, shape, cfg)
     share = float((below | inside | floating).mean())
     if share <= cfg.implausible_share:
-        return []
+        return warnings
     swapped_demo = dataclasses.replace(demo, obj_quat=demo.obj_quat[:, [3, 0, 1, 2]])
     swapped = analyse_contacts(swapped_demo, shape, contact_config)
     s_below, s_inside, s_floating = _implausible_frames(swapped_demo, swapped, shape, cfg)
@@ -269,7 +286,7 @@ def _object_pose_problems(
             "store quaternions as w, x, y, z"
         )
         return [Problem("quat_order", "error", msg)]
-    out = []
+    out = warnings
     if below.mean() > cfg.implausible_share:
         out.append(
             Problem("object_in_table", "error", f"the object is inside the table in {below.mean():.0%} of the frames")
