@@ -112,3 +112,15 @@ def test_show_mp4(lift_file: Path, tmp_path: Path) -> None:
     frames = iio.imread(out, index=None)
     assert frames.shape[0] > 20 and frames.shape[1:3] == (120, 160)
     assert not list(tmp_path.glob(".*tmp*")), "the temporary video was left behind"
+
+
+def test_inspect_a_folder(lift_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "lift.npz").write_bytes(lift_file.read_bytes())
+    (tmp_path / "broken.npz").write_bytes(b"junk")
+    capsys.readouterr()
+    main(["human", "inspect", str(tmp_path), "--json"])
+    rows = {Path(r["file"]).name: r for r in json.loads(capsys.readouterr().out)}
+    assert rows["lift.npz"]["valid"] and not rows["broken.npz"]["valid"]
+    assert rows["broken.npz"]["problems"][0]["code"] == "unreadable"
+    main(["human", "inspect", str(tmp_path)])
+    assert "2 demos, 1 valid, 1 with errors" in capsys.readouterr().out

@@ -15,10 +15,11 @@ import tyro
 
 @dataclasses.dataclass
 class HumanInspect:
-    """Frames, fps, duration, object, manipulation window, contacts per finger and problems of a demo."""
+    """Frames, fps, duration, object, manipulation window, contacts per finger and problems of a demo
+    (or, for a folder, one line per demo in it)."""
 
     file: tyro.conf.Positional[Path]
-    """The demo (.npz: UniBYD's layout or GRAB's)."""
+    """The demo (.npz: UniBYD's layout or GRAB's), or a folder of them."""
     json: bool = False
     """Print JSON (with `window` and `problems`) instead of text."""
     plot: Path | None = None
@@ -30,6 +31,9 @@ class HumanInspect:
         from unibyd.human.demo import load_demo
         from unibyd.human.inspect import format_summary, summarize
 
+        if self.file.is_dir():
+            self._folder()
+            return
         demo = load_demo(self.file)
         info, analysis = summarize(demo, self.objects)
         if self.plot is not None and analysis is not None:
@@ -39,6 +43,37 @@ class HumanInspect:
         print(json.dumps(info, indent=2) if self.json else format_summary(info))
         if "plot" in info and not self.json:
             print(f"  plot: {info['plot']}")
+
+    def _folder(self) -> None:
+        from tqdm import tqdm
+
+        from unibyd.errors import DemoError
+        from unibyd.human.demo import load_demo
+        from unibyd.human.inspect import summarize
+
+        files = sorted(self.file.glob("*.npz"))
+        if not files:
+            raise DemoError(f"no .npz demos in {self.file}")
+        rows = []
+        for path in tqdm(files, desc="demos", unit="file"):
+            try:
+                info, _ = summarize(load_demo(path), self.objects)
+            except DemoError as err:  # a broken file is a row, not the end of the listing
+                info = {"file": str(path), "valid": False, "problems": [{"code": "unreadable", "message": str(err)}]}
+            rows.append(info)
+        if self.json:
+            print(json.dumps(rows, indent=2))
+            return
+        print(f"{'file':36s} {'frames':>6s} {'window [s]':>13s} {'valid':>5s}  problems")
+        for info in rows:
+            window = "{:.1f}-{:.1f}".format(*info["window_s"]) if info.get("window_s") else "none"
+            codes = ", ".join(sorted({p["code"] for p in info["problems"]})) or "-"
+            name = Path(info["file"]).name
+            print(
+                f"{name:36s} {info.get('frames', 0):6d} {window:>13s} {'yes' if info['valid'] else 'NO':>5s}  {codes}"
+            )
+        bad = sum(not info["valid"] for info in rows)
+        print(f"\n{len(rows)} demos, {len(rows) - bad} valid, {bad} with errors (details: unibyd human inspect FILE)")
 
 
 @dataclasses.dataclass
