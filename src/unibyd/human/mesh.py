@@ -41,9 +41,7 @@ class TriMesh:
     @cached_property
     def normals(self) -> FloatArray:
         """Unit face normals (F, 3), by the right-hand rule on the vertex order."""
-        tri = self._triangles
-        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
+        return _unit_normals(self._triangles)
 
     @cached_property
     def areas(self) -> FloatArray:
@@ -90,9 +88,7 @@ class TriMesh:
 
     @cached_property
     def _fine_normals(self) -> FloatArray:
-        tri = self._fine
-        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
+        return _unit_normals(self._fine)
 
     @cached_property
     def _tree(self):  # scipy.spatial.KDTree over the centroids of the fine triangles
@@ -141,6 +137,12 @@ class TriMesh:
         pick = np.argmax(np.where(tied, np.abs(facing), -1.0), axis=1)
         sign = np.where(facing[rows, pick] < 0.0, -1.0, 1.0)
         return sign * dist[rows, best]
+
+
+def _unit_normals(tri: FloatArray) -> FloatArray:
+    """Unit normals (F, 3) of triangles (F, 3, 3), by the right-hand rule on the vertex order."""
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-18)
 
 
 def closest_point_on_triangles(p: FloatArray, a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:

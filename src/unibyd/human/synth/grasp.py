@@ -21,7 +21,7 @@ from unibyd.errors import DemoError
 from unibyd.human.demo import Side
 from unibyd.human.objects import ObjectShape
 from unibyd.human.rotations import from_matrices
-from unibyd.human.skeleton import FINGER_KEYPOINTS, FINGERS, PALM_KEYPOINTS, TIPS
+from unibyd.human.skeleton import FINGER_KEYPOINTS, FINGERS, PALM_KEYPOINTS, PALM_TEMPLATE, TIPS
 from unibyd.human.synth.hand import OPEN, hand_keypoints
 
 FloatArray = npt.NDArray[np.float64]
@@ -77,8 +77,6 @@ class Grasp:
 
 def _palm_points() -> FloatArray:
     """The palm keypoints and points between them (wrist frame, right hand) (N, 3)."""
-    from unibyd.human.skeleton import PALM_TEMPLATE
-
     pts = [PALM_TEMPLATE]
     for a, b in itertools.combinations(range(len(PALM_KEYPOINTS)), 2):
         pts.append(np.linspace(PALM_TEMPLATE[a], PALM_TEMPLATE[b], 5)[1:-1])

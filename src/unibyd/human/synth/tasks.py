@@ -30,8 +30,9 @@ import numpy.typing as npt
 from unibyd.errors import DemoError
 from unibyd.human.demo import HumanDemo, Side
 from unibyd.human.mirror import mirror_demo
-from unibyd.human.objects import ObjectGeometry, ObjectShape
-from unibyd.human.rotations import from_matrices, matrices, quat_wxyz, rotation, to_local
+from unibyd.human.objects import ObjectGeometry, ObjectShape, search_dirs
+from unibyd.human.rotations import from_matrices, matrices, quat_wxyz, rotation, to_local, to_world
+from unibyd.human.skeleton import BONES
 from unibyd.human.synth.grasp import Grasp, GraspConfig, synthesize_grasp
 from unibyd.human.synth.hand import OPEN, hand_keypoints
 from unibyd.human.synth.motion import Timeline, compose
@@ -128,9 +129,6 @@ def _backed_off(pos: FloatArray, quat: FloatArray, distance: float = 0.08) -> Fl
 
 def _bone_points(pos: FloatArray, quat: FloatArray, pose: FloatArray, side: Side) -> FloatArray:
     """Points every 1/4 along the bones of a hand (world frame) (80, 3)."""
-    from unibyd.human.rotations import to_world
-    from unibyd.human.skeleton import BONES
-
     kp = to_world(hand_keypoints(pose, side), pos[None], quat[None])[0]
     parents, children = (np.array(x) for x in zip(*BONES, strict=True))
     u = np.linspace(0.0, 1.0, 5)[1:, None, None]
@@ -150,8 +148,6 @@ def _reach_and_grasp(ctx: _Context, side: Side, grasp: Grasp) -> None:
 
 def _path_clearance(ctx: _Context, side: Side, a: FloatArray, b: FloatArray, quat: FloatArray) -> float:
     """Smallest object distance [m] of the hand's keypoints (current hand pose) moving from a to b."""
-    from unibyd.human.rotations import to_world
-
     local = hand_keypoints(ctx.timeline.hands[side].pose, side)
     path = a[None] + np.linspace(0.0, 1.0, 25)[:, None] * (b - a)[None]
     world = to_world(local, path, np.tile(quat, (len(path), 1)))
@@ -363,8 +359,6 @@ def synthesize(
         raise DemoError(f"unknown synthetic task {task!r}; valid: {', '.join(TASKS)}")
     spec = TASKS[task]
     geometry = _object(obj if obj is not None else spec.default_object)
-    from unibyd.human.objects import search_dirs
-
     shape = ObjectShape.resolve(geometry, search_dirs(object_dirs))
     rng = np.random.default_rng(seed)
     rest = _rest_height(shape)
