@@ -116,25 +116,14 @@ class HumanDemo:
             "meta": np.array(json.dumps(self.meta)),
             "format_version": np.array(FORMAT_VERSION),
         }
-        if len(self.hands) == 1:
-            h = self.hands[0]
-            arrays |= {
-                "joints": h.joints,
-                "wrist_pos": h.wrist_pos,
-                "wrist_quat": h.wrist_quat,
-                "side": np.array(h.side),
-            }
+        single = len(self.hands) == 1  # GRAB's keys for one hand, `<side>_` keys for two
+        if single:
+            arrays["side"] = np.array(self.hands[0].side)
         else:
             arrays["hands"] = np.array(self.sides)
-            for h in self.hands:
-                arrays |= {
-                    f"{h.side}_joints": h.joints,
-                    f"{h.side}_wrist_pos": h.wrist_pos,
-                    f"{h.side}_wrist_quat": h.wrist_quat,
-                }
-        for key in ("joints", "wrist_pos", "wrist_quat"):
-            for name in [k for k in arrays if k.endswith(key)]:
-                arrays[name] = np.asarray(arrays[name], dtype=np.float32)
+        for h in self.hands:
+            for key in ("joints", "wrist_pos", "wrist_quat"):
+                arrays[key if single else f"{h.side}_{key}"] = getattr(h, key).astype(np.float32)
         buf = io.BytesIO()
         np.savez_compressed(buf, **arrays)
         return atomic_write(path, buf.getvalue())
