@@ -213,16 +213,16 @@ def _implausible_frames(demo: HumanDemo, analysis: ContactAnalysis, shape: Objec
     """Frames with the object inside the table, a fingertip deep inside the object, or the object floating.
 
     The table's extent is not recorded: the object counts as inside it only within `table_reach` of
-    where it started (GRAB's `pass` sequences hand it to someone beside the table, below its top), and
-    only when it started on the table at all (a door knob does not).
+    where it started (GRAB's `pass` sequences hand it to someone beside the table, below its top).
+    Whether it started on the table at all (a door knob does not) is for the caller to weigh: reading a
+    quaternion in the wrong order often sinks the object into the table from frame 0.
     """
     height = object_height(demo, shape, table_tolerance=0.0)
     over_table = np.linalg.norm(demo.obj_pos[:, :2] - demo.obj_pos[0, :2], axis=1) < cfg.table_reach
     floating = np.zeros(demo.num_frames, dtype=bool)
     for a, b in analysis.impossible:
         floating[a:b] = True
-    on_table_at_start = abs(float(height[0])) < cfg.table_penetration
-    below = (height < -cfg.table_penetration) & over_table & ~floating & on_table_at_start
+    below = (height < -cfg.table_penetration) & over_table & ~floating
     inside = np.logical_or.reduce([d.min(axis=1) < -cfg.deep_inside for d in analysis.distance.values()])
     return below, inside, floating
 
@@ -287,7 +287,7 @@ def _object_pose_problems(
         )
         return [Problem("quat_order", "error", msg)]
     out = warnings
-    if below.mean() > cfg.implausible_share:
+    if below.mean() > cfg.implausible_share and not warnings:  # an object that starts below the table is not on it
         out.append(
             Problem("object_in_table", "error", f"the object is inside the table in {below.mean():.0%} of the frames")
         )
