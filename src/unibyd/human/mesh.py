@@ -10,7 +10,9 @@ Units follow the file (GRAB meshes are in metres).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import struct
+from collections.abc import Sequence
 from functools import cached_property
 from pathlib import Path
 
@@ -102,26 +104,42 @@ class TriMesh:
         Exact for points within `exact_within` [m] of the surface: the candidates of a point are the
         triangles with the nearest centroids, and its answer is accepted only when no other triangle can
         be closer (the farthest candidate centroid is farther than the best distance plus `_MAX_EDGE`);
-        the others are re-queried with four times more candidates, up to all triangles. Farther points
-        get the distance to their nearest candidate: an upper bound, within a millimetre or so.
+        the others are compared with every triangle whose centroid lies within that distance (a ball
+        query). Farther points get the distance to their nearest candidate: an upper bound, within a
+        millimetre or so.
         """
         pts = np.asarray(points, dtype=np.float64)
         flat = pts.reshape(-1, 3)
         n_faces = len(self._fine)
-        dist = np.empty(len(flat))
-        todo = np.arange(len(flat))
-        k = _CANDIDATES
-        while len(todo):
-            if n_faces <= _BRUTE_FORCE_FACES or k >= n_faces:
-                dist[todo] = self._nearest(flat[todo], np.broadcast_to(np.arange(n_faces), (len(todo), n_faces)))
-                break
-            centroid_dist, cand = self._tree.query(flat[todo], k=k)
-            cand = np.asarray(cand, dtype=np.int64)
-            found = self._nearest(flat[todo], cand)
-            exact = (np.abs(found) + _MAX_EDGE <= centroid_dist[:, -1]) | (np.abs(found) > exact_within)
-            dist[todo[exact]] = found[exact]
-            todo, k = todo[~exact], 4 * k
+        if n_faces <= _BRUTE_FORCE_FACES:
+            return self._nearest(flat, np.broadcast_to(np.arange(n_faces), (len(flat), n_faces))).reshape(
+                pts.shape[:-1]
+            )
+        centroid_dist, cand = self._tree.query(flat, k=min(_CANDIDATES, n_faces))
+        dist = self._nearest(flat, np.asarray(cand, dtype=np.int64))
+        todo = np.flatnonzero((np.abs(dist) + _MAX_EDGE > centroid_dist[:, -1]) & (np.abs(dist) <= exact_within))
+        if len(todo):  # exactly the triangles that may be closer: centroids within the best distance + _MAX_EDGE
+            balls = self._tree.query_ball_point(flat[todo], np.abs(dist[todo]) + _MAX_EDGE)
+            dist[todo] = self._nearest_ragged(flat[todo], balls)
         return dist.reshape(pts.shape[:-1])
+
+    def _nearest_ragged(self, flat: FloatArray, candidates: Sequence[list[int]]) -> FloatArray:
+        """As `_nearest`, for a different number of candidate triangles per point."""
+        counts = np.array([len(c) for c in candidates])
+        tri_idx = np.fromiter(itertools.chain.from_iterable(candidates), dtype=np.int64, count=int(counts.sum()))
+        point_idx = np.repeat(np.arange(len(flat)), counts)
+        tri = self._fine[tri_idx]
+        p = flat[point_idx]
+        diff = p - closest_point_on_triangles(p, tri[:, 0], tri[:, 1], tri[:, 2])
+        dist = np.linalg.norm(diff, axis=-1)
+        facing = np.einsum("kc,kc->k", diff, self._fine_normals[tri_idx]) / np.maximum(dist, 1e-12)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        best = np.minimum.reduceat(dist, starts)
+        # sign: among the triangles tied nearest, the most facing one (as in `_nearest`)
+        score = np.where(dist <= best[point_idx] + 1e-9, np.abs(facing), -1.0)
+        order = np.lexsort((-score, point_idx))
+        pick = order[starts]
+        return np.where(facing[pick] < 0.0, -1.0, 1.0) * best
 
     def _nearest(self, flat: FloatArray, cand: IntArray) -> FloatArray:
         """Signed distance (P,) of points (P, 3) to the nearest of their candidate triangles (P, K)."""
