@@ -210,7 +210,8 @@ def _too_fast(speed: FloatArray, limit: float, code: str, what: str, unit: str) 
 
 
 def _implausible_frames(demo: HumanDemo, analysis: ContactAnalysis, shape: ObjectShape, cfg: ValidationConfig):
-    """Frames with the object inside the table, a fingertip deep inside the object, or the object floating.
+    """Frames (T,) with the object inside the table, a fingertip deep inside the object, or the object
+    floating; and the object's height above the table (T,) [m].
 
     The table's extent is not recorded: the object counts as inside it only within `table_reach` of
     where it started (GRAB's `pass` sequences hand it to someone beside the table, below its top).
@@ -224,7 +225,7 @@ def _implausible_frames(demo: HumanDemo, analysis: ContactAnalysis, shape: Objec
         floating[a:b] = True
     below = (height < -cfg.table_penetration) & over_table & ~floating
     inside = np.logical_or.reduce([d.min(axis=1) < -cfg.deep_inside for d in analysis.distance.values()])
-    return below, inside, floating
+    return below, inside, floating, height
 
 
 def _rotation_mismatch(demo: HumanDemo, cfg: ValidationConfig) -> tuple[float, float]:
@@ -264,20 +265,20 @@ def _object_pose_problems(
         )
         return [Problem("quat_order", "error", msg)]
     warnings = []
-    start = float(object_height(demo, shape, table_tolerance=0.0)[0])
+    below, inside, floating, height = _implausible_frames(demo, analysis, shape, cfg)
+    start = float(height[0])
     if start < -cfg.table_penetration:
         msg = (
             f"the object starts {-start * 1e2:.1f} cm below the table top (table_pos): a fixed object (a door "
             "knob), or wrong table or object heights; it is not checked against the table"
         )
         warnings.append(Problem("object_below_table", "warning", msg))
-    below, inside, floating = _implausible_frames(demo, analysis, shape, cfg)
     share = float((below | inside | floating).mean())
     if share <= cfg.implausible_share:
         return warnings
     swapped_demo = dataclasses.replace(demo, obj_quat=demo.obj_quat[:, [3, 0, 1, 2]])
     swapped = analyse_contacts(swapped_demo, shape, contact_config)
-    s_below, s_inside, s_floating = _implausible_frames(swapped_demo, swapped, shape, cfg)
+    s_below, s_inside, s_floating, _ = _implausible_frames(swapped_demo, swapped, shape, cfg)
     s_share = float((s_below | s_inside | s_floating).mean())
     if s_share < share / 3:
         msg = (
