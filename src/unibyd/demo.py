@@ -10,13 +10,13 @@ contact plot). Later stages (retargeting, training) extend this job.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import mujoco
 import numpy as np
 from tqdm import tqdm
 
+from unibyd.fileio import atomic_write
 from unibyd.hands import builtin
 from unibyd.hands.load import load_hand
 from unibyd.viz.render import render_views, save_contact_sheet, save_hand_picture
@@ -72,9 +72,7 @@ def _hands(out: Path) -> dict[str, dict[str, object]]:
         summary[name] = info
         fronts.append((hand, views["front"]))
     sheet = save_contact_sheet(fronts, out / "hands.png")
-    tmp = out / "hands.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2))
-    os.replace(tmp, out / "hands.json")
+    atomic_write(out / "hands.json", json.dumps(summary, indent=2).encode())
     print(f"\n{'hand':36s} descriptor      mass[kg]  1s-hold drift[mm]")
     for name, info in summary.items():
         print(f"{name:36s} {info['descriptor']!s:15s} {info['mass_kg']:8.3f}  {info['hold_drift_mm']:.4f}")
