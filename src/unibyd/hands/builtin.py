@@ -60,6 +60,7 @@ def _new_hand(
 ) -> tuple[mujoco.MjSpec, mujoco.MjsBody]:
     """A spec with a palm body whose single geom (`shape`, half-sizes `half`) rests on z = 0."""
     spec = mujoco.MjSpec()
+    spec.compiler.degree = False  # ranges below are radians (MjSpec's default unit is degrees)
     spec.modelname = name
     palm = spec.worldbody.add_body(name="palm")
     palm.add_geom(name="palm_geom", type=shape, size=list(half), pos=[0, 0, height], mass=mass, rgba=DARK)
@@ -84,7 +85,9 @@ def _chain(
         joint.range = np.array(link.range)
         joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         joint.actfrcrange = np.array([-link.effort, link.effort])
-        joint.damping = np.array([0.05, 0.0, 0.0])
+        # mimic followers get no damping of their own: on a light link it would make the (soft) coupling
+        # creep for seconds; the leader's critically damped servo damps the whole chain
+        joint.damping = np.array([0.05 if link.mimic is None else 0.0, 0.0, 0.0])
         if link.length > 0:
             body.add_geom(
                 name=f"{prefix}_{link.name}_geom",
