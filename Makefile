@@ -3,6 +3,8 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 SRC := src tests benchmarks
+# torch first, so that the unpinned requirement in pyproject is already met (override for CUDA builds)
+TORCH ?= torch==2.13.0
 
 .PHONY: venv demo test lint format type bench clean
 
@@ -11,6 +13,7 @@ venv: $(VENV)/.installed
 $(VENV)/.installed: pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q $(TORCH)
 	$(BIN)/python -m pip install -q -e '.[dev]'
 	touch $@
 

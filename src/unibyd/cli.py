@@ -1,4 +1,5 @@
-"""`unibyd` command line: `unibyd demo`, `unibyd hands [list|show HAND]`, `unibyd human [inspect|synth|show|convert]`.
+"""`unibyd` command line: `unibyd demo`, `unibyd hands [list|show HAND]`, `unibyd human [inspect|synth|show|convert]`,
+`unibyd retarget --demo FILE --hand HAND`.
 
 Every command is a config dataclass; tyro turns its fields (and their docstrings) into options.
 """
@@ -15,6 +16,7 @@ import tyro
 
 from unibyd.errors import UniBYDError
 from unibyd.human.cli import Human
+from unibyd.retarget.cli import Retarget
 
 
 @dataclasses.dataclass
@@ -106,7 +108,7 @@ class Demo:
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the `unibyd` command."""
     cmd = tyro.extras.subcommand_cli_from_dict(
-        {"demo": Demo, "hands": Hands, "human": Human},
+        {"demo": Demo, "hands": Hands, "human": Human, "retarget": Retarget},
         args=argv,
         prog="unibyd",
         config=(tyro.conf.OmitSubcommandPrefixes,),

@@ -1,0 +1,256 @@
+"""Batched, differentiable forward kinematics of a hand below a free wrist pose, with Jacobians.
+
+The hand's finger joints are split into *variables* (every hinge/slide finger joint that is not a
+mimic follower) and *followers* (`q_f = c0 + c1 q_l + c2 q_l^2 + ...`, computed from their leader
+before FK, as the paper requires). The wrist is not a joint here: the root body's world pose is
+given directly as a position `p` (B, 3) [m] and a rotation matrix `R` (B, 3, 3).
+
+FK follows MuJoCo's `mj_kinematics` exactly (body frame from the parent, then each joint of the body
+in order: hinges rotate about their anchor, slides translate along their axis, both measured from
+`qpos0`), so points agree with `MjData.site_xpos` to machine precision (tested).
+
+Jacobians are with respect to the *tangent* of the decision variables: `(dp (3), dw (3), dq (V))`
+where `dw` is a small world-frame rotation applied on the left, `R <- exp(dw) R`, about the wrist
+position. That keeps Gauss-Newton steps free of Euler-angle singularities.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import torch
+
+from unibyd.errors import HandError
+from unibyd.hands.spec import WRIST_JOINTS, HandModel
+
+Tensor = torch.Tensor
+
+
+def skew(v: Tensor) -> Tensor:
+    """Cross-product matrices (..., 3, 3) of vectors (..., 3)."""
+    z = torch.zeros_like(v[..., 0])
+    x, y, w = v[..., 0], v[..., 1], v[..., 2]
+    return torch.stack(
+        [torch.stack([z, -w, y], -1), torch.stack([w, z, -x], -1), torch.stack([-y, x, z], -1)], -2
+    )
+
+
+def exp_so3(w: Tensor) -> Tensor:
+    """Rotation matrices (..., 3, 3) of rotation vectors (..., 3) [rad] (Rodrigues)."""
+    theta = torch.linalg.norm(w, dim=-1, keepdim=True)[..., None]  # (..., 1, 1)
+    k = skew(w)
+    small = theta < 1e-8
+    safe = torch.where(small, torch.ones_like(theta), theta)
+    a = torch.where(small, 1.0 - theta**2 / 6.0, torch.sin(safe) / safe)
+    b = torch.where(small, 0.5 - theta**2 / 24.0, (1.0 - torch.cos(safe)) / safe**2)
+    eye = torch.eye(3, dtype=w.dtype, device=w.device).expand(k.shape)
+    return eye + a * k + b * (k @ k)
+
+
+def rotation_from_6d(r6: Tensor) -> Tensor:
+    """Rotation matrices (..., 3, 3) from the continuous 6-D representation (..., 6) (Zhou et al.
+    2019): the first two columns, orthonormalised by Gram-Schmidt."""
+    a1, a2 = r6[..., :3], r6[..., 3:]
+    b1 = a1 / torch.linalg.norm(a1, dim=-1, keepdim=True)
+    b2 = a2 - (b1 * a2).sum(-1, keepdim=True) * b1
+    b2 = b2 / torch.linalg.norm(b2, dim=-1, keepdim=True)
+    b3 = torch.cross(b1, b2, dim=-1)
+    return torch.stack([b1, b2, b3], dim=-1)
+
+
+def rotation_to_6d(rot: Tensor) -> Tensor:
+    """The 6-D representation (..., 6) of rotation matrices (..., 3, 3)."""
+    return torch.cat([rot[..., :, 0], rot[..., :, 1]], dim=-1)
+
+
+@dataclasses.dataclass
+class Pose:
+    """Result of FK for a batch of B configurations."""
+
+    rot: Tensor  # (B, nbody, 3, 3) body rotations, world frame (index 0 = MuJoCo world, identity)
+    pos: Tensor  # (B, nbody, 3) body origins [m]
+    axis: Tensor  # (B, nj, 3) world axes of the finger joints
+    anchor: Tensor  # (B, nj, 3) world anchors of the finger joints [m]
+    qj: Tensor  # (B, nj) finger joint values, followers included
+
+
+class HandKinematics:
+    """FK and Jacobians of `hand`'s bodies and of points fixed on them."""
+
+    def __init__(self, hand: HandModel, dtype: torch.dtype = torch.float64):
+        m = hand.model
+        self.hand = hand
+        self.dtype = dtype
+        self.root = m.body(hand.morphology.root).id
+        wrist = {m.joint(j).id for j in WRIST_JOINTS}
+        moving = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        joints = [j for j in range(m.njnt) if j not in wrist]
+        for j in joints:
+            if int(m.jnt_type[j]) not in moving:
+                raise HandError(f"hand {hand.name!r}: joint {m.joint(j).name!r} is a ball/free joint; only hinges and slides")
+            if m.jnt_bodyid[j] == self.root:
+                raise HandError(f"hand {hand.name!r}: joint {m.joint(j).name!r} sits on the root body with the wrist")
+        self.joints = joints  # MuJoCo joint ids of the finger joints
+        self.joint_names = [m.joint(j).name for j in joints]
+        col = {j: i for i, j in enumerate(joints)}
+        followers = {m.joint(mj.follower).id: mj for mj in hand.morphology.mimic}
+        self.variables = [j for j in joints if j not in followers]
+        self.variable_names = [m.joint(j).name for j in self.variables]
+        var_of = {j: i for i, j in enumerate(self.variables)}
+        self.nj, self.nv = len(joints), len(self.variables)
+        # followers: (joint column, leader variable, polynomial coefficients)
+        self._followers: list[tuple[int, int, list[float]]] = []
+        for j, mj in followers.items():
+            lead = m.joint(mj.leader).id
+            if lead not in var_of:
+                raise HandError(f"hand {hand.name!r}: mimic leader {mj.leader!r} is itself a follower")
+            self._followers.append((col[j], var_of[lead], list(mj.polycoef)))
+        self._indep_cols = torch.tensor([col[j] for j in self.variables], dtype=torch.long)
+        t = lambda a: torch.as_tensor(np.asarray(a, dtype=np.float64), dtype=dtype)  # noqa: E731
+        lo = np.where(m.jnt_limited[self.variables].astype(bool), m.jnt_range[self.variables, 0], -np.inf)
+        hi = np.where(m.jnt_limited[self.variables].astype(bool), m.jnt_range[self.variables, 1], np.inf)
+        self.lower, self.upper = t(lo), t(hi)
+        self.nbody = m.nbody
+        self.parent = [int(x) for x in m.body_parentid]
+        self.body_pos = t(m.body_pos)
+        self.body_rot = t(np.array([_quat_mat(q) for q in m.body_quat]))
+        self.jnt_type = [int(m.jnt_type[j]) for j in joints]
+        self.jnt_pos = t(m.jnt_pos[joints]) if joints else t(np.zeros((0, 3)))
+        self.jnt_axis = t(m.jnt_axis[joints]) if joints else t(np.zeros((0, 3)))
+        self.qpos0 = t(m.qpos0[m.jnt_qposadr[joints]]) if joints else t(np.zeros(0))
+        self.body_joints = {b: [col[j] for j in joints if m.jnt_bodyid[j] == b] for b in range(m.nbody)}
+        self.qpos_adr = torch.as_tensor(m.jnt_qposadr[joints], dtype=torch.long)
+        self.var_qpos_adr = np.asarray(m.jnt_qposadr[self.variables], dtype=np.int64)
+        # ancestor[b, c]: finger joint column c moves body b
+        anc = np.zeros((m.nbody, self.nj), dtype=bool)
+        for b in range(1, m.nbody):
+            anc[b] = anc[self.parent[b]]
+            anc[b, self.body_joints[b]] = True
+        self.ancestor = torch.as_tensor(anc)
+        slide = np.array([jt == int(mujoco.mjtJoint.mjJNT_SLIDE) for jt in self.jnt_type], dtype=bool)
+        self.is_slide = torch.as_tensor(slide)
+        # wrist joint <-> root pose: p = p0 + R0 t, R = R0 Rx(rx) Ry(ry) Rz(rz)
+        self.root_pos0 = m.body_pos[self.root].copy()
+        self.root_rot0 = _quat_mat(m.body_quat[self.root])
+        self.wrist_qpos_adr = hand.wrist_qpos_adr
+
+    # ------------------------------------------------------------------ joints
+
+    def joint_values(self, q: Tensor) -> Tensor:
+        """Finger joint values (B, nj) from variables (B, V): mimic couplings applied."""
+        qj = q.new_zeros((q.shape[0], self.nj))
+        qj[:, self._indep_cols] = q
+        for c, lead, coef in self._followers:
+            x = q[:, lead]
+            qj[:, c] = sum(ck * x**k for k, ck in enumerate(coef))
+        return qj
+
+    def joint_derivative(self, q: Tensor) -> Tensor:
+        """d q_joint / d q_var (B, nj, V)."""
+        d = q.new_zeros((q.shape[0], self.nj, self.nv))
+        d[:, self._indep_cols, torch.arange(self.nv)] = 1.0
+        for c, lead, coef in self._followers:
+            x = q[:, lead]
+            d[:, c, lead] = sum(k * ck * x ** (k - 1) for k, ck in enumerate(coef) if k > 0)
+        return d
+
+    def clamp(self, q: Tensor) -> Tensor:
+        """Variables clamped into their joint ranges (the paper's hard clamp)."""
+        return torch.maximum(torch.minimum(q, self.upper), self.lower)
+
+    # ------------------------------------------------------------------ FK
+
+    def forward(self, p: Tensor, rot: Tensor, q: Tensor) -> Pose:
+        """Body frames for wrist positions `p` (B, 3), rotations `rot` (B, 3, 3), variables `q` (B, V)."""
+        bsz = p.shape[0]
+        qj = self.joint_values(q)
+        eye = torch.eye(3, dtype=p.dtype).expand(bsz, 3, 3)
+        rots: list[Tensor] = [eye] * self.nbody
+        poss: list[Tensor] = [p.new_zeros((bsz, 3))] * self.nbody
+        axes: list[Tensor] = [p.new_zeros((bsz, 3))] * self.nj
+        anchors: list[Tensor] = [p.new_zeros((bsz, 3))] * self.nj
+        rots[self.root], poss[self.root] = rot, p
+        for b in range(1, self.nbody):
+            if b == self.root:
+                continue
+            pr, pp = rots[self.parent[b]], poss[self.parent[b]]
+            r = pr @ self.body_rot[b]
+            x = pp + pr @ self.body_pos[b]
+            for c in self.body_joints[b]:
+                anchor = x + r @ self.jnt_pos[c]
+                axis = r @ self.jnt_axis[c]
+                axes[c], anchors[c] = axis, anchor
+                angle = qj[:, c] - self.qpos0[c]
+                if self.jnt_type[c] == int(mujoco.mjtJoint.mjJNT_SLIDE):
+                    x = x + axis * angle[:, None]
+                else:
+                    r = r @ exp_so3(self.jnt_axis[c] * angle[:, None])
+                    x = anchor - r @ self.jnt_pos[c]
+            rots[b], poss[b] = r, x
+        stack = lambda xs, shape: torch.stack(xs, 1) if xs else p.new_zeros(shape)  # noqa: E731
+        return Pose(
+            torch.stack(rots, 1), torch.stack(poss, 1), stack(axes, (bsz, 0, 3)), stack(anchors, (bsz, 0, 3)), qj
+        )
+
+    def points(self, pose: Pose, body: Tensor, local: Tensor) -> Tensor:
+        """World positions (B, P, 3) of points `local` (P, 3) [m] fixed in bodies `body` (P,)."""
+        return pose.pos[:, body] + torch.einsum("bpij,pj->bpi", pose.rot[:, body], local)
+
+    def jacobian(self, pose: Pose, q: Tensor, body: Tensor, x: Tensor) -> Tensor:
+        """d x / d (dp, dw, dq): (B, P, 3, 6 + V) for world points `x` (B, P, 3) fixed in `body` (P,)."""
+        bsz, npt = x.shape[:2]
+        jac = x.new_zeros((bsz, npt, 3, 6 + self.nv))
+        jac[..., :3] = torch.eye(3, dtype=x.dtype)
+        jac[..., 3:6] = -skew(x - pose.pos[:, self.root, None])
+        if self.nj:
+            lever = x[:, :, None, :] - pose.anchor[:, None, :, :]  # (B, P, nj, 3)
+            axis = pose.axis[:, None].expand_as(lever)
+            col = torch.where(self.is_slide[None, None, :, None], axis, torch.cross(axis, lever, dim=-1))
+            col = col * self.ancestor[body][None, :, :, None]
+            flat = col.permute(0, 1, 3, 2).reshape(bsz, npt * 3, self.nj)  # (B, P*3, nj)
+            jac[..., 6:] = torch.bmm(flat, self.joint_derivative(q)).reshape(bsz, npt, 3, self.nv)
+        return jac
+
+    def body_jacobians(self, pose: Pose, q: Tensor) -> tuple[Tensor, Tensor]:
+        """Linear Jacobian of every body origin and angular Jacobian of every body, both
+        (B, nbody, 3, 6 + V). A point `x` on body b moves as `Jv[b] + (r x n)`-style shifts:
+        `d x = Jv[b] dtheta - (x - o_b) x (Jw[b] dtheta)`."""
+        bsz = pose.pos.shape[0]
+        allb = torch.arange(self.nbody)
+        jv = self.jacobian(pose, q, allb, pose.pos)
+        jw = pose.pos.new_zeros((bsz, self.nbody, 3, 6 + self.nv))
+        jw[..., 3:6] = torch.eye(3, dtype=pose.pos.dtype)
+        if self.nj:
+            col = torch.where(self.is_slide[None, :, None], torch.zeros_like(pose.axis), pose.axis)  # (B, nj, 3)
+            col = col[:, None] * self.ancestor[None, :, :, None]  # (B, nbody, nj, 3)
+            flat = col.permute(0, 1, 3, 2).reshape(bsz, self.nbody * 3, self.nj)
+            jw[..., 6:] = torch.bmm(flat, self.joint_derivative(q)).reshape(bsz, self.nbody, 3, self.nv)
+        return jv, jw
+
+    # ------------------------------------------------------------------ wrist joints of the hand model
+
+    def wrist_qpos(self, p: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        """The hand model's wrist joints (T, 6) (`wrist_tx..rz`) that put its root at `p` (T, 3), `rot`
+        (T, 3, 3); rotations unwrapped over time so that consecutive frames never jump by 2 pi."""
+        from scipy.spatial.transform import Rotation
+
+        t = (p - self.root_pos0) @ self.root_rot0
+        local = np.einsum("ji,tjk->tik", self.root_rot0, rot)
+        euler = Rotation.from_matrix(local).as_euler("XYZ")
+        return np.concatenate([t, np.unwrap(euler, axis=0)], axis=1)
+
+    def qpos(self, p: np.ndarray, rot: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Full hand-model `qpos` (T, nq): wrist joints, finger joints (followers included)."""
+        out = np.tile(self.hand.home_qpos(), (len(p), 1))
+        out[:, self.wrist_qpos_adr] = self.wrist_qpos(p, rot)
+        qj = self.joint_values(torch.as_tensor(q, dtype=self.dtype)).numpy()
+        out[:, self.qpos_adr.numpy()] = qj
+        return out
+
+
+def _quat_mat(quat: np.ndarray) -> np.ndarray:
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=np.float64))
+    return mat.reshape(3, 3)

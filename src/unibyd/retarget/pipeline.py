@@ -1,0 +1,343 @@
+"""Retarget a `HumanDemo` to one or two robot hands -> `ExpertTrajectory` (+ what was measured).
+
+Steps per hand: the mapping (default or given) passes the kinematic and DoF checks; human keypoints
+become targets (fingertips unscaled, where the object is touched; every other keypoint scaled by
+the hand's size factor about the fingertips' centroid, or about the wrist); keypoint IK with
+penetration terms for the object and the table; then the outputs at the control rate and errors:
+fingertip error (robot tip to the human tip it follows, unscaled, world frame), keypoint error (every
+mapped link to its target) and penetration measured by MuJoCo's collision detection in the scene.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, Literal
+
+import mujoco
+import numpy as np
+import torch
+
+from unibyd.hands.spec import HandModel
+from unibyd.human.demo import HandTrack, HumanDemo
+from unibyd.human.kinematics import angular_velocity, linear_velocity
+from unibyd.human.objects import ObjectShape
+from unibyd.human.prepare import prepare_demo
+from unibyd.human.rotations import from_matrices, matrices
+from unibyd.human.segment import analyse_contacts
+from unibyd.human.skeleton import FINGER_KEYPOINTS
+from unibyd.retarget.contact import SdfGrid, TorchSdf, hand_surface_points
+from unibyd.retarget.expert import ExpertHand, ExpertTrajectory
+from unibyd.retarget.ik import Contact, IKConfig, solve
+from unibyd.retarget.kinematics import HandKinematics
+from unibyd.retarget.mapping import Mapping, MappingError, check_dof, check_kinematic, default_mapping, human_groups
+from unibyd.sim.scene import build_scene
+
+CACHE_VERSION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class RetargetConfig:
+    """Settings of a retargeting run (they all enter the cache key)."""
+
+    fps: float = 60.0
+    """Control rate [Hz] of the expert trajectory (the demo is resampled to it)."""
+    crop: bool = True
+    """Cut the demo to its manipulation window first (GRAB hands start far from the object)."""
+    scale: float | None = None
+    """Human -> robot size factor; None estimates it from the hand's finger length (`hand_scale`)."""
+    scale_about: Literal["tips", "wrist"] = "tips"
+    """Centre of the scaling of the non-fingertip keypoints: the fingertips' centroid keeps the
+    fingertips where the object is touched; `wrist` scales the whole hand about the wrist (fingertip
+    targets then move too)."""
+    contact: bool = True
+    """Penalise penetration of the object and the table."""
+    sdf_step: float = 0.003
+    """Object distance-grid spacing [m]."""
+    points_per_body: int = 24
+    """Collision points per hand link for the penetration term."""
+    ik: IKConfig = dataclasses.field(default_factory=IKConfig)
+
+
+@dataclasses.dataclass
+class HandReport:
+    side: str
+    hand: str
+    scale: float
+    fingertip_err_mm: float
+    fingertip_err_p95_mm: float
+    keypoint_err_mm: float
+    max_penetration_mm: float  # into the object
+    max_table_penetration_mm: float
+    mapping: str
+
+
+@dataclasses.dataclass
+class RetargetReport:
+    frames: int
+    seconds: float
+    hands: list[HandReport]
+    cached: bool = False
+
+    def summary(self) -> dict[str, Any]:
+        """The JSON the CLI prints: the worst hand's figures at the top level, every hand below."""
+        worst = max(self.hands, key=lambda h: h.fingertip_err_mm)
+        return {
+            "frames": self.frames,
+            "seconds": round(self.seconds, 3),
+            "frames_per_s": round(self.frames / max(self.seconds, 1e-9), 1),
+            "fingertip_err_mm": round(worst.fingertip_err_mm, 2),
+            "fingertip_err_p95_mm": round(worst.fingertip_err_p95_mm, 2),
+            "keypoint_err_mm": round(max(h.keypoint_err_mm for h in self.hands), 2),
+            "max_penetration_mm": round(max(max(h.max_penetration_mm, h.max_table_penetration_mm) for h in self.hands), 2),
+            "cached": self.cached,
+            "hands": [dataclasses.asdict(h) | {"mapping": json.loads(h.mapping)} for h in self.hands],
+        }
+
+
+def hand_scale(hand: HandModel, mapping: Mapping, joints: np.ndarray) -> float:
+    """Robot / human finger length: palm site -> finger joints -> tip on the robot, wrist -> MCP ->
+    ... -> tip on the human (median over the demo's frames), averaged over the non-thumb fingers.
+
+    `joints`: human keypoints (T, 21, 3) [m]."""
+    m = hand.model
+    data = mujoco.MjData(m)
+    data.qpos[:] = hand.home_qpos()
+    mujoco.mj_kinematics(m, data)
+    groups = human_groups(hand)
+    robot, human = [], []
+    for f in hand.morphology.fingers:
+        if f.role == "thumb" and hand.morphology.n_fingers > 1:
+            continue
+        names = ["kp_palm", *(f"kp_{f.role}_{k}" for k in range(len(f.bodies))), f"tip_{f.role}"]
+        pts = np.array([data.site_xpos[m.site(n).id] for n in names])
+        robot.append(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+        lengths = []
+        for g in groups[f.role]:
+            chain = joints[:, [0, *FINGER_KEYPOINTS[g]]]
+            lengths.append(np.median(np.linalg.norm(np.diff(chain, axis=1), axis=2).sum(axis=1)))
+        human.append(float(np.mean(lengths)))
+    return float(np.clip(np.mean(robot) / np.mean(human), 0.3, 3.0))
+
+
+def human_targets(mapping: Mapping, joints: np.ndarray, scale: float, about: str) -> tuple[np.ndarray, np.ndarray]:
+    """(targets (T, K, 3), unscaled (T, K, 3)) of the mapping's links from keypoints (T, 21, 3)."""
+    raw = np.stack([joints[:, list(lk.human)].mean(axis=1) for lk in mapping.links], axis=1)
+    tips = mapping.tips
+    if about == "wrist":
+        centre = joints[:, 0:1]
+        return centre + scale * (raw - centre), raw
+    w = mapping.weights()[tips]
+    centre = (raw[:, tips] * w[None, :, None]).sum(axis=1, keepdims=True) / w.sum()
+    out = centre + scale * (raw - centre)
+    out[:, tips] = raw[:, tips]
+    return out, raw
+
+
+_SDF_CACHE: dict[str, SdfGrid] = {}
+
+
+def object_sdf(shape: ObjectShape, step: float) -> TorchSdf:
+    """The object's distance grid (memoised per object and spacing)."""
+    key = f"{shape.geometry.to_json()}|{shape.mesh_path}|{step}"
+    if key not in _SDF_CACHE:
+        _SDF_CACHE[key] = SdfGrid.build(shape, step=step)
+    return _SDF_CACHE[key].torch()
+
+
+def retarget_track(
+    demo: HumanDemo,
+    track: HandTrack,
+    hand: HandModel,
+    shape: ObjectShape | None,
+    config: RetargetConfig,
+    mapping: Mapping | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, Mapping, float, np.ndarray, np.ndarray]:
+    """IK of one hand over every frame of `demo`: (wrist pos (T,3), rot (T,3,3), q (T,V), mapping,
+    scale, targets (T,K,3), unscaled human points (T,K,3))."""
+    mapping = mapping or default_mapping(hand)
+    problems = [c for c in (check_kinematic(mapping, hand), check_dof(mapping, hand)) if not c.ok]
+    if problems:
+        raise MappingError(
+            f"mapping for {hand.name} fails validation: " + "; ".join(f"{c.kind}: {c.detail}" for c in problems)
+        )
+    kin = HandKinematics(hand)
+    scale = config.scale if config.scale is not None else hand_scale(hand, mapping, track.joints)
+    targets, raw = human_targets(mapping, track.joints, scale, config.scale_about)
+    m = hand.model
+    sid = [m.site(lk.site).id for lk in mapping.links]
+    # Kabsch init on the palm and finger bases (rigid in the palm); tips only help when those are too few
+    base = np.array([lk.kind == "palm" or lk.site.endswith("_0") for lk in mapping.links])
+    init_w = np.where(base, 1.0, 0.3 if base.sum() < 4 else 0.0)
+    contact = None
+    if config.contact:
+        body, local = hand_surface_points(hand, config.points_per_body)
+        contact = Contact(
+            sdf=object_sdf(shape, config.sdf_step) if shape is not None else None,
+            obj_pos=torch.as_tensor(demo.obj_pos),
+            obj_rot=torch.as_tensor(matrices(demo.obj_quat)),
+            table=(float(demo.obj_pos[0, 0]), float(demo.obj_pos[0, 1]), float(demo.table_pos[2])),
+            body=torch.as_tensor(body),
+            local=torch.as_tensor(local),
+            radius=shape.radius if shape is not None else 0.0,
+        )
+    res = solve(kin, m.site_bodyid[sid], m.site_pos[sid], mapping.weights(), targets, init_w, config.ik, contact, progress)
+    return res.p, res.rot, res.q, mapping, scale, targets, raw
+
+
+def _hand_outputs(
+    hand: HandModel, side: str, p: np.ndarray, rot: np.ndarray, q: np.ndarray, mapping: Mapping, raw: np.ndarray,
+    human_contact: np.ndarray, shape: ObjectShape | None, demo: HumanDemo,
+) -> ExpertHand:  # fmt: skip
+    kin = HandKinematics(hand)
+    qpos = kin.qpos(p, rot, q)
+    m = hand.model
+    data = mujoco.MjData(m)
+    ctrl = np.zeros((len(qpos), m.nu))
+    tips = np.zeros((len(qpos), len(hand.fingertip_sites), 3))
+    for t, qp in enumerate(qpos):
+        data.qpos[:] = qp
+        mujoco.mj_kinematics(m, data)
+        mujoco.mj_transmission(m, data)
+        ctrl[t] = data.actuator_length
+        tips[t] = data.site_xpos[hand.fingertip_sites]
+    lo, hi = m.actuator_ctrlrange.T
+    lim = m.actuator_ctrllimited.astype(bool)
+    ctrl[:, lim] = np.clip(ctrl[:, lim], lo[lim], hi[lim])
+    roles = hand.fingertip_roles
+    tip_link = {lk.site: i for i, lk in enumerate(mapping.links)}
+    human_tips = np.stack([raw[:, tip_link[f"tip_{r}"]] if f"tip_{r}" in tip_link else tips[:, i] for i, r in enumerate(roles)], axis=1)
+    groups = human_groups(hand)
+    names = ("thumb", "index", "middle", "ring", "little")
+    contacts = np.stack([human_contact[:, [names.index(g) for g in groups[r]]].any(axis=1) for r in roles], axis=1)
+    if shape is not None:
+        from unibyd.human.rotations import to_local
+
+        dist = shape.signed_distance(to_local(tips, demo.obj_pos, demo.obj_quat), exact_within=0.02)
+    else:
+        dist = np.full(contacts.shape, np.inf)
+    return ExpertHand(
+        side=side, hand=hand.name, source=hand.source, wrist_pos=p, wrist_quat=from_matrices(rot), qpos=qpos, ctrl=ctrl,
+        fingertips=tips, human_tips=human_tips, contacts=contacts, tip_distance=dist, fingertip_roles=tuple(roles),
+    )  # fmt: skip
+
+
+def measure_penetration(expert: ExpertTrajectory, hands: dict[str, HandModel], shape: ObjectShape | None, table_z: float) -> dict[str, tuple[float, float]]:
+    """Deepest hand-object and hand-table penetration [m] per side over the trajectory, by MuJoCo's
+    collision detection on the task scene (the object's convex collision pieces)."""
+    scene = build_scene(hands, shape, table_z, expert.obj_pos[0])
+    data = mujoco.MjData(scene.model)
+    worst = {side: [0.0, 0.0] for side in hands}
+    for t in range(expert.num_steps):
+        scene.set_pose(data, {h.side: h.qpos[t] for h in expert.hands}, expert.obj_pos[t], expert.obj_quat[t])
+        mujoco.mj_kinematics(scene.model, data)
+        mujoco.mj_collision(scene.model, data)
+        for side, (obj, table) in scene.penetration(data).items():
+            worst[side] = [max(worst[side][0], obj), max(worst[side][1], table)]
+    return {s: (v[0], v[1]) for s, v in worst.items()}
+
+
+def cache_key(demo: HumanDemo, hands: dict[str, HandModel], config: RetargetConfig, mappings: dict[str, Mapping]) -> str:
+    """Hash of the demo's arrays, the hands' compiled models and every setting."""
+    h = hashlib.sha256(f"v{CACHE_VERSION}".encode())
+    for arr in (demo.obj_pos, demo.obj_quat, demo.table_pos, *(x for t in demo.hands for x in (t.joints, t.wrist_pos, t.wrist_quat))):
+        h.update(np.ascontiguousarray(arr, dtype=np.float64).tobytes())
+    h.update(demo.obj.to_json().encode() + f"{demo.fps}".encode())
+    for side in sorted(hands):
+        h.update(side.encode() + hands[side].spec.to_xml().encode())
+        if side in mappings:
+            h.update(mappings[side].to_json().encode())
+    h.update(json.dumps(dataclasses.asdict(config), sort_keys=True, default=str).encode())
+    return h.hexdigest()[:20]
+
+
+def default_cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "unibyd" / "experts"
+
+
+def retarget_demo(
+    demo: HumanDemo,
+    hands: dict[str, HandModel],
+    config: RetargetConfig | None = None,
+    object_dirs: Sequence[Path | str] = (),
+    mappings: dict[str, Mapping] | None = None,
+    cache_dir: Path | None = None,
+    progress: bool = False,
+) -> tuple[ExpertTrajectory, RetargetReport]:
+    """Retarget every hand of `demo` to `hands` (side -> robot hand of that side).
+
+    A one-hand demo whose side has no robot hand but the other side has is mirrored first. With a
+    `cache_dir`, a trajectory computed before with the same inputs is read back instead."""
+    from unibyd.retarget.expert import load_expert
+
+    cfg = config or RetargetConfig()
+    mappings = dict(mappings or {})
+    side = None
+    if len(demo.hands) == 1 and demo.sides[0] not in hands and len(hands) == 1:
+        side = next(iter(hands))
+    missing = [s for s in (side and (side,)) or demo.sides if s not in hands]
+    if missing:
+        raise MappingError(f"the demo has a {missing[0]} hand but no robot hand was given for it (given: {sorted(hands)})")
+    key = cache_key(demo, hands, cfg, mappings)
+    path = cache_dir / f"{key}.npz" if cache_dir is not None else None
+    if path is not None and path.exists():
+        expert = load_expert(path)
+        report = RetargetReport(expert.num_steps, 0.0, [HandReport(**r) for r in expert.meta["report"]], cached=True)
+        return expert, report
+    start = time.perf_counter()
+    prepared = prepare_demo(demo, fps=cfg.fps, side=side, object_dirs=object_dirs, crop=cfg.crop)
+    shape = prepared.shape(object_dirs)
+    analysis = analyse_contacts(prepared, shape)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=prepared.num_frames * len(prepared.hands), desc="retarget", unit="frame")
+    out_hands, reports = [], []
+    for track in prepared.hands:
+        hand = hands[track.side]
+        p, rot, q, mapping, scale, targets, raw = retarget_track(
+            prepared, track, hand, shape, cfg, mappings.get(track.side), bar.update if bar else None
+        )
+        eh = _hand_outputs(hand, track.side, p, rot, q, mapping, raw, analysis.contact[track.side], shape, prepared)
+        kin = HandKinematics(hand)
+        m = hand.model
+        sid = [m.site(lk.site).id for lk in mapping.links]
+        pose = kin.forward(torch.as_tensor(p), torch.as_tensor(rot), torch.as_tensor(q))
+        x = kin.points(pose, torch.as_tensor(m.site_bodyid[sid]), torch.as_tensor(m.site_pos[sid])).numpy()
+        kp_err = np.linalg.norm(x - targets, axis=-1)
+        tip_err = np.linalg.norm(eh.fingertips - eh.human_tips, axis=-1).mean(axis=1)
+        reports.append(
+            HandReport(
+                track.side, hand.name, scale, 1e3 * float(tip_err.mean()), 1e3 * float(np.percentile(tip_err, 95)),
+                1e3 * float(kp_err.mean()), 0.0, 0.0, mapping.to_json(),
+            )  # fmt: skip
+        )
+        out_hands.append(eh)
+    if bar is not None:
+        bar.close()
+    fps = prepared.fps
+    expert = ExpertTrajectory(
+        fps=fps, t=np.arange(prepared.num_frames) / fps, hands=tuple(out_hands), obj_pos=prepared.obj_pos,
+        obj_quat=prepared.obj_quat, obj_linvel=linear_velocity(prepared.obj_pos, fps),
+        obj_angvel=angular_velocity(prepared.obj_quat, fps),
+    )  # fmt: skip
+    seconds = time.perf_counter() - start
+    pen = measure_penetration(expert, {h.side: hands[h.side] for h in out_hands}, shape, float(prepared.table_pos[2]))
+    for r in reports:
+        r.max_penetration_mm, r.max_table_penetration_mm = 1e3 * pen[r.side][0], 1e3 * pen[r.side][1]
+    report = RetargetReport(prepared.num_frames, seconds, reports)
+    expert.meta = {
+        "key": key, "demo": demo.source, "demo_path": str(demo.path or ""), "window": prepared.meta.get("window"),
+        "config": dataclasses.asdict(cfg), "report": [dataclasses.asdict(r) for r in reports],
+    }  # fmt: skip
+    if path is not None:
+        expert.save(path)
+    return expert, report

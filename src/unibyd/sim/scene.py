@@ -1,0 +1,156 @@
+"""Task scene: a table, the demo's object and one or two robot hands in one MuJoCo model.
+
+- Table: a box whose top is at `table_height` [m], centred under the object's start.
+- Object: body `object` with a free joint; the visual mesh (no collisions, group 1) and its convex
+  collision pieces (group 3), or a primitive. Mass from `ObjectGeometry.mass`, else its density.
+- Hands: each `HandModel`'s spec attached under the prefix `<side>/` (`right/wrist_tx`, ...).
+
+Retargeting uses it to measure penetration with MuJoCo's own collision detection; the simulation
+issue extends it (friction, solver settings) without changing the layout.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from unibyd.errors import UniBYDError
+from unibyd.hands.spec import HandModel
+from unibyd.human.objects import ObjectShape
+
+_PRIMITIVES = {
+    "box": mujoco.mjtGeom.mjGEOM_BOX,
+    "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+    "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+    "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
+}
+OBJECT_COLOUR = (0.75, 0.75, 0.8, 1.0)
+TABLE_HALF = (0.6, 0.45, 0.02)
+
+
+class SceneError(UniBYDError, ValueError):
+    """A scene cannot be built from the given hands and object."""
+
+
+@dataclasses.dataclass
+class Scene:
+    """A compiled scene and where its parts are."""
+
+    model: mujoco.MjModel
+    spec: mujoco.MjSpec
+    hands: dict[str, HandModel]  # side -> hand
+    hand_qpos: dict[str, np.ndarray]  # side -> scene qpos addresses of the hand's own qpos (hand order)
+    hand_geoms: dict[str, np.ndarray]  # side -> geom ids of the hand
+    object_qpos: int  # address of the object's free joint (7 values: pos, quat wxyz); -1 without object
+    object_geoms: np.ndarray
+    table_geom: int  # -1 without a table
+
+    def set_pose(self, data: mujoco.MjData, hand_qpos: dict[str, np.ndarray], obj_pos=None, obj_quat=None) -> None:
+        """Write hand configurations (side -> hand-model qpos) and the object pose into `data`."""
+        for side, q in hand_qpos.items():
+            data.qpos[self.hand_qpos[side]] = q
+        if self.object_qpos >= 0 and obj_pos is not None:
+            data.qpos[self.object_qpos : self.object_qpos + 3] = obj_pos
+            data.qpos[self.object_qpos + 3 : self.object_qpos + 7] = obj_quat
+
+    def penetration(self, data: mujoco.MjData) -> dict[str, tuple[float, float]]:
+        """Deepest hand-object and hand-table penetration per hand side [m] (0 when none), after
+        `mj_forward` / `mj_collision` on `data`."""
+        out = {side: [0.0, 0.0] for side in self.hands}
+        obj = set(self.object_geoms.tolist())
+        owner = {int(g): side for side, gs in self.hand_geoms.items() for g in gs}
+        for c in data.contact[: data.ncon]:
+            g1, g2 = int(c.geom1), int(c.geom2)
+            side = owner.get(g1, owner.get(g2))
+            other = g2 if g1 in owner else g1
+            if side is None or other in owner:
+                continue
+            slot = 0 if other in obj else 1 if other == self.table_geom else None
+            if slot is not None:
+                out[side][slot] = max(out[side][slot], -float(c.dist))
+        return {side: (v[0], v[1]) for side, v in out.items()}
+
+
+def _add_object(spec: mujoco.MjSpec, shape: ObjectShape, pos: np.ndarray) -> None:
+    geom = shape.geometry
+    body = spec.worldbody.add_body(name="object", pos=list(pos))
+    body.add_freejoint(name="object_free")
+    if geom.kind == "mesh":
+        assert shape.mesh_path is not None
+        scale = list(geom.scale)
+        spec.add_mesh(name="object_visual", file=str(shape.mesh_path), scale=scale)
+        body.add_geom(
+            name="object_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="object_visual",
+            contype=0, conaffinity=0, group=1, density=0, rgba=list(OBJECT_COLOUR),
+        )  # fmt: skip
+        for i, piece in enumerate(shape.collision_paths):
+            spec.add_mesh(name=f"object_piece{i}", file=str(piece), scale=scale)
+            body.add_geom(
+                name=f"object_collision{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"object_piece{i}",
+                group=3, density=geom.density, rgba=[0.4, 0.6, 0.9, 0.4],
+            )  # fmt: skip
+    else:
+        size = [*geom.size, 0.0, 0.0][:3]
+        body.add_geom(
+            name="object_collision0", type=_PRIMITIVES[geom.kind], size=size, density=geom.density,
+            rgba=list(OBJECT_COLOUR),
+        )  # fmt: skip
+
+
+def build_scene(
+    hands: dict[str, HandModel],
+    shape: ObjectShape | None = None,
+    table_height: float | None = None,
+    object_pos: Sequence[float] = (0.0, 0.0, 0.0),
+) -> Scene:
+    """Compile a scene of `hands` (side -> hand), the object of `shape` starting at `object_pos`
+    [m], and a table whose top is at `table_height` [m] (no table when None)."""
+    spec = mujoco.MjSpec()
+    spec.option.timestep = 0.002
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = 10.0
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 960
+    world = spec.worldbody
+    world.add_light(pos=[0.3, 0.6, 2.5], dir=[0, -0.2, -1], diffuse=[0.7, 0.7, 0.7])
+    world.add_light(pos=[-0.6, -0.4, 2.0], dir=[0.3, 0.2, -1], diffuse=[0.3, 0.3, 0.3])
+    pos = np.asarray(object_pos, dtype=np.float64)
+    if table_height is not None:
+        world.add_geom(
+            name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(TABLE_HALF),
+            pos=[float(pos[0]), float(pos[1]), table_height - TABLE_HALF[2]], rgba=[0.55, 0.45, 0.35, 1],
+        )  # fmt: skip
+    if shape is not None:
+        _add_object(spec, shape, pos)
+    for side, hand in hands.items():
+        spec.attach(hand.spec.copy(), prefix=f"{side}/", frame=world.add_frame())
+    try:
+        model = spec.compile()
+    except ValueError as e:
+        raise SceneError(f"cannot build the scene: {e}") from None
+    if shape is not None and shape.geometry.mass is not None:
+        body = model.body("object").id
+        factor = shape.geometry.mass / float(model.body_mass[body])
+        for g in spec.geoms:
+            if g.name.startswith("object_collision"):
+                g.density = g.density * factor
+        model = spec.compile()
+    hand_qpos, hand_geoms = {}, {}
+    for side, hand in hands.items():
+        hm = hand.model
+        adr = np.zeros(hm.nq, dtype=np.int64)
+        for j in range(hm.njnt):
+            sj = model.joint(f"{side}/{hm.joint(j).name}").id
+            n = 1  # hand joints are hinges and slides
+            adr[hm.jnt_qposadr[j] : hm.jnt_qposadr[j] + n] = model.jnt_qposadr[sj]
+        hand_qpos[side] = adr
+        hand_geoms[side] = np.array(
+            [g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name.startswith(f"{side}/")]
+        )
+    obj_q = int(model.jnt_qposadr[model.joint("object_free").id]) if shape is not None else -1
+    obj_geoms = np.array([g for g in range(model.ngeom) if model.geom(g).name.startswith("object_collision")])
+    table = model.geom("table").id if table_height is not None else -1
+    return Scene(model, spec, dict(hands), hand_qpos, hand_geoms, obj_q, obj_geoms, table)
