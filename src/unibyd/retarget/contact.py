@@ -65,26 +65,25 @@ class TorchSdf:
     data: Tensor  # (nx, ny, nz, 4): distance, gradient
 
     def query(self, local: Tensor) -> tuple[Tensor, Tensor]:
-        """Distance (...) [m] and gradient (..., 3) at object-frame points (..., 3); +inf outside."""
+        """Distance (...) [m] and gradient (..., 3) at object-frame points (..., 3); +inf outside.
+        Trilinear interpolation by `grid_sample` (`data` is stored as (1, 4, nz, ny, nx))."""
         shape = local.shape[:-1]
-        u = (local.reshape(-1, 3) - self.origin) / self.step
-        size = torch.tensor(self.data.shape[:3], dtype=u.dtype)
+        u = (local.reshape(-1, 3) - self.origin) / self.step  # grid coordinates
+        size = self.size
         inside = ((u >= 0) & (u <= size - 1)).all(dim=-1)
-        u = torch.minimum(torch.clamp(u, min=0.0), size - 1.000001)
-        i0 = torch.floor(u).long()
-        f = u - i0
-        out = u.new_zeros((u.shape[0], 4))
-        for dx in (0, 1):
-            for dy in (0, 1):
-                for dz in (0, 1):
-                    w = (
-                        (f[:, 0] if dx else 1 - f[:, 0])
-                        * (f[:, 1] if dy else 1 - f[:, 1])
-                        * (f[:, 2] if dz else 1 - f[:, 2])
-                    )
-                    out += w[:, None] * self.data[i0[:, 0] + dx, i0[:, 1] + dy, i0[:, 2] + dz]
-        dist = torch.where(inside, out[:, 0], torch.full_like(out[:, 0], float("inf")))
-        return dist.reshape(shape), out[:, 1:].reshape((*shape, 3))
+        norm = 2.0 * u / (size - 1) - 1.0  # grid_sample's [-1, 1], x indexing the last axis
+        out = torch.nn.functional.grid_sample(
+            self.volume, norm.view(1, -1, 1, 1, 3).to(self.volume.dtype), mode="bilinear", align_corners=True
+        ).view(4, -1)
+        dist = torch.where(inside, out[0], torch.full_like(out[0], float("inf")))
+        return dist.reshape(shape), out[1:].T.reshape((*shape, 3))
+
+    @property
+    def size(self) -> Tensor:
+        return torch.tensor(self.data.shape[:3], dtype=self.origin.dtype)
+
+    def __post_init__(self) -> None:
+        self.volume = self.data.permute(3, 2, 1, 0)[None].contiguous()  # (1, 4, nz, ny, nx)
 
 
 def collision_distance(shape: ObjectShape, local: np.ndarray, exact_within: float = np.inf) -> np.ndarray:
@@ -112,7 +111,16 @@ def _farthest_points(points: np.ndarray, k: int, spacing: float) -> np.ndarray:
     return points[chosen]
 
 
-def hand_surface_points(hand: HandModel, per_body: int = 24, spacing: float = 0.015) -> tuple[np.ndarray, np.ndarray]:
+def _hull_vertices(points: np.ndarray) -> np.ndarray:
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return points[ConvexHull(points).vertices]
+    except (QhullError, ValueError):  # flat or degenerate meshes
+        return points
+
+
+def hand_surface_points(hand: HandModel, per_body: int = 24, spacing: float = 0.006) -> tuple[np.ndarray, np.ndarray]:
     """Collision surface points of the hand: body ids (P,) and body-frame positions (P, 3) [m];
     at least `per_body` per link and no surface point farther than `spacing` [m] from one."""
     model = hand.model
@@ -124,7 +132,10 @@ def hand_surface_points(hand: HandModel, per_body: int = 24, spacing: float = 0.
                 continue
             rot = np.zeros(9)
             mujoco.mju_quat2Mat(rot, model.geom_quat[g])
-            chunks.append(geom_local_points(model, g) @ rot.reshape(3, 3).T + model.geom_pos[g])
+            pts = geom_local_points(model, g)
+            if int(model.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_MESH) and len(pts) > 4:
+                pts = _hull_vertices(pts)  # MuJoCo collides with the mesh's convex hull
+            chunks.append(pts @ rot.reshape(3, 3).T + model.geom_pos[g])
         if not chunks:
             continue
         pts = _farthest_points(np.concatenate(chunks), per_body, spacing)

@@ -16,7 +16,10 @@ Objective per frame (`_terms`):
 
 Frames are solved in batches of `batch_frames`, all frames of a batch at once; each batch starts
 from a closed-form wrist (weighted Kabsch of the palm and finger-base keypoints) and the joints of
-the previous batch's last frame.
+the previous batch's last frame, is solved without the penetration term, then with it (continuation:
+with the penalty on from the start, an object that the initial pose puts between the fingers keeps
+them on the wrong side). Joints at a limit that the descent pushes outward are held for the step
+(active set), so that clamping does not stall LM.
 """
 
 from __future__ import annotations
@@ -44,9 +47,12 @@ class IKConfig:
     """`lm`: batched Levenberg-Marquardt on analytic Jacobians; `adam`: the paper's Adam solver."""
     max_iters: int = 25
     """LM iterations per batch (converges in 10-30)."""
-    tol: float = 1e-5
-    """LM: a frame has settled when its relative cost improvement falls below this; a batch stops when
-    99 % of its frames have. Adam: stop when the mean loss improves less than this in 20 iterations."""
+    tol: float = 1e-3
+    """LM: a frame has settled (and is frozen) when an accepted step improves its cost by less than
+    this fraction; a batch stops when 99 % of its frames have. (On GRAB `cubesmall_lift`, Shadow:
+    1e-5 / 1e-4 / 1e-3 gave 1.1 / 1.1 / 1.2 mm mean fingertip error in 5.4 / 4.7 / 3.9 s.)"""
+    adam_tol: float = 1e-5
+    """Adam: stop when the mean loss improves by less than this in 20 iterations (paper: 1e-5)."""
     adam_iters: int = 4000
     """Adam iterations per batch at most (paper: 4,000)."""
     lr_wrist: float = 8e-4
@@ -61,7 +67,7 @@ class IKConfig:
     of fingertip error, it only picks a posture where the keypoints leave joints undetermined."""
     penetration_weight: float = 3000.0
     """Weight of penetration into the object and the table [1/m^2]."""
-    penetration_margin: float = 0.001
+    penetration_margin: float = 0.002
     """Distance [m] kept between the hand's collision points and the object / table."""
     batch_frames: int = 512
     """Frames optimised together."""
@@ -78,6 +84,25 @@ class Contact:
     body: Tensor  # (P,) hand bodies of the collision points
     local: Tensor  # (P, 3) their body-frame positions
     radius: float  # object bounding radius [m] (cull points farther than this from its origin)
+
+    def __post_init__(self) -> None:
+        """Per-body layout for culling: bodies (L,), padded points (L, M, 3), mask (L, M), bounding
+        spheres (centre (L, 3) in the body frame, radius (L,))."""
+        bodies = torch.unique(self.body)
+        counts = [int((self.body == b).sum()) for b in bodies]
+        width = max(counts, default=0)
+        pts = self.local.new_zeros((len(bodies), width, 3))
+        mask = torch.zeros((len(bodies), width), dtype=torch.bool)
+        for i, b in enumerate(bodies):
+            sel = self.local[self.body == b]
+            pts[i, : len(sel)], mask[i, : len(sel)] = sel, True
+        self.group_body = bodies
+        self.group_local = pts
+        self.group_mask = mask
+        lo = torch.where(mask[..., None], pts, torch.full_like(pts, float("inf"))).amin(1)
+        hi = torch.where(mask[..., None], pts, torch.full_like(pts, -float("inf"))).amax(1)
+        self.group_centre = 0.5 * (lo + hi)
+        self.group_radius = torch.where(mask, torch.linalg.norm(pts - self.group_centre[:, None], dim=-1), 0.0).amax(1)
 
 
 @dataclasses.dataclass
@@ -107,40 +132,73 @@ class _Problem:
         self.lever2 = torch.cat([torch.ones(3, dtype=lo.dtype), torch.full((3,), 0.01, dtype=lo.dtype), lever_q**2])
 
 
-def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-    """Active penetration constraints: (frame-in-batch (A,), point (A,), depth-below-margin (A,),
-    world outward normal (A, 3)). Depth > 0 means violated."""
+def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
+    """Active penetration constraints: (frame-in-batch (A,), body (A,), body-frame point (A, 3),
+    depth below the margin (A,), world outward normal (A, 3)); depth > 0 means violated.
+
+    Bodies whose bounding sphere is clear of the object and the table are skipped whole."""
     c = prob.contact
     assert c is not None
-    x = prob.kin.points(pose, c.body, c.local)  # (B, P, 3)
     margin = prob.cfg.penetration_margin
-    rows_b, rows_p, depth, normal = [], [], [], []
+    rot, pos = pose.rot[:, c.group_body], pose.pos[:, c.group_body]  # (B, L, 3, 3), (B, L, 3)
+    centre = pos + torch.einsum("blij,lj->bli", rot, c.group_centre)
+    reach = c.group_radius + margin
+    out_b, out_k, out_local, out_depth, out_n = [], [], [], [], []
+
+    def emit(bi: Tensor, ki: Tensor, close, depth_of) -> None:  # noqa: ANN001
+        """Points of the (frame, body) pairs `bi, ki` that `close(frames, x)` keeps, then their depth."""
+        if not len(bi):
+            return
+        x = pos[bi, ki, None] + torch.einsum("kij,kpj->kpi", rot[bi, ki], c.group_local[ki])  # (K, M, 3)
+        fb = bi[:, None].expand(x.shape[:2])
+        keep = c.group_mask[ki] & close(fb, x)
+        kk, pp = torch.nonzero(keep, as_tuple=True)
+        if not len(kk):
+            return
+        d, n = depth_of(bi[kk], x[kk, pp])
+        hit = d < margin
+        kk, pp = kk[hit], pp[hit]
+        out_b.append(bi[kk]), out_k.append(c.group_body[ki[kk]]), out_local.append(c.group_local[ki[kk], pp])
+        out_depth.append(margin - d[hit]), out_n.append(n[hit])
+
     if c.sdf is not None:
-        rel = x - c.obj_pos[frames, None]
-        near = torch.linalg.norm(rel, dim=-1) < c.radius + margin + 0.01
-        bi, pi = torch.nonzero(near, as_tuple=True)
-        if len(bi):
-            rot = c.obj_rot[frames][bi]  # (A, 3, 3)
-            local = torch.einsum("aji,aj->ai", rot, rel[bi, pi])
-            d, grad = c.sdf.query(local)
-            hit = d < margin
-            n = torch.einsum("aij,aj->ai", rot[hit], grad[hit])
-            n = n / torch.linalg.norm(n, dim=-1, keepdim=True).clamp_min(1e-9)
-            rows_b.append(bi[hit]), rows_p.append(pi[hit]), depth.append(margin - d[hit]), normal.append(n)
+        sdf = c.sdf
+        obj = c.obj_pos[frames]
+        near = torch.linalg.norm(centre - obj[:, None], dim=-1) < reach + c.radius
+        bi, ki = torch.nonzero(near, as_tuple=True)
+
+        def object_close(fb: Tensor, x: Tensor) -> Tensor:
+            return torch.linalg.norm(x - obj[fb], dim=-1) < c.radius + margin + 0.005
+
+        def object_depth(fb: Tensor, x: Tensor) -> tuple[Tensor, Tensor]:
+            r = c.obj_rot[frames][fb]  # (Q, 3, 3)
+            d, grad = sdf.query(torch.einsum("qji,qj->qi", r, x - obj[fb]))
+            n = torch.einsum("qij,qj->qi", r, grad)
+            return d, n / torch.linalg.norm(n, dim=-1, keepdim=True).clamp_min(1e-9)
+
+        emit(bi, ki, object_close, object_depth)
     if c.table is not None:
-        d = _table_distance(x, c.table)
-        bi, pi = torch.nonzero(d < margin, as_tuple=True)
-        rows_b.append(bi), rows_p.append(pi), depth.append(margin - d[bi, pi])
-        n = torch.zeros((len(bi), 3), dtype=x.dtype)
-        n[:, 2] = 1.0
-        normal.append(n)
-    if not rows_b:
+        table = c.table
+        near = _table_distance(centre, table, grow=reach) < reach
+        bi, ki = torch.nonzero(near, as_tuple=True)
+
+        def table_close(fb: Tensor, x: Tensor) -> Tensor:
+            return _table_distance(x, table) < margin
+
+        def table_depth(fb: Tensor, x: Tensor) -> tuple[Tensor, Tensor]:
+            n = torch.zeros_like(x)
+            n[:, 2] = 1.0
+            return _table_distance(x, table), n
+
+        emit(bi, ki, table_close, table_depth)
+    if not out_b:
         e = torch.zeros(0, dtype=torch.long)
-        return e, e, x.new_zeros(0), x.new_zeros((0, 3))
-    return torch.cat(rows_b), torch.cat(rows_p), torch.cat(depth), torch.cat(normal)
+        z = pose.pos.new_zeros((0, 3))
+        return e, e, z, pose.pos.new_zeros(0), z
+    return torch.cat(out_b), torch.cat(out_k), torch.cat(out_local), torch.cat(out_depth), torch.cat(out_n)
 
 
-def _table_distance(x: Tensor, table: tuple[float, float, float]) -> Tensor:
+def _table_distance(x: Tensor, table: tuple[float, float, float], grow: Tensor | float = 0.0) -> Tensor:
     """Height above the table top (...) [m] of points (..., 3) over the table's footprint and less
     than `TABLE_REACH` below its top; +inf elsewhere (a hand beside or far under the table, as GRAB
     hands start, does not touch it; a link that pierces the slab is pushed up even past its bottom)."""
@@ -148,8 +206,8 @@ def _table_distance(x: Tensor, table: tuple[float, float, float]) -> Tensor:
 
     cx, cy, top = table
     edge = 0.03  # the footprint grows by more than the collision points' spacing, so that no link crosses the edge between points
-    over = (torch.abs(x[..., 0] - cx) < TABLE_HALF[0] + edge) & (torch.abs(x[..., 1] - cy) < TABLE_HALF[1] + edge)
-    over &= x[..., 2] > top - TABLE_REACH
+    over = (torch.abs(x[..., 0] - cx) < TABLE_HALF[0] + edge + grow) & (torch.abs(x[..., 1] - cy) < TABLE_HALF[1] + edge + grow)
+    over &= x[..., 2] > top - TABLE_REACH - grow
     return torch.where(over, x[..., 2] - top, torch.full_like(x[..., 2], float("inf")))
 
 
@@ -192,81 +250,100 @@ def _cost(prob: _Problem, pose: Pose, p: Tensor, rot: Tensor, q: Tensor, frames:
     dev = torch.cat([p - nb.p, rot_err, q - nb.q], dim=-1)
     cost = cost + ws * (prob.lever2 * dev**2).sum(-1)
     if prob.contact is not None:
-        bi, _, depth, _ = _penetration(prob, pose, frames)
+        bi, _, _, depth, _ = _penetration(prob, pose, frames)
         cost = cost + cfg.penetration_weight * torch.zeros_like(cost).index_add(0, bi, depth**2)
     return cost
 
 
 def _lm_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, all_p: Tensor, all_rot: Tensor, all_q: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor, int]:
+    """LM on every frame of a batch at once; a frame that has settled (relative improvement below
+    `tol`, or damping saturated) is frozen, so later iterations only pay for the frames still moving."""
     cfg, kin = prob.cfg, prob.kin
     n = 6 + kin.nv
-    lam = torch.full((len(frames),), 1e-2, dtype=p.dtype)
+    nb_all = len(frames)
+    lam = torch.full((nb_all,), 1e-2, dtype=p.dtype)
+    cost = torch.zeros(nb_all, dtype=p.dtype)
+    active = torch.ones(nb_all, dtype=torch.bool)
     eye = torch.eye(n, dtype=p.dtype)
-    pose = kin.forward(p, rot, q)
+    p, rot, q = p.clone(), rot.clone(), q.clone()
     it = 0
     for it in range(1, cfg.max_iters + 1):
+        idx = torch.nonzero(active, as_tuple=True)[0]
+        fr = frames[idx]
+        pa, ra, qa = p[idx], rot[idx], q[idx]
+        pose = kin.forward(pa, ra, qa)
         # Jacobi sweep: smoothness targets from the current solutions of the neighbours
         gp, grot, gq = all_p.clone(), all_rot.clone(), all_q.clone()
         gp[frames], grot[frames], gq[frames] = p, rot, q
-        nb = _neighbours(gp, grot, gq, frames)
-        cost = _cost(prob, pose, p, rot, q, frames, nb)
-        x = kin.points(pose, prob.body, prob.local)
-        jac = kin.jacobian(pose, q, prob.body, x)  # (B, K, 3, n)
-        err = x - prob.targets[frames]
-        sw = prob.weights.sqrt()[None, :, None]
-        jw = (jac * sw[..., None]).reshape(len(frames), -1, n)  # (B, K*3, n)
-        h = torch.bmm(jw.transpose(1, 2), jw)
-        g = torch.bmm(jw.transpose(1, 2), (err * sw).reshape(len(frames), -1, 1))[..., 0]
-        # posture and smoothness: identity Jacobians on their blocks
-        h[:, 6:, 6:] += cfg.rest_weight * torch.eye(kin.nv, dtype=p.dtype)
-        g[:, 6:] += cfg.rest_weight * (q - prob.q_rest)
-        ws = (cfg.smooth_weight * nb.w)[:, None]
-        h += ws[..., None] * torch.diag(prob.lever2)
-        rot_err = 0.5 * (_rot_log_small(rot, nb.rot_prev) + _rot_log_small(rot, nb.rot_next))
-        g += ws * prob.lever2 * torch.cat([p - nb.p, rot_err, q - nb.q], dim=-1)
-        if prob.contact is not None:
-            c = prob.contact
-            bi, pi, depth, normal = _penetration(prob, pose, frames)
-            if len(bi):
-                uf, ui = torch.unique(bi, return_inverse=True)  # only the frames with active points
-                sub = Pose(pose.rot[uf], pose.pos[uf], pose.axis[uf], pose.anchor[uf], pose.qj[uf])
-                jv, jw = kin.body_jacobians(sub, q[uf])
-                bodies = c.body[pi]
-                xp = pose.pos[bi, bodies] + torch.einsum("aij,aj->ai", pose.rot[bi, bodies], c.local[pi])
-                lever = xp - pose.pos[bi, bodies]
-                # d(n . x) = n . (Jv dtheta + (Jw dtheta) x r) = n . Jv dtheta + (r x n) . Jw dtheta
-                row = torch.einsum("ai,ain->an", normal, jv[ui, bodies]) + torch.einsum(
-                    "ai,ain->an", torch.cross(lever, normal, dim=-1), jw[ui, bodies]
-                )
-                wp = cfg.penetration_weight
-                h.index_add_(0, bi, wp * torch.einsum("an,am->anm", row, row))
-                g.index_add_(0, bi, -wp * row * depth[:, None])
+        nb = _neighbours(gp, grot, gq, fr)
+        ca = _cost(prob, pose, pa, ra, qa, fr, nb)
+        h, g = _normal_equations(prob, pose, pa, ra, qa, fr, nb)
+        la = lam[idx]
         diag = torch.diagonal(h, dim1=-2, dim2=-1)
-        damped = h + (lam[:, None] * (diag + 1e-6))[..., None] * eye
+        damped = h + (la[:, None] * (diag + 1e-6))[..., None] * eye
         step = -torch.linalg.solve(damped, g[..., None])[..., 0]
-        p_new = p + step[:, :3]
-        rot_new = exp_so3(step[:, 3:6]) @ rot
-        q_new = kin.clamp(q + step[:, 6:])
-        pose_new = kin.forward(p_new, rot_new, q_new)
-        cost_new = _cost(prob, pose_new, p_new, rot_new, q_new, frames, nb)
-        better = cost_new < cost
-        gain = torch.where(better, (cost - cost_new) / cost.clamp_min(1e-12), torch.zeros_like(cost))
-        lam = torch.where(better, lam / 3.0, lam * 4.0).clamp(1e-7, 1e7)
-        b3 = better[:, None]
-        p, q = torch.where(b3, p_new, p), torch.where(b3, q_new, q)
-        rot = torch.where(better[:, None, None], rot_new, rot)
-        cost = torch.where(better, cost_new, cost)
-        pose = Pose(
-            torch.where(better[:, None, None, None], pose_new.rot, pose.rot),
-            torch.where(better[:, None, None], pose_new.pos, pose.pos),
-            torch.where(better[:, None, None], pose_new.axis, pose.axis),
-            torch.where(better[:, None, None], pose_new.anchor, pose.anchor),
-            torch.where(b3, pose_new.qj, pose.qj),
-        )
-        settled = ((gain < cfg.tol) & better) | (lam >= 1e6)
-        if float(settled.double().mean()) >= 0.99:
+        p_new = pa + step[:, :3]
+        rot_new = exp_so3(step[:, 3:6]) @ ra
+        q_new = kin.clamp(qa + step[:, 6:])
+        cost_new = _cost(prob, kin.forward(p_new, rot_new, q_new), p_new, rot_new, q_new, fr, nb)
+        better = cost_new < ca
+        gain = torch.where(better, (ca - cost_new) / ca.clamp_min(1e-12), torch.zeros_like(ca))
+        la = torch.where(better, la / 3.0, la * 4.0).clamp(1e-7, 1e7)
+        p[idx] = torch.where(better[:, None], p_new, pa)
+        q[idx] = torch.where(better[:, None], q_new, qa)
+        rot[idx] = torch.where(better[:, None, None], rot_new, ra)
+        cost[idx] = torch.where(better, cost_new, ca)
+        lam[idx] = la
+        settled = ((gain < cfg.tol) & better) | (la >= 1e6)
+        active[idx[settled]] = False
+        if float(active.double().mean()) <= 0.01:
             break
     return p, rot, q, cost, it
+
+
+def _normal_equations(prob: _Problem, pose: Pose, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, nb: _Neighbours) -> tuple[Tensor, Tensor]:
+    """Gauss-Newton `H = J^T W J` (B, n, n) and gradient `g = J^T W r` (B, n) of the LM objective,
+    with the joints held at a limit (active set) removed."""
+    cfg, kin = prob.cfg, prob.kin
+    n = 6 + kin.nv
+    x = kin.points(pose, prob.body, prob.local)
+    jac = kin.jacobian(pose, q, prob.body, x)  # (B, K, 3, n)
+    err = x - prob.targets[frames]
+    sw = prob.weights.sqrt()[None, :, None]
+    jw = (jac * sw[..., None]).reshape(len(frames), -1, n)  # (B, K*3, n)
+    h = torch.bmm(jw.transpose(1, 2), jw)
+    g = torch.bmm(jw.transpose(1, 2), (err * sw).reshape(len(frames), -1, 1))[..., 0]
+    # posture and smoothness: identity Jacobians on their blocks
+    h[:, 6:, 6:] += cfg.rest_weight * torch.eye(kin.nv, dtype=p.dtype)
+    g[:, 6:] += cfg.rest_weight * (q - prob.q_rest)
+    ws = (cfg.smooth_weight * nb.w)[:, None]
+    h += ws[..., None] * torch.diag(prob.lever2)
+    rot_err = 0.5 * (_rot_log_small(rot, nb.rot_prev) + _rot_log_small(rot, nb.rot_next))
+    g += ws * prob.lever2 * torch.cat([p - nb.p, rot_err, q - nb.q], dim=-1)
+    if prob.contact is not None:
+        bi, bodies, local, depth, normal = _penetration(prob, pose, frames)
+        if len(bi):
+            uf, ui = torch.unique(bi, return_inverse=True)  # only the frames with active points
+            sub = Pose(pose.rot[uf], pose.pos[uf], pose.axis[uf], pose.anchor[uf], pose.qj[uf])
+            jv, jw_ = kin.body_jacobians(sub, q[uf])
+            xp = pose.pos[bi, bodies] + torch.einsum("aij,aj->ai", pose.rot[bi, bodies], local)
+            lever = xp - pose.pos[bi, bodies]
+            # d(n . x) = n . (Jv dtheta + (Jw dtheta) x r) = n . Jv dtheta + (r x n) . Jw dtheta
+            row = torch.einsum("ai,ain->an", normal, jv[ui, bodies]) + torch.einsum(
+                "ai,ain->an", torch.cross(lever, normal, dim=-1), jw_[ui, bodies]
+            )
+            wp = cfg.penetration_weight
+            h.index_add_(0, bi, wp * torch.einsum("an,am->anm", row, row))
+            g.index_add_(0, bi, -wp * row * depth[:, None])
+    # joints at a limit that the descent direction pushes further out stay there this step (active
+    # set); clamping alone would shorten the whole step and stall LM
+    gq = g[:, 6:]
+    fixed = ((q >= kin.upper - 1e-9) & (gq < 0)) | ((q <= kin.lower + 1e-9) & (gq > 0))
+    if bool(fixed.any()):
+        keep = torch.cat([torch.ones((len(fixed), 6), dtype=torch.bool), ~fixed], dim=1).to(h.dtype)
+        h = h * keep[:, :, None] * keep[:, None, :] + torch.diag_embed(1.0 - keep)
+        g = g * keep
+    return h, g
 
 
 def _adam_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, all_p: Tensor, all_rot: Tensor, all_q: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor, int]:
@@ -295,10 +372,9 @@ def _adam_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tenso
         per_frame = per_frame + ws * (prob.lever2 * dev**2).sum(-1)
         per_frame = per_frame + cfg.rest_weight * ((qc - prob.q_rest) ** 2).sum(-1)
         if prob.contact is not None:
-            bi, pi, _, _ = _penetration(prob, pose, frames)  # active set; depth recomputed differentiably
+            bi, bodies, local, _, _ = _penetration(prob, pose, frames)  # active set; depth recomputed differentiably
             if len(bi):
-                c = prob.contact
-                xp = kin.points(pose, c.body, c.local)[bi, pi]
+                xp = pose.pos[bi, bodies] + torch.einsum("aij,aj->ai", pose.rot[bi, bodies], local)
                 depth = _depth(prob, xp, frames[bi])
                 per_frame = per_frame + cfg.penetration_weight * torch.zeros_like(per_frame).index_add(0, bi, depth**2)
         loss = per_frame.sum()
@@ -308,7 +384,7 @@ def _adam_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tenso
             q_.copy_(kin.clamp(q_))
         if it % 20 == 0:
             mean = float(per_frame.detach().mean())
-            if last - mean < cfg.tol:
+            if last - mean < cfg.adam_tol:
                 break
             last = mean
     with torch.no_grad():
@@ -372,12 +448,19 @@ def solve(
     iters = 0
     cost = torch.zeros(nframes, dtype=dt)
     batch = _adam_batch if cfg.solver == "adam" else _lm_batch
+    free = dataclasses.replace(prob, contact=None)
     with torch.no_grad() if cfg.solver == "lm" else torch.enable_grad():
         for start in range(0, nframes, cfg.batch_frames):
             frames = torch.arange(start, min(start + cfg.batch_frames, nframes))
             if start > 0:
                 q[frames] = q[start - 1].clone()
-            pb, rb, qb, cb, it = batch(prob, p[frames], rot[frames], q[frames], frames, p, rot, q)
+            pb, rb, qb = p[frames], rot[frames], q[frames]
+            if contact is not None:
+                # continuation: keypoints first, then penetration from there (starting with the
+                # penalty on, the object between the fingers traps them on the wrong side)
+                pb, rb, qb, _, it = batch(free, pb, rb, qb, frames, p, rot, q)
+                iters += it
+            pb, rb, qb, cb, it = batch(prob, pb, rb, qb, frames, p, rot, q)
             p, rot, q = p.clone(), rot.clone(), q.clone()
             p[frames], rot[frames], q[frames], cost[frames] = pb, rb, qb, cb
             iters += it

@@ -35,10 +35,20 @@ from unibyd.retarget.contact import SdfGrid, TorchSdf, hand_surface_points
 from unibyd.retarget.expert import ExpertHand, ExpertTrajectory
 from unibyd.retarget.ik import Contact, IKConfig, solve
 from unibyd.retarget.kinematics import HandKinematics
+from unibyd.retarget.loop import Judge, Mapper, Validator, run_loop
 from unibyd.retarget.mapping import Mapping, MappingError, check_dof, check_kinematic, default_mapping, human_groups
 from unibyd.sim.scene import build_scene
 
 CACHE_VERSION = 1
+
+
+@dataclasses.dataclass
+class LoopRoles:
+    """Mapper, validator and judge of the mapping loop (None: the rule-based one)."""
+
+    mapper: Mapper | None = None
+    validator: Validator | None = None
+    judge: Judge | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,6 +67,11 @@ class RetargetConfig:
     targets then move too)."""
     contact: bool = True
     """Penalise penetration of the object and the table."""
+    search: bool = True
+    """Run the propose -> validate -> retarget -> judge loop (`retarget.loop`) for a mapping; off:
+    the morphology-derived mapping as it is."""
+    max_rounds: int = 6
+    """Rounds of that loop at most."""
     sdf_step: float = 0.003
     """Object distance-grid spacing [m]."""
     points_per_body: int = 24
@@ -75,6 +90,8 @@ class HandReport:
     max_penetration_mm: float  # into the object
     max_table_penetration_mm: float
     mapping: str
+    accepted: bool | None = None  # the loop's judge accepted the mapping (None: no loop ran)
+    rounds: list[dict[str, Any]] = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass
@@ -191,7 +208,7 @@ def retarget_track(
     return res.p, res.rot, res.q, mapping, scale, targets, raw
 
 
-def _hand_outputs(
+def hand_outputs(
     hand: HandModel, side: str, p: np.ndarray, rot: np.ndarray, q: np.ndarray, mapping: Mapping, raw: np.ndarray,
     human_contact: np.ndarray, shape: ObjectShape | None, demo: HumanDemo,
 ) -> ExpertHand:  # fmt: skip
@@ -270,6 +287,7 @@ def retarget_demo(
     mappings: dict[str, Mapping] | None = None,
     cache_dir: Path | None = None,
     progress: bool = False,
+    roles: LoopRoles | None = None,
 ) -> tuple[ExpertTrajectory, RetargetReport]:
     """Retarget every hand of `demo` to `hands` (side -> robot hand of that side).
 
@@ -303,10 +321,18 @@ def retarget_demo(
     out_hands, reports = [], []
     for track in prepared.hands:
         hand = hands[track.side]
+        loop = None
+        if track.side not in mappings and cfg.search:
+            r = roles or LoopRoles()
+            loop = run_loop(
+                prepared, track.side, hand, shape, cfg, analysis.contact[track.side], analysis.held[track.side],
+                r.mapper, r.validator, r.judge, cfg.max_rounds,
+            )  # fmt: skip
+            mappings[track.side] = loop.mapping
         p, rot, q, mapping, scale, targets, raw = retarget_track(
             prepared, track, hand, shape, cfg, mappings.get(track.side), bar.update if bar else None
         )
-        eh = _hand_outputs(hand, track.side, p, rot, q, mapping, raw, analysis.contact[track.side], shape, prepared)
+        eh = hand_outputs(hand, track.side, p, rot, q, mapping, raw, analysis.contact[track.side], shape, prepared)
         kin = HandKinematics(hand)
         m = hand.model
         sid = [m.site(lk.site).id for lk in mapping.links]
@@ -318,6 +344,7 @@ def retarget_demo(
             HandReport(
                 track.side, hand.name, scale, 1e3 * float(tip_err.mean()), 1e3 * float(np.percentile(tip_err, 95)),
                 1e3 * float(kp_err.mean()), 0.0, 0.0, mapping.to_json(),
+                loop.accepted if loop else None, [rd.to_dict() for rd in loop.rounds] if loop else [],
             )  # fmt: skip
         )
         out_hands.append(eh)

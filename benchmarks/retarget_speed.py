@@ -1,0 +1,89 @@
+"""Retargeting speed and accuracy per hand, in the figures of `../shared/tools/peer_dexretarget.py`.
+
+For each GRAB sequence and hand: the whole sequence at 30 Hz (every 4th frame, not cropped, as the
+peer script does), solved by UniBYD's batched LM
+  - `kp`: keypoints only (what dex-retargeting's `position` mode does),
+  - `kp+contact`: with the object / table penetration terms (the default),
+and the end-to-end `retarget_demo` on the cropped manipulation window (validation, mapping loop,
+contact labels and MuJoCo penetration measurement included). Prints frames/s of the solve, mean and
+p95 fingertip error [mm] (robot tip to the human tip it follows, world frame, unscaled), and the
+deepest object / table penetration [mm] measured by MuJoCo.
+
+usage: python benchmarks/retarget_speed.py [--data DIR] [--hands DIR] [--seqs cubesmall_lift ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+warnings.filterwarnings("ignore")
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = Path(os.environ.get("UNIBYD_SHARED", ROOT.parent / "shared"))
+HANDS = {
+    "shadow": "shadow_hand/shadow_hand_right.urdf",
+    "inspire": "inspire_hand/inspire_hand_right.urdf",
+    "allegro": "allegro_hand/allegro_hand_right.urdf",
+    "barrett": "barrett_hand/bhand_model.urdf",
+    "panda": "panda_gripper/panda_gripper_glb.urdf",
+}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--data", type=Path, default=SHARED / "data" / "grab_s1")
+    ap.add_argument("--hands", type=Path, default=SHARED / "assets" / "hands")
+    ap.add_argument("--objects", type=Path, default=SHARED / "assets" / "objects")
+    ap.add_argument("--seqs", nargs="+", default=["cubesmall_lift", "mug_drink_1"])
+    ap.add_argument("--only", nargs="*", default=list(HANDS))
+    args = ap.parse_args()
+    if not args.data.is_dir():
+        sys.exit(f"no GRAB data at {args.data} (set UNIBYD_SHARED)")
+    from unibyd.hands.load import load_hand
+    from unibyd.human.demo import load_demo
+    from unibyd.human.kinematics import resample
+    from unibyd.retarget.loop import rule_candidates
+    from unibyd.retarget.pipeline import RetargetConfig, hand_outputs, measure_penetration, retarget_demo, retarget_track
+    from unibyd.retarget.expert import ExpertTrajectory
+
+    print(f"{'sequence':18s} {'hand':8s} {'mode':11s} {'frames':>6s} {'fps':>6s} {'tip mean':>8s} {'tip p95':>7s} {'obj pen':>7s} {'table':>6s}")
+    for seq in args.seqs:
+        raw = load_demo(args.data / f"{seq}.npz")
+        demo = resample(raw, 30.0)
+        shape = demo.shape([args.objects])
+        for name in args.only:
+            hand = load_hand(str(args.hands / HANDS[name]))
+            mapping = rule_candidates(hand)[0]
+            for mode, contact in (("kp", False), ("kp+contact", True)):
+                cfg = RetargetConfig(fps=30.0, crop=False, contact=contact)
+                warm = demo.frames(slice(0, 8))
+                retarget_track(warm, warm.hands[0], hand, shape, cfg, mapping)  # warm-up (and the object's grid)
+                t0 = time.perf_counter()
+                p, rot, q, mapping, _, _, rawk = retarget_track(demo, demo.hands[0], hand, shape, cfg, mapping)
+                dt = time.perf_counter() - t0
+                eh = hand_outputs(hand, "right", p, rot, q, mapping, rawk, np.zeros((demo.num_frames, 5), bool), None, demo)
+                err = 1e3 * np.linalg.norm(eh.fingertips - eh.human_tips, axis=-1).mean(axis=1)
+                ex = ExpertTrajectory(30.0, np.arange(demo.num_frames) / 30.0, (eh,), demo.obj_pos, demo.obj_quat, demo.obj_pos, demo.obj_pos)
+                pen = measure_penetration(ex, {"right": hand}, shape, float(demo.table_pos[2]))["right"]
+                print(
+                    f"{seq:18s} {name:8s} {mode:11s} {demo.num_frames:6d} {demo.num_frames / dt:6.0f} {err.mean():8.1f} "
+                    f"{np.percentile(err, 95):7.1f} {1e3 * pen[0]:7.1f} {1e3 * pen[1]:6.1f}"
+                )
+            t0 = time.perf_counter()
+            _, rep = retarget_demo(raw, {"right": hand}, RetargetConfig(fps=30.0), [args.objects])
+            h = rep.hands[0]
+            print(
+                f"{seq:18s} {name:8s} {'pipeline':11s} {rep.frames:6d} {rep.frames / rep.seconds:6.0f} {h.fingertip_err_mm:8.1f} "
+                f"{h.fingertip_err_p95_mm:7.1f} {h.max_penetration_mm:7.1f} {h.max_table_penetration_mm:6.1f}"
+                f"   (window, end to end, {len(h.rounds)} loop round(s), accepted={h.accepted})"
+            )
+
+
+if __name__ == "__main__":
+    main()

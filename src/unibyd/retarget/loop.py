@@ -1,0 +1,368 @@
+"""The paper's iterative retargeting loop: propose a mapping -> validate it -> retarget -> judge the
+result -> propose again, until a mapping is accepted or the rounds run out.
+
+Three roles behind small interfaces, each with a rule-based default and an MLLM implementation in
+`retarget.llm` (the paper uses Gemini 2.5 Pro):
+
+- `Mapper.propose(hand, context, history) -> Mapping | None` (None: nothing left to propose);
+  `RuleMapper` proposes the morphology-derived mapping first, then the other assignments of the
+  robot's non-thumb fingers to human fingers (roles found from geometry can be mirrored with respect
+  to the human hand), then other virtual fingers for a single opposing finger.
+- `Validator.validate(mapping, hand, trial0) -> Validation` (the paper's GO / REGENERATE with
+  `failed_check_type`): `RuleValidator` runs the kinematic and DoF checks of `retarget.mapping` and
+  the initial feasibility check on a solve of the first grasp frame (no interpenetration beyond
+  `feasibility_penetration`, fingertips within `feasibility_reach` of their targets).
+- `Judge.judge(trial, hand) -> Verdict` (ACCEPT / REGENERATE with `failed_criteria`): `RuleJudge`
+  scores the paper's three criteria on the retargeted sample frames: Visual Quality (penetration of
+  object or table), Embodied Appropriateness (fingertips reach their targets; the robot uses as many
+  fingers as the human does, up to its own count), Grasp Stability (opposing fingertip contacts:
+  two touching fingertips whose object normals point against each other).
+
+When no mapping is accepted the best-scored one is used and the report says so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from collections.abc import Sequence
+from typing import Any, Literal, Protocol
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+import torch
+
+from unibyd.hands.spec import HandModel
+from unibyd.human.demo import HumanDemo
+from unibyd.human.objects import ObjectShape
+from unibyd.human.rotations import to_local
+from unibyd.human.skeleton import FINGER_KEYPOINTS
+from unibyd.retarget.mapping import Link, Mapping, check_dof, check_kinematic, default_mapping
+
+Image = npt.NDArray[np.uint8]
+
+
+@dataclasses.dataclass
+class Trial:
+    """One mapping retargeted on sample frames of the demo (S frames)."""
+
+    mapping: Mapping
+    frames: np.ndarray  # (S,) indices into the prepared demo
+    tip_err: np.ndarray  # (S, F) robot tip to the human tip it follows [m]
+    penetration: float  # deepest hand-object penetration [m] (MuJoCo, collision pieces)
+    table_penetration: float  # deepest hand-table penetration [m]
+    tip_distance: np.ndarray  # (S, F) signed robot fingertip-object distance [m]
+    tip_normal: np.ndarray  # (S, F, 3) object outward normal nearest each fingertip (world)
+    human_contact: np.ndarray  # (S, F) the human finger(s) each robot finger follows touch the object
+    qpos: np.ndarray  # (S, nq) hand-model configurations
+    views: dict[str, Image] | None = None  # four views of the first sample frame (for an MLLM judge)
+
+    def score(self) -> float:
+        """Lower is better: mean fingertip error plus 4x the worst penetration [m]."""
+        return float(self.tip_err.mean() + 4.0 * max(self.penetration, self.table_penetration))
+
+
+@dataclasses.dataclass(frozen=True)
+class Validation:
+    verdict: Literal["GO", "REGENERATE"]
+    reasoning_chain: str
+    failed_check_type: Literal["None", "Kinematic", "Geometric", "Feasibility"] = "None"
+
+
+@dataclasses.dataclass(frozen=True)
+class Verdict:
+    verdict: Literal["ACCEPT", "REGENERATE"]
+    failed_criteria: tuple[str, ...]
+    reasoning_summary: str
+
+
+@dataclasses.dataclass
+class Round:
+    mapping: Mapping
+    validation: Validation
+    verdict: Verdict | None
+    score: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "mapping": self.mapping.note,
+            "validation": dataclasses.asdict(self.validation),
+            "verdict": dataclasses.asdict(self.verdict) if self.verdict else None,
+            "score_mm": None if self.score is None else round(1e3 * self.score, 2),
+        }
+
+
+@dataclasses.dataclass
+class LoopResult:
+    mapping: Mapping
+    accepted: bool
+    rounds: list[Round]
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopContext:
+    """What the mapper, validator and judge may look at besides the hand."""
+
+    demo: HumanDemo
+    side: str
+    task: str  # e.g. the demo's source / name
+    human_fingers_in_contact: tuple[str, ...]
+
+
+class Mapper(Protocol):
+    def propose(self, hand: HandModel, context: LoopContext, history: Sequence[Round]) -> Mapping | None: ...
+
+
+class Validator(Protocol):
+    def validate(self, mapping: Mapping, hand: HandModel, context: LoopContext, first: Trial | None) -> Validation: ...
+
+
+class Judge(Protocol):
+    wants_views: bool
+
+    def judge(self, trial: Trial, hand: HandModel, context: LoopContext) -> Verdict: ...
+
+
+# ----------------------------------------------------------------------------- rule-based roles
+
+
+def _reassign(base: Mapping, assign: dict[str, tuple[str, ...]], note: str) -> Mapping:
+    """`base` with each robot finger's links re-pointed at other human finger(s), joint by joint."""
+    links: list[Link] = []
+    for lk in base.links:
+        if lk.finger is None or lk.finger not in assign:
+            links.append(lk)
+            continue
+        pos = _chain_index(lk.human[0])
+        links.append(dataclasses.replace(lk, human=tuple(FINGER_KEYPOINTS[g][pos] for g in assign[lk.finger])))
+    return Mapping(base.hand, tuple(links), note)
+
+
+def _chain_index(human: int) -> int:
+    for keys in FINGER_KEYPOINTS.values():
+        if human in keys:
+            return keys.index(human)
+    raise ValueError(f"keypoint {human} is not on a finger")
+
+
+def rule_candidates(hand: HandModel) -> list[Mapping]:
+    """The mappings `RuleMapper` proposes, in order."""
+    base = default_mapping(hand)
+    others = [f.role for f in hand.morphology.fingers if f.role != "thumb"]
+    out = [base]
+    if len(others) == 1:
+        for group in (("index",), ("middle",), ("index", "middle", "ring")):
+            out.append(_reassign(base, {others[0]: group}, f"virtual finger {'+'.join(group)}"))
+    elif 1 < len(others) < 4 or any(f.role_source == "geometry" for f in hand.morphology.fingers):
+        pool = ("index", "middle", "ring", "little")
+        for perm in itertools.permutations(pool, len(others)):
+            assign = {r: (g,) for r, g in zip(others, perm, strict=True)}
+            if all(a == (r,) for r, a in assign.items()):
+                continue
+            out.append(_reassign(base, assign, "fingers " + ", ".join(f"{r}->{g}" for r, (g,) in assign.items())))
+    return out
+
+
+class RuleMapper:
+    """Proposes `rule_candidates` one after the other."""
+
+    def __init__(self, limit: int = 8):
+        self.limit = limit
+
+    def propose(self, hand: HandModel, context: LoopContext, history: Sequence[Round]) -> Mapping | None:
+        tried = {r.mapping.to_json() for r in history}
+        for cand in rule_candidates(hand)[: self.limit]:
+            if cand.to_json() not in tried:
+                return cand
+        return None
+
+
+@dataclasses.dataclass
+class RuleValidator:
+    """Kinematic and DoF checks, then initial feasibility on the first grasp frame."""
+
+    feasibility_penetration: float = 0.01
+    """Deepest penetration [m] allowed at the first grasp frame."""
+    feasibility_reach: float = 0.03
+    """Largest mean fingertip error [m] at the first grasp frame (beyond: unreachable)."""
+
+    def validate(self, mapping: Mapping, hand: HandModel, context: LoopContext, first: Trial | None) -> Validation:
+        for check in (check_kinematic(mapping, hand), check_dof(mapping, hand)):
+            if not check.ok:
+                return Validation("REGENERATE", f"{check.kind} check failed: {check.detail}", check.kind)
+        if first is not None:
+            pen = max(first.penetration, first.table_penetration)
+            reach = float(first.tip_err.mean())
+            if pen > self.feasibility_penetration:
+                return Validation(
+                    "REGENERATE", f"Feasibility check failed: {1e3 * pen:.1f} mm interpenetration at the first grasp frame", "Feasibility"
+                )  # fmt: skip
+            if reach > self.feasibility_reach:
+                return Validation(
+                    "REGENERATE", f"Feasibility check failed: fingertips {1e3 * reach:.1f} mm from their targets at the first grasp frame (unreachable)", "Feasibility"
+                )  # fmt: skip
+        return Validation("GO", "kinematic order, DoF / joint types and first-frame feasibility all pass")
+
+
+@dataclasses.dataclass
+class RuleJudge:
+    """The paper's three criteria, measured."""
+
+    max_penetration: float = 0.005
+    """Visual Quality: deepest object or table penetration [m]."""
+    max_tip_error: float = 0.02
+    """Embodied Appropriateness: mean fingertip error [m]."""
+    finger_use: float = 0.6
+    """Embodied Appropriateness: share of the fingers the human uses (up to the robot's count) that
+    must touch in the held frames."""
+    contact_dist: float = 0.012
+    """A robot fingertip within this distance of the surface [m] touches."""
+    oppose_cos: float = -0.3
+    """Grasp Stability: two touching fingertips oppose when their object normals' cosine is below this."""
+    oppose_share: float = 0.5
+    """Grasp Stability: share of held frames that must show an opposing pair."""
+    wants_views: bool = False
+
+    def judge(self, trial: Trial, hand: HandModel, context: LoopContext) -> Verdict:
+        failed, notes = [], []
+        pen = max(trial.penetration, trial.table_penetration)
+        if pen > self.max_penetration:
+            failed.append("Visual Quality")
+            notes.append(f"interpenetration {1e3 * pen:.1f} mm")
+        err = float(trial.tip_err.mean())
+        touching = trial.tip_distance < self.contact_dist
+        held = trial.human_contact.sum(axis=1) >= 2
+        if err > self.max_tip_error:
+            failed.append("Embodied Appropriateness")
+            notes.append(f"fingertips {1e3 * err:.1f} mm from the human's")
+        elif held.any():
+            want = np.minimum(trial.human_contact[held].sum(axis=1), touching.shape[1])
+            used = (touching[held] & trial.human_contact[held]).sum(axis=1)
+            share = float((used / np.maximum(want, 1)).mean())
+            if share < self.finger_use:
+                failed.append("Embodied Appropriateness")
+                notes.append(f"only {share:.0%} of the fingers the human grasps with touch the object")
+        if held.any():
+            opposing = []
+            for t in np.flatnonzero(held):
+                n = trial.tip_normal[t][touching[t]]
+                opposing.append(len(n) >= 2 and float((n @ n.T).min()) < self.oppose_cos)
+            share = float(np.mean(opposing))
+            if share < self.oppose_share:
+                failed.append("Grasp Stability")
+                notes.append(f"opposing fingertip contacts in only {share:.0%} of the held frames")
+        if failed:
+            return Verdict("REGENERATE", tuple(dict.fromkeys(failed)), "Failure: " + "; ".join(notes) + ".")
+        return Verdict(
+            "ACCEPT", ("None",), f"Success: fingertips {1e3 * err:.1f} mm from the human's, {1e3 * pen:.1f} mm deepest penetration, opposing contacts."
+        )  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- the loop
+
+
+def sample_frames(held: np.ndarray, n: int) -> np.ndarray:
+    """`n` frame indices spread over the held frames (the first grasp frame first), or over all."""
+    idx = np.flatnonzero(held)
+    if len(idx) == 0:
+        idx = np.arange(len(held))
+    pick = np.unique(np.linspace(0, len(idx) - 1, n).round().astype(int))
+    return idx[pick] if len(pick) >= 2 else idx[:2] if len(idx) >= 2 else np.array([0, min(1, len(held) - 1)])
+
+
+def run_trial(
+    demo: HumanDemo, side: str, hand: HandModel, shape: ObjectShape | None, mapping: Mapping, frames: np.ndarray,
+    config: Any, human_contact: np.ndarray, views: bool = False,
+) -> Trial:  # fmt: skip
+    """Retarget `frames` of `demo` (no smoothing across them) with `mapping` and measure them."""
+    from unibyd.retarget.ik import IKConfig
+    from unibyd.retarget.kinematics import HandKinematics
+    from unibyd.retarget.mapping import human_groups
+    from unibyd.retarget.pipeline import object_sdf, retarget_track
+    from unibyd.sim.scene import build_scene
+
+    sub = demo.frames(frames)
+    cfg = dataclasses.replace(config, ik=dataclasses.replace(config.ik or IKConfig(), smooth_weight=0.0))
+    track = sub.hand(side)  # type: ignore[arg-type]
+    p, rot, q, mapping, _, _, raw = retarget_track(sub, track, hand, shape, cfg, mapping)
+    kin = HandKinematics(hand)
+    qpos = kin.qpos(p, rot, q)
+    m = hand.model
+    data = mujoco.MjData(m)
+    tips = np.zeros((len(frames), len(hand.fingertip_sites), 3))
+    for i, qp in enumerate(qpos):
+        data.qpos[:] = qp
+        mujoco.mj_kinematics(m, data)
+        tips[i] = data.site_xpos[hand.fingertip_sites]
+    roles = hand.fingertip_roles
+    col = {lk.site: i for i, lk in enumerate(mapping.links)}
+    human_tips = np.stack([raw[:, col[f"tip_{r}"]] for r in roles], axis=1)
+    groups = human_groups(hand)
+    names = ("thumb", "index", "middle", "ring", "little")
+    contact = np.stack([human_contact[frames][:, [names.index(g) for g in groups[r]]].any(axis=1) for r in roles], axis=1)
+    if shape is not None:
+        local = to_local(tips, sub.obj_pos, sub.obj_quat)
+        sdf = object_sdf(shape, config.sdf_step)
+        dist_t, grad = sdf.query(torch.as_tensor(local))
+        dist = dist_t.numpy()
+        from unibyd.human.rotations import matrices
+
+        normal = np.einsum("sij,sfj->sfi", matrices(sub.obj_quat), grad.numpy())
+        normal /= np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True), 1e-9)
+    else:
+        dist, normal = np.full(contact.shape, np.inf), np.zeros((*contact.shape, 3))
+    scene = build_scene({side: hand}, shape, float(sub.table_pos[2]), demo.obj_pos[0])
+    sdata = mujoco.MjData(scene.model)
+    pen, table = 0.0, 0.0
+    image_views = None
+    for i in range(len(frames)):
+        scene.set_pose(sdata, {side: qpos[i]}, sub.obj_pos[i], sub.obj_quat[i])
+        mujoco.mj_forward(scene.model, sdata)
+        o, tb = scene.penetration(sdata)[side]
+        pen, table = max(pen, o), max(table, tb)
+        if views and i == 0:
+            from unibyd.viz.scene_views import render_scene_views
+
+            image_views = render_scene_views(scene, sdata, centre=sub.obj_pos[i])
+    return Trial(mapping, frames, np.linalg.norm(tips - human_tips, axis=-1), pen, table, dist, normal, contact, qpos, image_views)
+
+
+def run_loop(
+    demo: HumanDemo, side: str, hand: HandModel, shape: ObjectShape | None, config: Any, human_contact: np.ndarray,
+    held: np.ndarray, mapper: Mapper | None = None, validator: Validator | None = None, judge: Judge | None = None,
+    max_rounds: int = 6, sample: int = 12,
+) -> LoopResult:  # fmt: skip
+    """Search a mapping for `hand` on the prepared `demo` (its `side` hand); see the module docstring."""
+    mapper = mapper or RuleMapper()
+    validator = validator or RuleValidator()
+    judge = judge or RuleJudge()
+    frames = sample_frames(held, sample)
+    fingers = tuple(n for n, c in zip(("thumb", "index", "middle", "ring", "little"), human_contact[held].any(axis=0) if held.any() else np.zeros(5, bool), strict=True) if c)
+    context = LoopContext(demo, side, demo.source or "demo", fingers)
+    rounds: list[Round] = []
+    best: tuple[float, Mapping] | None = None
+    for _ in range(max_rounds):
+        mapping = mapper.propose(hand, context, rounds)
+        if mapping is None:
+            break
+        pre = validator.validate(mapping, hand, context, None)
+        if pre.verdict != "GO":
+            rounds.append(Round(mapping, pre, None, None))
+            continue
+        first = run_trial(demo, side, hand, shape, mapping, frames[:2], config, human_contact)
+        validation = validator.validate(mapping, hand, context, first)
+        if validation.verdict != "GO":
+            rounds.append(Round(mapping, validation, None, None))
+            continue
+        trial = run_trial(demo, side, hand, shape, mapping, frames, config, human_contact, views=judge.wants_views)
+        verdict = judge.judge(trial, hand, context)
+        score = trial.score()
+        rounds.append(Round(mapping, validation, verdict, score))
+        if best is None or score < best[0]:
+            best = (score, mapping)
+        if verdict.verdict == "ACCEPT":
+            return LoopResult(mapping, True, rounds)
+    if best is None:
+        return LoopResult(default_mapping(hand), False, rounds)
+    return LoopResult(best[1], False, rounds)
