@@ -1,5 +1,5 @@
 """`unibyd` command line: `unibyd demo`, `unibyd hands [list|show HAND]`, `unibyd human [inspect|synth|show|convert]`,
-`unibyd retarget --demo FILE --hand HAND`.
+`unibyd retarget --demo FILE --hand HAND`, `unibyd retarget show --demo FILE --hand HAND --out FILE.gif`.
 
 Every command is a config dataclass; tyro turns its fields (and their docstrings) into options.
 """
@@ -10,7 +10,7 @@ import dataclasses
 import json
 import sys
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import tyro
 
@@ -107,12 +107,22 @@ class Demo:
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the `unibyd` command."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if args[:2] == ["retarget", "show"]:  # `retarget` takes options itself, so `show` is dispatched here
+        from unibyd.retarget.cli import RetargetShow
+
+        _run(tyro.cli(RetargetShow, args=args[2:], prog="unibyd retarget show"))
+        return
     cmd = tyro.extras.subcommand_cli_from_dict(
         {"demo": Demo, "hands": Hands, "human": Human, "retarget": Retarget},
-        args=argv,
+        args=args,
         prog="unibyd",
         config=(tyro.conf.OmitSubcommandPrefixes,),
     )
+    _run(cmd)
+
+
+def _run(cmd: Any) -> None:
     try:
         cmd.run()
     except UniBYDError as e:

@@ -1,10 +1,12 @@
 """`make demo` / `unibyd demo`: the pipeline on built-in defaults.
 
-At this stage of the project the pipeline is the hand layer and the demonstrations: every
-built-in hand, left and right, is built, its morphology derived, held still under gravity for 1 s
-as a physics check, and rendered with its fingertips marked; then a one-hand and a two-hand
+At this stage of the project the pipeline is the hand layer, the demonstrations and retargeting:
+every built-in hand, left and right, is built, its morphology derived, held still under gravity for
+1 s as a physics check, and rendered with its fingertips marked; then a one-hand and a two-hand
 synthetic demonstration are made, validated, analysed and rendered (a GIF, a picture strip and the
-contact plot). Later stages (retargeting, training) extend this job.
+contact plot); then each is retargeted to a 2-, 3- and 5-finger built-in hand (the two-hand one to a
+pair), with the human and the robot rendered side by side and the errors printed. Training extends
+this job later.
 """
 
 from __future__ import annotations
@@ -30,7 +32,37 @@ def run_demo(out: Path) -> dict[str, dict[str, object]]:
     synthetic demonstrations `DEMO_TASKS` into `out/human`; returns the hands' summary it writes."""
     summary = _hands(out)
     _demonstrations(out / "human")
+    _retargeting(out / "human", out / "retarget")
     return summary
+
+
+RETARGET_HANDS = ("parallel_gripper", "three_finger", "five_finger_dexterous")
+"""The built-in hands the demo retargets its demonstrations to."""
+
+
+def _retargeting(demos: Path, out: Path) -> None:
+    from unibyd.human.demo import load_demo
+    from unibyd.human.prepare import prepare_demo
+    from unibyd.retarget.pipeline import RetargetConfig, retarget_demo
+    from unibyd.viz.expert_video import save_expert_media
+
+    cfg = RetargetConfig(fps=30.0)
+    rows = []
+    jobs = [(task, name) for task in DEMO_TASKS for name in RETARGET_HANDS]
+    for task, name in tqdm(jobs, desc="retargeting", unit="run"):
+        demo = load_demo(demos / f"{task}.npz")
+        hands = {side: load_hand(name if side == "right" else f"{name}_left") for side in demo.sides}
+        expert, report = retarget_demo(demo, hands, cfg)
+        expert.save(out / f"{task}_{name}.npz")
+        side = demo.sides[0] if len(demo.sides) == 1 else None
+        prepared = prepare_demo(demo, fps=cfg.fps, side=side, crop=cfg.crop)
+        save_expert_media(expert, prepared, hands, prepared.shape(), out / f"{task}_{name}.gif", fps=12, size=(320, 240))
+        for h in report.hands:
+            rows.append((task, h.hand, h.fingertip_err_mm, h.fingertip_err_p95_mm, max(h.max_penetration_mm, h.max_table_penetration_mm), report.frames / max(report.seconds, 1e-9)))
+    print(f"\n{'demo':14s} {'robot hand':30s} {'tip err mean/p95 [mm]':>22s} {'penetration [mm]':>17s} {'frames/s':>9s}")
+    for task, hand, err, p95, pen, fps in rows:
+        print(f"{task:14s} {hand:30s} {err:10.1f} / {p95:5.1f}      {pen:11.1f} {fps:10.0f}")
+    print(f"\nexpert trajectories and side-by-side GIFs (human left, robot right): {out}/")
 
 
 def _demonstrations(out: Path) -> None:

@@ -1,4 +1,5 @@
-"""`unibyd retarget`: a demonstration -> an expert trajectory for one or two robot hands."""
+"""`unibyd retarget`: a demonstration -> an expert trajectory for one or two robot hands;
+`unibyd retarget show`: the same (read from the cache when computed before) as a side-by-side video."""
 
 from __future__ import annotations
 
@@ -12,9 +13,7 @@ from unibyd.retarget.pipeline import RetargetConfig, default_cache_dir
 
 
 @dataclasses.dataclass
-class Retarget:
-    """Retarget a demonstration (.npz) to a robot hand; writes an ExpertTrajectory (.npz)."""
-
+class _Inputs:
     demo: Path
     """The demonstration file (`unibyd human synth` writes one; GRAB-layout files load as they are)."""
     hand: str = "five_finger_dexterous"
@@ -22,8 +21,6 @@ class Retarget:
     a URDF/MJCF path or menagerie:NAME[/ENTRY]."""
     hand_left: str | None = None
     """Robot hand for the left human hand of a two-hand demo; default: `hand`, mirrored."""
-    out: Path | None = None
-    """Where to write the expert trajectory; default: the cache folder."""
     objects: tuple[Path, ...] = ()
     """Extra folders searched for object meshes (`<dir>/<name>/<name>.stl`)."""
     fps: float = 60.0
@@ -36,27 +33,59 @@ class Retarget:
     """Cut the demo to its manipulation window first."""
     scale: float | None = None
     """Human -> robot size factor (estimated when omitted)."""
+    search: bool = True
+    """Search the mapping with the propose / validate / retarget / judge loop."""
+    judge: Literal["rules", "llm"] = "rules"
+    """Who proposes, validates and judges mappings: the rule-based roles, or a multimodal LLM behind an
+    OpenAI-compatible chat API (`--llm-url`, `--llm-model`, key in $UNIBYD_LLM_API_KEY)."""
+    llm_url: str | None = None
+    """Base URL of the chat API (default $UNIBYD_LLM_URL), e.g. http://localhost:8000/v1."""
+    llm_model: str | None = None
+    """Model name (default $UNIBYD_LLM_MODEL, else gemini-2.5-pro)."""
     cache_dir: Path | None = None
     """Cache of expert trajectories (default: $XDG_CACHE_HOME/unibyd/experts)."""
     no_cache: bool = False
     """Recompute even when a cached result exists."""
+
+    def _run(self, progress: bool):
+        from unibyd.hands.load import load_hand
+        from unibyd.human.demo import load_demo
+        from unibyd.retarget.pipeline import LoopRoles, retarget_demo
+
+        demo = load_demo(self.demo)
+        hands = {}
+        if len(demo.sides) == 1:
+            hands[demo.sides[0] if self.hand_left and demo.sides == ("left",) else "right"] = load_hand(
+                self.hand_left if self.hand_left and demo.sides == ("left",) else self.hand
+            )
+        else:
+            hands["right"] = load_hand(self.hand)
+            hands["left"] = load_hand(self.hand_left) if self.hand_left else load_hand(self.hand, mirror=True)
+        cfg = RetargetConfig(
+            fps=self.fps, crop=self.crop, scale=self.scale, contact=self.contact, search=self.search,
+            ik=IKConfig(solver=self.solver),
+        )  # fmt: skip
+        roles = None
+        if self.judge == "llm":
+            from unibyd.retarget.llm import ChatClient, llm_roles
+
+            roles = llm_roles(ChatClient.from_env(self.llm_url, self.llm_model))
+        cache = None if self.no_cache else (self.cache_dir or default_cache_dir())
+        expert, report = retarget_demo(demo, hands, cfg, self.objects, cache_dir=cache, progress=progress, roles=roles)
+        return demo, hands, cfg, expert, report, cache
+
+
+@dataclasses.dataclass
+class Retarget(_Inputs):
+    """Retarget a demonstration (.npz) to a robot hand; writes an ExpertTrajectory (.npz)."""
+
+    out: Path | None = None
+    """Where to write the expert trajectory; default: the cache folder."""
     json: bool = False
     """Print the measurements as JSON."""
 
     def run(self) -> None:
-        from unibyd.hands.load import load_hand
-        from unibyd.human.demo import load_demo
-        from unibyd.retarget.pipeline import retarget_demo
-
-        demo = load_demo(self.demo)
-        hands = {}
-        if "right" in demo.sides or len(demo.sides) == 1:
-            hands["right"] = load_hand(self.hand)
-        if "left" in demo.sides and len(demo.sides) == 2:
-            hands["left"] = load_hand(self.hand_left) if self.hand_left else load_hand(self.hand, mirror=True)
-        cfg = RetargetConfig(fps=self.fps, crop=self.crop, scale=self.scale, contact=self.contact, ik=IKConfig(solver=self.solver))
-        cache = None if self.no_cache else (self.cache_dir or default_cache_dir())
-        expert, report = retarget_demo(demo, hands, cfg, self.objects, cache_dir=cache, progress=not self.json)
+        _, _, _, expert, report, cache = self._run(progress=not self.json)
         path = expert.save(self.out) if self.out is not None else cache / f"{expert.meta['key']}.npz" if cache else None
         summary = report.summary() | {"out": str(path) if path else None}
         if self.json:
@@ -66,6 +95,27 @@ class Retarget:
             print(
                 f"{h.side} -> {h.hand}: fingertip error {h.fingertip_err_mm:.1f} mm (p95 {h.fingertip_err_p95_mm:.1f}), "
                 f"keypoints {h.keypoint_err_mm:.1f} mm, penetration object {h.max_penetration_mm:.1f} / table "
-                f"{h.max_table_penetration_mm:.1f} mm, scale {h.scale:.2f}"
+                f"{h.max_table_penetration_mm:.1f} mm, scale {h.scale:.2f}, mapping "
+                f"{'accepted' if h.accepted else 'best of ' + str(len(h.rounds)) if h.accepted is not None else 'given'}"
             )
         print(f"{report.frames} frames in {report.seconds:.2f} s{' (cached)' if report.cached else ''} -> {path}")
+
+
+@dataclasses.dataclass
+class RetargetShow(_Inputs):
+    """Render the human demonstration and the retargeted robot side by side (.mp4, .gif or .png)."""
+
+    out: Path = Path("out/retarget.gif")
+    """The video (.mp4 / .gif) or picture strip (.png) to write."""
+    video_fps: float = 20.0
+    """Frame rate of the video."""
+
+    def run(self) -> None:
+        from unibyd.human.prepare import prepare_demo
+        from unibyd.viz.expert_video import save_expert_media
+
+        demo, hands, cfg, expert, report, _ = self._run(progress=True)
+        side = next(iter(hands)) if len(demo.hands) == 1 else None
+        prepared = prepare_demo(demo, fps=cfg.fps, side=side, object_dirs=self.objects, crop=cfg.crop)  # type: ignore[arg-type]
+        path = save_expert_media(expert, prepared, hands, prepared.shape(self.objects), self.out, fps=self.video_fps)
+        print(f"{report.frames} steps -> {path}")

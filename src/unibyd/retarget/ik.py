@@ -46,7 +46,9 @@ class IKConfig:
     solver: Literal["lm", "adam"] = "lm"
     """`lm`: batched Levenberg-Marquardt on analytic Jacobians; `adam`: the paper's Adam solver."""
     max_iters: int = 25
-    """LM iterations per batch (converges in 10-30)."""
+    """LM iterations per batch for the keypoints."""
+    contact_iters: int = 25
+    """LM iterations per batch for the penetration stage that follows (it starts converged)."""
     tol: float = 1e-3
     """LM: a frame has settled (and is frozen) when an accepted step improves its cost by less than
     this fraction; a batch stops when 99 % of its frames have. (On GRAB `cubesmall_lift`, Shadow:
@@ -132,7 +134,10 @@ class _Problem:
         self.lever2 = torch.cat([torch.ones(3, dtype=lo.dtype), torch.full((3,), 0.01, dtype=lo.dtype), lever_q**2])
 
 
-def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
+Pen = tuple[Tensor, Tensor, Tensor, Tensor, Tensor]
+
+
+def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
     """Active penetration constraints: (frame-in-batch (A,), body (A,), body-frame point (A, 3),
     depth below the margin (A,), world outward normal (A, 3)); depth > 0 means violated.
 
@@ -238,8 +243,8 @@ def _neighbours(p: Tensor, rot: Tensor, q: Tensor, frames: Tensor) -> _Neighbour
     )
 
 
-def _cost(prob: _Problem, pose: Pose, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, nb: _Neighbours) -> Tensor:
-    """Objective (B,) of the LM formulation."""
+def _cost(prob: _Problem, pose: Pose, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, nb: _Neighbours, pen: Pen | None = None) -> Tensor:
+    """Objective (B,) of the LM formulation (`pen`: the penetration rows of `pose`, if known)."""
     cfg = prob.cfg
     x = prob.kin.points(pose, prob.body, prob.local)
     err = x - prob.targets[frames]
@@ -250,12 +255,12 @@ def _cost(prob: _Problem, pose: Pose, p: Tensor, rot: Tensor, q: Tensor, frames:
     dev = torch.cat([p - nb.p, rot_err, q - nb.q], dim=-1)
     cost = cost + ws * (prob.lever2 * dev**2).sum(-1)
     if prob.contact is not None:
-        bi, _, _, depth, _ = _penetration(prob, pose, frames)
+        bi, _, _, depth, _ = pen if pen is not None else _penetration(prob, pose, frames)
         cost = cost + cfg.penetration_weight * torch.zeros_like(cost).index_add(0, bi, depth**2)
     return cost
 
 
-def _lm_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, all_p: Tensor, all_rot: Tensor, all_q: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor, int]:
+def _lm_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, all_p: Tensor, all_rot: Tensor, all_q: Tensor, iters: int | None = None) -> tuple[Tensor, Tensor, Tensor, Tensor, int]:
     """LM on every frame of a batch at once; a frame that has settled (relative improvement below
     `tol`, or damping saturated) is frozen, so later iterations only pay for the frames still moving."""
     cfg, kin = prob.cfg, prob.kin
@@ -267,7 +272,7 @@ def _lm_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor,
     eye = torch.eye(n, dtype=p.dtype)
     p, rot, q = p.clone(), rot.clone(), q.clone()
     it = 0
-    for it in range(1, cfg.max_iters + 1):
+    for it in range(1, (iters or cfg.max_iters) + 1):
         idx = torch.nonzero(active, as_tuple=True)[0]
         fr = frames[idx]
         pa, ra, qa = p[idx], rot[idx], q[idx]
@@ -276,8 +281,9 @@ def _lm_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor,
         gp, grot, gq = all_p.clone(), all_rot.clone(), all_q.clone()
         gp[frames], grot[frames], gq[frames] = p, rot, q
         nb = _neighbours(gp, grot, gq, fr)
-        ca = _cost(prob, pose, pa, ra, qa, fr, nb)
-        h, g = _normal_equations(prob, pose, pa, ra, qa, fr, nb)
+        pen = _penetration(prob, pose, fr) if prob.contact is not None else None
+        ca = _cost(prob, pose, pa, ra, qa, fr, nb, pen)
+        h, g = _normal_equations(prob, pose, pa, ra, qa, fr, nb, pen)
         la = lam[idx]
         diag = torch.diagonal(h, dim1=-2, dim2=-1)
         damped = h + (la[:, None] * (diag + 1e-6))[..., None] * eye
@@ -301,7 +307,7 @@ def _lm_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor,
     return p, rot, q, cost, it
 
 
-def _normal_equations(prob: _Problem, pose: Pose, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, nb: _Neighbours) -> tuple[Tensor, Tensor]:
+def _normal_equations(prob: _Problem, pose: Pose, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, nb: _Neighbours, pen: Pen | None = None) -> tuple[Tensor, Tensor]:
     """Gauss-Newton `H = J^T W J` (B, n, n) and gradient `g = J^T W r` (B, n) of the LM objective,
     with the joints held at a limit (active set) removed."""
     cfg, kin = prob.cfg, prob.kin
@@ -321,7 +327,7 @@ def _normal_equations(prob: _Problem, pose: Pose, p: Tensor, rot: Tensor, q: Ten
     rot_err = 0.5 * (_rot_log_small(rot, nb.rot_prev) + _rot_log_small(rot, nb.rot_next))
     g += ws * prob.lever2 * torch.cat([p - nb.p, rot_err, q - nb.q], dim=-1)
     if prob.contact is not None:
-        bi, bodies, local, depth, normal = _penetration(prob, pose, frames)
+        bi, bodies, local, depth, normal = pen if pen is not None else _penetration(prob, pose, frames)
         if len(bi):
             uf, ui = torch.unique(bi, return_inverse=True)  # only the frames with active points
             sub = Pose(pose.rot[uf], pose.pos[uf], pose.axis[uf], pose.anchor[uf], pose.qj[uf])
@@ -454,15 +460,29 @@ def solve(
             frames = torch.arange(start, min(start + cfg.batch_frames, nframes))
             if start > 0:
                 q[frames] = q[start - 1].clone()
-            pb, rb, qb = p[frames], rot[frames], q[frames]
-            if contact is not None:
-                # continuation: keypoints first, then penetration from there (starting with the
-                # penalty on, the object between the fingers traps them on the wrong side)
-                pb, rb, qb, _, it = batch(free, pb, rb, qb, frames, p, rot, q)
-                iters += it
-            pb, rb, qb, cb, it = batch(prob, pb, rb, qb, frames, p, rot, q)
-            p, rot, q = p.clone(), rot.clone(), q.clone()
-            p[frames], rot[frames], q[frames], cost[frames] = pb, rb, qb, cb
+            if contact is None:
+                pb, rb, qb, cb, it = batch(prob, p[frames], rot[frames], q[frames], frames, p, rot, q)
+                p, rot, q = p.clone(), rot.clone(), q.clone()
+                p[frames], rot[frames], q[frames], cost[frames] = pb, rb, qb, cb
+            else:
+                # continuation: keypoints first, then penetration from there, on the frames where
+                # something penetrates (starting with the penalty on, an object that the initial
+                # pose puts between the fingers keeps them on the wrong side)
+                pb, rb, qb, cb, it = batch(free, p[frames], rot[frames], q[frames], frames, p, rot, q)
+                p, rot, q = p.clone(), rot.clone(), q.clone()
+                p[frames], rot[frames], q[frames], cost[frames] = pb, rb, qb, cb
+                with torch.no_grad():
+                    pen = _penetration(prob, kin.forward(pb, rb, qb), frames)
+                    hit = torch.unique(pen[0][pen[3] > cfg.penetration_margin])  # frames that really penetrate
+                if len(hit):
+                    iters += it
+                    sub = frames[hit]
+                    if cfg.solver == "lm":
+                        pb, rb, qb, cb, it = _lm_batch(prob, p[sub], rot[sub], q[sub], sub, p, rot, q, cfg.contact_iters)
+                    else:
+                        pb, rb, qb, cb, it = batch(prob, p[sub], rot[sub], q[sub], sub, p, rot, q)
+                    p, rot, q = p.clone(), rot.clone(), q.clone()
+                    p[sub], rot[sub], q[sub], cost[sub] = pb, rb, qb, cb
             iters += it
             if progress is not None:
                 progress(len(frames))

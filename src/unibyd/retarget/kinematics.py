@@ -120,6 +120,9 @@ class HandKinematics:
         self.jnt_pos = t(m.jnt_pos[joints]) if joints else t(np.zeros((0, 3)))
         self.jnt_axis = t(m.jnt_axis[joints]) if joints else t(np.zeros((0, 3)))
         self.qpos0 = t(m.qpos0[m.jnt_qposadr[joints]]) if joints else t(np.zeros(0))
+        self._k = skew(self.jnt_axis / torch.linalg.norm(self.jnt_axis, dim=-1, keepdim=True).clamp_min(1e-12))
+        self._k2 = self._k @ self._k
+        self._eye = torch.eye(3, dtype=dtype)
         self.body_joints = {b: [col[j] for j in joints if m.jnt_bodyid[j] == b] for b in range(m.nbody)}
         self.qpos_adr = torch.as_tensor(m.jnt_qposadr[joints], dtype=torch.long)
         self.var_qpos_adr = np.asarray(m.jnt_qposadr[self.variables], dtype=np.int64)
@@ -186,7 +189,8 @@ class HandKinematics:
                 if self.jnt_type[c] == int(mujoco.mjtJoint.mjJNT_SLIDE):
                     x = x + axis * angle[:, None]
                 else:
-                    r = r @ exp_so3(self.jnt_axis[c] * angle[:, None])
+                    sin, cos = torch.sin(angle)[:, None, None], torch.cos(angle)[:, None, None]
+                    r = r @ (self._eye + sin * self._k[c] + (1.0 - cos) * self._k2[c])  # Rodrigues, fixed axis
                     x = anchor - r @ self.jnt_pos[c]
             rots[b], poss[b] = r, x
         stack = lambda xs, shape: torch.stack(xs, 1) if xs else p.new_zeros(shape)  # noqa: E731

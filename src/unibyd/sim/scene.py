@@ -114,6 +114,12 @@ def build_scene(
     spec.option.impratio = 10.0
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 960
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    spec.add_texture(
+        name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.85, 0.88, 0.92], rgb2=[0.45, 0.5, 0.58], width=64, height=64,
+    )  # fmt: skip
     world = spec.worldbody
     world.add_light(pos=[0.3, 0.6, 2.5], dir=[0, -0.2, -1], diffuse=[0.7, 0.7, 0.7])
     world.add_light(pos=[-0.6, -0.4, 2.0], dir=[0.3, 0.2, -1], diffuse=[0.3, 0.3, 0.3])

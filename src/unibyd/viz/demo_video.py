@@ -160,11 +160,22 @@ def save_demo_media(
     step = max(1, round(demo.fps / fps))
     idx = np.arange(0, demo.num_frames, step)[:max_frames]
     images = render_demo_frames(demo, shape, idx, size, contacts)
-    rate = demo.fps / step
+    return write_media(images, path, demo.fps / step)
+
+
+def write_media(images: list[npt.NDArray[np.uint8]], path: Path | str, rate: float) -> Path:
+    """Write RGB frames as a GIF or MP4 at `rate` [frames/s], atomically. Returns the path."""
+    import imageio.v3 as iio
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in VIDEO_SUFFIXES:
+        raise RenderError(f"{path}: unsupported video format {suffix!r}; use .gif or .mp4")
     if suffix == ".gif":
         payload = iio.imwrite("<bytes>", np.stack(images), extension=".gif", duration=1000.0 / rate, loop=0)
         return atomic_write(path, payload)
     # ffmpeg writes files, not bytes: write beside the target, then rename into place
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp.mp4")
     try:
         import imageio.v2 as iio2

@@ -1,0 +1,242 @@
+"""Multimodal-LLM mapper, validator and judge for the retargeting loop (the paper's Gemini 2.5 Pro
+pipeline), over any OpenAI-compatible chat-completions API (Gemini's OpenAI endpoint, OpenAI, vLLM
+serving Qwen-VL, ...). Standard library only: `urllib`, `json`, `base64`.
+
+Each role sends the paper's prompt (`retarget.prompts`) followed by the structured context it asks
+for (human keypoints and topology, robot links, joints and their types, the initial state, the
+verdict history), and the judge attaches the four standard views as PNG data URLs. Replies must be
+the paper's JSON; a malformed reply is asked again (`retries`) and then raises `LLMError` — the loop
+never invents a verdict.
+
+Configuration: `ChatClient.from_env(url, model)`; `$UNIBYD_LLM_URL` (base URL, ending before
+`/chat/completions`), `$UNIBYD_LLM_MODEL` (default `gemini-2.5-pro`), `$UNIBYD_LLM_API_KEY`.
+"""
+
+from __future__ import annotations
+
+import base64
+import dataclasses
+import io
+import json
+import os
+import re
+import urllib.error
+import urllib.request
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from unibyd.errors import UniBYDError
+from unibyd.hands.spec import HandModel
+from unibyd.human.skeleton import KEYPOINT_NAMES, PARENTS
+from unibyd.retarget.loop import LoopContext, Round, RuleValidator, Trial, Validation, Verdict
+from unibyd.retarget.mapping import Mapping, MappingError, mapping_from_json
+from unibyd.retarget.prompts import JUDGE_PROMPT, MAPPING_PROMPT, VALIDATION_PROMPT
+
+DEFAULT_MODEL = "gemini-2.5-pro"
+
+
+class LLMError(UniBYDError, RuntimeError):
+    """The model could not be reached or kept answering outside the required format."""
+
+
+@dataclasses.dataclass
+class ChatClient:
+    """A minimal OpenAI-compatible chat client."""
+
+    base_url: str
+    model: str = DEFAULT_MODEL
+    api_key: str | None = None
+    timeout_s: float = 120.0
+    retries: int = 3
+    temperature: float = 0.0
+
+    @classmethod
+    def from_env(cls, url: str | None = None, model: str | None = None) -> ChatClient:
+        base = url or os.environ.get("UNIBYD_LLM_URL")
+        if not base:
+            raise LLMError("no chat API given: pass --llm-url or set UNIBYD_LLM_URL (e.g. http://localhost:8000/v1)")
+        return cls(base.rstrip("/"), model or os.environ.get("UNIBYD_LLM_MODEL", DEFAULT_MODEL), os.environ.get("UNIBYD_LLM_API_KEY"))
+
+    def complete(self, text: str, images: Sequence[tuple[str, np.ndarray]] = ()) -> str:
+        """The model's reply to one user message of `text` and labelled RGB `images`."""
+        content: list[dict[str, Any]] = [{"type": "text", "text": text}]
+        for label, image in images:
+            content.append({"type": "text", "text": f"View: {label}"})
+            content.append({"type": "image_url", "image_url": {"url": _png_data_url(image)}})
+        body = json.dumps(
+            {"model": self.model, "temperature": self.temperature, "messages": [{"role": "user", "content": content}]}
+        ).encode()
+        headers = {"Content-Type": "application/json"}
+        if self.api_key:
+            headers["Authorization"] = f"Bearer {self.api_key}"
+        req = urllib.request.Request(f"{self.base_url}/chat/completions", data=body, headers=headers, method="POST")
+        try:
+            with urllib.request.urlopen(req, timeout=self.timeout_s) as resp:
+                reply = json.loads(resp.read().decode())
+        except (urllib.error.URLError, TimeoutError, json.JSONDecodeError) as e:
+            raise LLMError(f"chat API at {self.base_url} failed: {e}") from None
+        try:
+            return str(reply["choices"][0]["message"]["content"])
+        except (KeyError, IndexError, TypeError):
+            raise LLMError(f"chat API at {self.base_url} answered without choices[0].message.content: {str(reply)[:200]}") from None
+
+    def ask_json(self, text: str, required: dict[str, set[str] | None], images: Sequence[tuple[str, np.ndarray]] = ()) -> dict[str, Any]:
+        """Ask until the reply parses as a JSON object with the `required` keys (and allowed values)."""
+        last = ""
+        for _ in range(max(1, self.retries)):
+            last = self.complete(text, images)
+            try:
+                obj = parse_json_reply(last)
+            except ValueError:
+                continue
+            if all(k in obj and (allowed is None or str(obj[k]) in allowed) for k, allowed in required.items()):
+                return obj
+        raise LLMError(f"the model kept answering outside the required JSON ({sorted(required)}); last reply: {last[:300]!r}")
+
+
+def parse_json_reply(text: str) -> dict[str, Any]:
+    """The first JSON object in a reply (code fences and surrounding prose allowed)."""
+    fenced = re.search(r"```(?:json)?\s*(\{.*?\})\s*```", text, re.S)
+    candidates = [fenced.group(1)] if fenced else []
+    start = text.find("{")
+    while start >= 0:
+        depth = 0
+        for i in range(start, len(text)):
+            depth += {"{": 1, "}": -1}.get(text[i], 0)
+            if depth == 0:
+                candidates.append(text[start : i + 1])
+                break
+        start = text.find("{", start + 1)
+    for cand in candidates:
+        try:
+            obj = json.loads(cand)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(obj, dict):
+            return obj
+    raise ValueError("no JSON object in the reply")
+
+
+def _png_data_url(image: np.ndarray) -> str:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(np.asarray(image, dtype=np.uint8)).save(buf, format="PNG")
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode()
+
+
+# ----------------------------------------------------------------------------- context
+
+
+def human_structure() -> str:
+    lines = ["Human hand (MANO-21 keypoints, parent -> child):"]
+    for k, name in enumerate(KEYPOINT_NAMES):
+        parent = PARENTS[k]
+        lines.append(f"  {name}" + (f"  (child of {KEYPOINT_NAMES[parent]})" if parent >= 0 else "  (root)"))
+    return "\n".join(lines)
+
+
+def robot_structure(hand: HandModel) -> str:
+    m = hand.model
+    lines = [f"Robot hand {hand.name} ({hand.side}); rigid bodies (parent -> child) and joints:"]
+    for b in range(1, m.nbody):
+        joints = [
+            f"{m.joint(j).name} ({'prismatic' if int(m.jnt_type[j]) == 2 else 'revolute'}, range {np.round(m.jnt_range[j], 3).tolist()})"
+            for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])
+            if not m.joint(j).name.startswith("wrist_")
+        ]
+        lines.append(f"  {m.body(b).name} (child of {m.body(m.body_parentid[b]).name}): {', '.join(joints) or 'fixed'}")
+    morph = hand.morphology
+    lines.append(f"Fingers (role: links base -> tip): " + "; ".join(f"{f.role}: {' -> '.join(f.bodies)}" for f in morph.fingers))
+    lines.append(f"Actuated DoF: {morph.dof}; mimic couplings: {[(mj.follower, mj.leader) for mj in morph.mimic]}")
+    sites = [m.site(i).name for i in range(m.nsite) if m.site(i).name.startswith(("tip_", "kp_"))]
+    lines.append(f"Keypoint sites usable as mapping keys: {sites}")
+    return "\n".join(lines)
+
+
+def initial_state(context: LoopContext) -> str:
+    demo = context.demo
+    hand = demo.hand(context.side)  # type: ignore[arg-type]
+    return (
+        f"Task: {context.task}. Human fingers in contact while holding: {list(context.human_fingers_in_contact)}.\n"
+        f"At t=0: human wrist position {np.round(hand.wrist_pos[0], 3).tolist()} m, orientation (w,x,y,z) "
+        f"{np.round(hand.wrist_quat[0], 3).tolist()}; object position {np.round(demo.obj_pos[0], 3).tolist()} m, "
+        f"orientation {np.round(demo.obj_quat[0], 3).tolist()}; object {demo.obj.name} ({demo.obj.kind})."
+    )
+
+
+def history_text(history: Sequence[Round]) -> str:
+    if not history:
+        return ""
+    lines = ["Previous rounds (mapping -> outcome):"]
+    for r in history:
+        outcome = r.verdict.reasoning_summary if r.verdict else r.validation.reasoning_chain
+        lines.append(f"  {r.mapping.to_json()} -> {outcome}")
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- roles
+
+
+@dataclasses.dataclass
+class LLMMapper:
+    client: ChatClient
+
+    def propose(self, hand: HandModel, context: LoopContext, history: Sequence[Round]) -> Mapping | None:
+        text = "\n\n".join(
+            x for x in (MAPPING_PROMPT, human_structure(), robot_structure(hand), initial_state(context), history_text(history)) if x
+        )
+        for _ in range(max(1, self.client.retries)):
+            obj = self.client.ask_json(text, {})
+            try:
+                return mapping_from_json(hand, json.dumps(obj), note=f"llm round {len(history) + 1}")
+            except MappingError as e:
+                text += f"\n\nYour last mapping was rejected: {e}. Use only the names listed above."
+        raise LLMError("the model's mappings kept naming unknown links or keypoints")
+
+
+@dataclasses.dataclass
+class LLMValidator:
+    client: ChatClient
+
+    def validate(self, mapping: Mapping, hand: HandModel, context: LoopContext, first: Trial | None) -> Validation:
+        """Before retargeting: the rule checks (a mapping that breaks them can never be solved), then
+        the model's three-stage check; after the first-grasp-frame solve: its measured feasibility."""
+        rules = RuleValidator()
+        if first is not None:
+            return rules.validate(mapping, hand, context, first)
+        ruled = rules.validate(mapping, hand, context, None)
+        if ruled.verdict != "GO":
+            return ruled
+        text = "\n\n".join(
+            (VALIDATION_PROMPT, "Mapping under validation:\n" + mapping.to_json(), robot_structure(hand), initial_state(context))
+        )
+        obj = self.client.ask_json(
+            text, {"verdict": {"GO", "REGENERATE"}, "failed_check_type": {"None", "Kinematic", "Geometric", "Feasibility"}}
+        )
+        return Validation(obj["verdict"], str(obj.get("reasoning_chain", "")), obj["failed_check_type"])
+
+
+@dataclasses.dataclass
+class LLMJudge:
+    client: ChatClient
+    wants_views: bool = True
+
+    def judge(self, trial: Trial, hand: HandModel, context: LoopContext) -> Verdict:
+        if not trial.views:
+            raise LLMError("the judge needs the four rendered views of the retargeted pose")
+        text = "\n\n".join((JUDGE_PROMPT, robot_structure(hand), initial_state(context), "Mapping used:\n" + trial.mapping.to_json()))
+        images = [(name.capitalize(), trial.views[name]) for name in ("front", "back", "left", "right")]
+        obj = self.client.ask_json(text, {"verdict": {"ACCEPT", "REGENERATE"}, "failed_criteria": None}, images)
+        failed = obj["failed_criteria"]
+        failed = tuple(str(x) for x in failed) if isinstance(failed, list) else (str(failed),)
+        return Verdict(obj["verdict"], failed, str(obj.get("reasoning_summary", "")))
+
+
+def llm_roles(client: ChatClient):  # noqa: ANN201
+    """`LoopRoles` with the model as mapper, validator (before retargeting) and judge."""
+    from unibyd.retarget.pipeline import LoopRoles
+
+    return LoopRoles(LLMMapper(client), LLMValidator(client), LLMJudge(client))

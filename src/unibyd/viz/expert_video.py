@@ -1,0 +1,87 @@
+"""Side-by-side videos of a retargeting: the human demonstration (left) and the robot hand(s)
+following the expert trajectory in the task scene (right), from the same camera."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from unibyd.errors import RenderError
+from unibyd.hands.spec import HandModel
+from unibyd.human.demo import HumanDemo
+from unibyd.human.objects import ObjectShape
+from unibyd.retarget.expert import ExpertTrajectory
+from unibyd.sim.scene import build_scene
+from unibyd.viz.demo_video import render_demo_frames, write_media
+
+
+def render_expert_frames(
+    expert: ExpertTrajectory,
+    hands: dict[str, HandModel],
+    shape: ObjectShape | None,
+    table_height: float,
+    frames: npt.ArrayLike,
+    size: tuple[int, int] = (480, 360),
+    azimuth: float = 120.0,
+    elevation: float = -25.0,
+) -> list[npt.NDArray[np.uint8]]:
+    """RGB images (H, W, 3) of the robot hand(s) of `expert` at the given steps, camera framed on
+    the object's path as `render_demo_frames` frames it."""
+    idx = np.asarray(frames, dtype=np.int64)
+    scene = build_scene(hands, shape, table_height, expert.obj_pos[0])
+    model = scene.model
+    model.vis.global_.offwidth, model.vis.global_.offheight = max(size[0], 640), max(size[1], 480)
+    data = mujoco.MjData(model)
+    path = expert.obj_pos[idx]
+    cam = mujoco.MjvCamera()
+    cam.lookat[:] = 0.5 * (path.min(axis=0) + path.max(axis=0)) + [0.0, 0.0, 0.05]
+    cam.distance = 0.75 + 1.2 * float(np.linalg.norm(path.max(axis=0) - path.min(axis=0)))
+    cam.azimuth, cam.elevation = azimuth, elevation
+    try:
+        renderer = mujoco.Renderer(model, size[1], size[0])
+    except mujoco.FatalError as e:
+        raise RenderError(f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before importing mujoco") from None
+    images = []
+    with renderer:
+        for t in idx:
+            scene.set_pose(data, {h.side: h.qpos[t] for h in expert.hands}, expert.obj_pos[t], expert.obj_quat[t])
+            mujoco.mj_kinematics(model, data)
+            renderer.update_scene(data, cam)
+            images.append(renderer.render().copy())
+    return images
+
+
+def save_expert_media(
+    expert: ExpertTrajectory,
+    demo: HumanDemo,
+    hands: dict[str, HandModel],
+    shape: ObjectShape | None,
+    path: Path | str,
+    fps: float = 20.0,
+    size: tuple[int, int] = (400, 300),
+    max_frames: int = 300,
+) -> Path:
+    """Human keypoints (left) and robot (right) side by side as a GIF / MP4 (or a PNG strip of six
+    moments), sampled at `fps`. `demo` is the prepared demo the expert was computed from (same steps)."""
+    if demo.num_frames != expert.num_steps:
+        raise RenderError(f"the demo has {demo.num_frames} frames but the expert {expert.num_steps} steps; pass the prepared demo")
+    path = Path(path)
+    if path.suffix.lower() == ".png":
+        idx = np.linspace(0, expert.num_steps - 1, 6).round().astype(np.int64)
+    else:
+        step = max(1, round(expert.fps / fps))
+        idx = np.arange(0, expert.num_steps, step)[:max_frames]
+    human = render_demo_frames(demo, shape, idx, size, None) if shape is not None else []
+    robot = render_expert_frames(expert, hands, shape, float(demo.table_pos[2]), idx, size)
+    pairs = [np.concatenate([a, b], axis=1) for a, b in zip(human, robot, strict=True)] if human else robot
+    if path.suffix.lower() == ".png":
+        import imageio.v3 as iio
+
+        from unibyd.fileio import atomic_write
+
+        strip = np.concatenate([np.concatenate(pairs[:3], axis=1), np.concatenate(pairs[3:], axis=1)], axis=0)
+        return atomic_write(path, iio.imwrite("<bytes>", strip, extension=".png"))
+    return write_media(pairs, path, expert.fps / max(1, round(expert.fps / fps)))
