@@ -48,11 +48,20 @@ def main() -> None:
     from unibyd.hands.load import load_hand
     from unibyd.human.demo import load_demo
     from unibyd.human.kinematics import resample
-    from unibyd.retarget.loop import rule_candidates
-    from unibyd.retarget.pipeline import RetargetConfig, hand_outputs, measure_penetration, retarget_demo, retarget_track
     from unibyd.retarget.expert import ExpertTrajectory
+    from unibyd.retarget.loop import rule_candidates
+    from unibyd.retarget.pipeline import (
+        RetargetConfig,
+        hand_outputs,
+        measure_penetration,
+        retarget_demo,
+        retarget_track,
+    )
 
-    print(f"{'sequence':18s} {'hand':8s} {'mode':11s} {'frames':>6s} {'fps':>6s} {'tip mean':>8s} {'tip p95':>7s} {'obj pen':>7s} {'table':>6s}")
+    print(
+        f"{'sequence':18s} {'hand':8s} {'mode':11s} {'frames':>6s} {'fps':>6s} "
+        f"{'tip mean':>8s} {'tip p95':>7s} {'obj pen':>7s} {'table':>6s}"
+    )
     for seq in args.seqs:
         raw = load_demo(args.data / f"{seq}.npz")
         demo = resample(raw, 30.0)
@@ -67,19 +76,31 @@ def main() -> None:
                 t0 = time.perf_counter()
                 p, rot, q, mapping, _, _, rawk = retarget_track(demo, demo.hands[0], hand, shape, cfg, mapping)
                 dt = time.perf_counter() - t0
-                eh = hand_outputs(hand, "right", p, rot, q, mapping, rawk, np.zeros((demo.num_frames, 5), bool), None, demo)
+                eh = hand_outputs(
+                    hand, "right", p, rot, q, mapping, rawk, np.zeros((demo.num_frames, 5), bool), None, demo
+                )
                 err = 1e3 * np.linalg.norm(eh.fingertips - eh.human_tips, axis=-1).mean(axis=1)
-                ex = ExpertTrajectory(30.0, np.arange(demo.num_frames) / 30.0, (eh,), demo.obj_pos, demo.obj_quat, demo.obj_pos, demo.obj_pos)
+                ex = ExpertTrajectory(
+                    30.0,
+                    np.arange(demo.num_frames) / 30.0,
+                    (eh,),
+                    demo.obj_pos,
+                    demo.obj_quat,
+                    demo.obj_pos,
+                    demo.obj_pos,
+                )
                 pen = measure_penetration(ex, {"right": hand}, shape, float(demo.table_pos[2]))["right"]
                 print(
-                    f"{seq:18s} {name:8s} {mode:11s} {demo.num_frames:6d} {demo.num_frames / dt:6.0f} {err.mean():8.1f} "
+                    f"{seq:18s} {name:8s} {mode:11s} {demo.num_frames:6d} {demo.num_frames / dt:6.0f} "
+                    f"{err.mean():8.1f} "
                     f"{np.percentile(err, 95):7.1f} {1e3 * pen[0]:7.1f} {1e3 * pen[1]:6.1f}"
                 )
             t0 = time.perf_counter()
             _, rep = retarget_demo(raw, {"right": hand}, RetargetConfig(fps=30.0), [args.objects])
             h = rep.hands[0]
             print(
-                f"{seq:18s} {name:8s} {'pipeline':11s} {rep.frames:6d} {rep.frames / rep.seconds:6.0f} {h.fingertip_err_mm:8.1f} "
+                f"{seq:18s} {name:8s} {'pipeline':11s} {rep.frames:6d} {rep.frames / rep.seconds:6.0f} "
+                f"{h.fingertip_err_mm:8.1f} "
                 f"{h.fingertip_err_p95_mm:7.1f} {h.max_penetration_mm:7.1f} {h.max_table_penetration_mm:6.1f}"
                 f"   (window, end to end, {len(h.rounds)} loop round(s), accepted={h.accepted})"
             )

@@ -56,10 +56,23 @@ def _retargeting(demos: Path, out: Path) -> None:
         expert.save(out / f"{task}_{name}.npz")
         side = demo.sides[0] if len(demo.sides) == 1 else None
         prepared = prepare_demo(demo, fps=cfg.fps, side=side, crop=cfg.crop)
-        save_expert_media(expert, prepared, hands, prepared.shape(), out / f"{task}_{name}.gif", fps=12, size=(320, 240))
+        save_expert_media(
+            expert, prepared, hands, prepared.shape(), out / f"{task}_{name}.gif", fps=12, size=(320, 240)
+        )
         for h in report.hands:
-            rows.append((task, h.hand, h.fingertip_err_mm, h.fingertip_err_p95_mm, max(h.max_penetration_mm, h.max_table_penetration_mm), report.frames / max(report.seconds, 1e-9)))
-    print(f"\n{'demo':14s} {'robot hand':30s} {'tip err mean/p95 [mm]':>22s} {'penetration [mm]':>17s} {'frames/s':>9s}")
+            rows.append(
+                (
+                    task,
+                    h.hand,
+                    h.fingertip_err_mm,
+                    h.fingertip_err_p95_mm,
+                    max(h.max_penetration_mm, h.max_table_penetration_mm),
+                    report.frames / max(report.seconds, 1e-9),
+                )
+            )
+    print(
+        f"\n{'demo':14s} {'robot hand':30s} {'tip err mean/p95 [mm]':>22s} {'penetration [mm]':>17s} {'frames/s':>9s}"
+    )
     for task, hand, err, p95, pen, fps in rows:
         print(f"{task:14s} {hand:30s} {err:10.1f} / {p95:5.1f}      {pen:11.1f} {fps:10.0f}")
     print(f"\nexpert trajectories and side-by-side GIFs (human left, robot right): {out}/")

@@ -9,6 +9,7 @@ import pytest
 from tests.conftest import shared_dir
 from tests.human.conftest import grab, grab_dir, object_dirs  # noqa: F401  (fixtures)
 from unibyd.hands.load import load_hand
+from unibyd.hands.spec import HandModel
 
 BUILTIN = ["parallel_gripper", "three_finger", "five_finger_underactuated", "five_finger_dexterous"]
 SHARED = {
@@ -26,10 +27,10 @@ def hand_sources() -> list[str]:
     return BUILTIN + extra
 
 
-_CACHE: dict[str, object] = {}
+_CACHE: dict[str, HandModel] = {}
 
 
-def hand(source: str):
+def hand(source: str) -> HandModel:
     if source not in _CACHE:
         _CACHE[source] = load_hand(source)
     return _CACHE[source]

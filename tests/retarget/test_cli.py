@@ -27,13 +27,40 @@ def test_retarget_json_writes_an_expert(demo_file: Path, tmp_path: Path, capsys)
     expert = load_expert(out)
     assert expert.num_steps == info["frames"] and expert.fps == 20.0
     # the second run is read from the cache
-    main(["retarget", "--demo", str(demo_file), "--hand", "parallel_gripper", "--fps", "20", "--cache-dir", str(tmp_path / "cache"), "--json"])
+    main(
+        [
+            "retarget",
+            "--demo",
+            str(demo_file),
+            "--hand",
+            "parallel_gripper",
+            "--fps",
+            "20",
+            "--cache-dir",
+            str(tmp_path / "cache"),
+            "--json",
+        ]
+    )
     assert json.loads(capsys.readouterr().out)["cached"] is True
 
 
 def test_retarget_show_writes_a_gif(demo_file: Path, tmp_path: Path) -> None:
     out = tmp_path / "side_by_side.gif"
-    main(["retarget", "show", "--demo", str(demo_file), "--hand", "parallel_gripper", "--fps", "10", "--no-cache", "--out", str(out)])
+    main(
+        [
+            "retarget",
+            "show",
+            "--demo",
+            str(demo_file),
+            "--hand",
+            "parallel_gripper",
+            "--fps",
+            "10",
+            "--no-cache",
+            "--out",
+            str(out),
+        ]
+    )
     from PIL import Image
 
     with Image.open(out) as im:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from typing import ClassVar
 
 import pytest
 
@@ -16,14 +17,20 @@ from unibyd.retarget.prompts import JUDGE_PROMPT, MAPPING_PROMPT, VALIDATION_PRO
 
 
 class _Mock(BaseHTTPRequestHandler):
-    replies: dict[str, list[str]] = {}
-    requests: list[dict] = []
+    replies: ClassVar[dict[str, list[str]]] = {}
+    requests: ClassVar[list[dict]] = []
 
-    def do_POST(self) -> None:  # noqa: N802
+    def do_POST(self) -> None:
         body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
         type(self).requests.append(body)
         text = body["messages"][0]["content"][0]["text"]
-        kind = "map" if text.startswith(MAPPING_PROMPT[:200]) else "validate" if text.startswith(VALIDATION_PROMPT[:200]) else "judge"
+        kind = (
+            "map"
+            if text.startswith(MAPPING_PROMPT[:200])
+            else "validate"
+            if text.startswith(VALIDATION_PROMPT[:200])
+            else "judge"
+        )
         queue = type(self).replies[kind]
         answer = queue.pop(0) if len(queue) > 1 else queue[0]
         payload = json.dumps({"choices": [{"message": {"role": "assistant", "content": answer}}]}).encode()
@@ -33,7 +40,7 @@ class _Mock(BaseHTTPRequestHandler):
         self.end_headers()
         self.wfile.write(payload)
 
-    def log_message(self, *args) -> None:  # noqa: ANN002
+    def log_message(self, format: str, *args: object) -> None:
         pass
 
 
@@ -60,9 +67,18 @@ def test_parse_json_reply_is_robust() -> None:
 def test_llm_loop_regenerates_then_accepts(server) -> None:
     _Mock.replies = {
         "map": [f"Here is the table:\n```json\n{MAPPING}\n```"],
-        "validate": ["not json at all", json.dumps({"verdict": "GO", "reasoning_chain": "ok", "failed_check_type": "None"})],
+        "validate": [
+            "not json at all",
+            json.dumps({"verdict": "GO", "reasoning_chain": "ok", "failed_check_type": "None"}),
+        ],
         "judge": [
-            json.dumps({"verdict": "REGENERATE", "failed_criteria": ["Grasp Stability"], "reasoning_summary": "Failure: resting."}),
+            json.dumps(
+                {
+                    "verdict": "REGENERATE",
+                    "failed_criteria": ["Grasp Stability"],
+                    "reasoning_summary": "Failure: resting.",
+                }
+            ),
             json.dumps({"verdict": "ACCEPT", "failed_criteria": ["None"], "reasoning_summary": "Success."}),
         ],
     }
@@ -87,7 +103,9 @@ def test_llm_that_never_answers_in_format_raises(server) -> None:
     _Mock.replies = {"map": ["I cannot do that."], "validate": ["?"], "judge": ["?"]}
     roles = llm_roles(ChatClient(server, retries=2))
     with pytest.raises(LLMError, match="outside the required JSON"):
-        retarget_demo(synthesize("lift", seed=0), {"right": hand("parallel_gripper")}, RetargetConfig(fps=10.0), roles=roles)
+        retarget_demo(
+            synthesize("lift", seed=0), {"right": hand("parallel_gripper")}, RetargetConfig(fps=10.0), roles=roles
+        )
 
 
 def test_unreachable_api_is_a_clear_error(monkeypatch) -> None:

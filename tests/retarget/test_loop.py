@@ -38,7 +38,9 @@ def test_rule_judge_applies_the_papers_three_criteria(ctx) -> None:
     assert judge.judge(_trial(h), h, ctx).verdict == "ACCEPT"
     v = judge.judge(_trial(h, penetration=0.009), h, ctx)
     assert v.verdict == "REGENERATE" and v.failed_criteria == ("Visual Quality",) and "9.0 mm" in v.reasoning_summary
-    assert judge.judge(_trial(h, tip_err=np.full((4, 3), 0.04)), h, ctx).failed_criteria == ("Embodied Appropriateness",)
+    assert judge.judge(_trial(h, tip_err=np.full((4, 3), 0.04)), h, ctx).failed_criteria == (
+        "Embodied Appropriateness",
+    )
     # only the thumb touches: the hand does not use the fingers the human grasps with (and nothing opposes it)
     far = np.zeros((4, 3))
     far[:, 1:] = 0.05
@@ -69,7 +71,11 @@ def test_candidates_cover_finger_assignments_and_virtual_fingers() -> None:
     assert three[0].note == "default" and len(three) == 12  # 4 x 3 assignments of two fingers
     assert len({c.to_json() for c in three}) == len(three)
     grip = rule_candidates(hand("parallel_gripper"))
-    assert [c.note for c in grip][1:] == ["virtual finger index", "virtual finger middle", "virtual finger index+middle+ring"]
+    assert [c.note for c in grip][1:] == [
+        "virtual finger index",
+        "virtual finger middle",
+        "virtual finger index+middle+ring",
+    ]
 
 
 def test_loop_runs_inside_retargeting_and_reports_rounds() -> None:

@@ -66,7 +66,9 @@ def test_mapping_json_round_trip_and_errors() -> None:
     h = hand("three_finger")
     mapping = default_mapping(h)
     again = mapping_from_json(h, mapping.to_json())
-    assert [(lk.site, lk.human, lk.weight) for lk in again.links] == [(lk.site, lk.human, lk.weight) for lk in mapping.links]
+    assert [(lk.site, lk.human, lk.weight) for lk in again.links] == [
+        (lk.site, lk.human, lk.weight) for lk in mapping.links
+    ]
     with pytest.raises(MappingError, match="unknown robot link"):
         mapping_from_json(h, '{"no_such_link": "thumb_tip"}')
     with pytest.raises(MappingError, match="unknown human keypoint"):

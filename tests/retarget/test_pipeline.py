@@ -28,7 +28,9 @@ def test_expert_is_smooth_within_limits_saved_and_cached(lift, tmp_path) -> None
     assert eh.qpos.shape == (expert.num_steps, m.nq) and eh.ctrl.shape == (expert.num_steps, m.nu)
     lim = m.jnt_limited.astype(bool)
     adr = m.jnt_qposadr[lim]
-    assert np.all(eh.qpos[:, adr] >= m.jnt_range[lim, 0] - 1e-9) and np.all(eh.qpos[:, adr] <= m.jnt_range[lim, 1] + 1e-9)
+    assert np.all(eh.qpos[:, adr] >= m.jnt_range[lim, 0] - 1e-9) and np.all(
+        eh.qpos[:, adr] <= m.jnt_range[lim, 1] + 1e-9
+    )
     # bounded acceleration of the fingertips [m/s^2] (the demo's own motion is minimum-jerk)
     acc = np.diff(eh.fingertips, 2, axis=0) * expert.fps**2
     assert np.percentile(np.linalg.norm(acc, axis=-1), 99) < 30.0

@@ -50,7 +50,7 @@ class _Inputs:
     def _run(self, progress: bool):
         from unibyd.hands.load import load_hand
         from unibyd.human.demo import load_demo
-        from unibyd.retarget.pipeline import LoopRoles, retarget_demo
+        from unibyd.retarget.pipeline import retarget_demo
 
         demo = load_demo(self.demo)
         hands = {}
@@ -93,10 +93,11 @@ class Retarget(_Inputs):
             return
         for h in report.hands:
             print(
-                f"{h.side} -> {h.hand}: fingertip error {h.fingertip_err_mm:.1f} mm (p95 {h.fingertip_err_p95_mm:.1f}), "
+                f"{h.side} -> {h.hand}: fingertip error {h.fingertip_err_mm:.1f} mm "
+                f"(p95 {h.fingertip_err_p95_mm:.1f}), "
                 f"keypoints {h.keypoint_err_mm:.1f} mm, penetration object {h.max_penetration_mm:.1f} / table "
                 f"{h.max_table_penetration_mm:.1f} mm, scale {h.scale:.2f}, mapping "
-                f"{'accepted' if h.accepted else 'best of ' + str(len(h.rounds)) if h.accepted is not None else 'given'}"
+                f"{_mapping_status(h.accepted, len(h.rounds))}"
             )
         print(f"{report.frames} frames in {report.seconds:.2f} s{' (cached)' if report.cached else ''} -> {path}")
 
@@ -119,3 +120,9 @@ class RetargetShow(_Inputs):
         prepared = prepare_demo(demo, fps=cfg.fps, side=side, object_dirs=self.objects, crop=cfg.crop)  # type: ignore[arg-type]
         path = save_expert_media(expert, prepared, hands, prepared.shape(self.objects), self.out, fps=self.video_fps)
         print(f"{report.frames} steps -> {path}")
+
+
+def _mapping_status(accepted: bool | None, rounds: int) -> str:
+    if accepted is None:
+        return "as given"
+    return "accepted" if accepted else f"best of {rounds} (none accepted)"

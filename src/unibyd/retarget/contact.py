@@ -37,7 +37,12 @@ class SdfGrid:
 
     @classmethod
     def build(
-        cls, shape: ObjectShape, step: float = 0.003, pad: float = 0.03, max_cells: int = 80, exact_within: float = 0.006
+        cls,
+        shape: ObjectShape,
+        step: float = 0.003,
+        pad: float = 0.03,
+        max_cells: int = 80,
+        exact_within: float = 0.006,
     ) -> SdfGrid:
         """Sample `shape` on a grid covering its surface plus `pad` [m], at most `max_cells` a side;
         distances are exact within `exact_within` [m] of the surface (where penetration is decided)."""
@@ -53,9 +58,7 @@ class SdfGrid:
 
     def torch(self, dtype: torch.dtype = torch.float64) -> TorchSdf:
         data = np.concatenate([self.values[..., None], self.gradient], axis=-1)  # (nx, ny, nz, 4)
-        return TorchSdf(
-            torch.as_tensor(self.origin, dtype=dtype), self.step, torch.as_tensor(data, dtype=dtype)
-        )
+        return TorchSdf(torch.as_tensor(self.origin, dtype=dtype), self.step, torch.as_tensor(data, dtype=dtype))
 
 
 @dataclasses.dataclass

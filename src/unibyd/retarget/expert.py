@@ -74,7 +74,9 @@ class ExpertTrajectory:
                 value = getattr(h, f.name)
                 if isinstance(value, np.ndarray):
                     arrays[f"{h.side}/{f.name}"] = value
-            hands.append({"side": h.side, "hand": h.hand, "source": h.source, "fingertip_roles": list(h.fingertip_roles)})
+            hands.append(
+                {"side": h.side, "hand": h.hand, "source": h.source, "fingertip_roles": list(h.fingertip_roles)}
+            )
         meta = {"format": FORMAT, "fps": self.fps, "hands": hands, **self.meta}
         arrays["meta"] = np.array(json.dumps(meta))
         buf = io.BytesIO()
@@ -100,9 +102,17 @@ def load_expert(path: Path | str) -> ExpertTrajectory:
     hands = []
     for info in meta.pop("hands"):
         side = info["side"]
-        fields = {f.name: data[f"{side}/{f.name}"] for f in dataclasses.fields(ExpertHand) if f"{side}/{f.name}" in data}
+        fields = {
+            f.name: data[f"{side}/{f.name}"] for f in dataclasses.fields(ExpertHand) if f"{side}/{f.name}" in data
+        }
         hands.append(
-            ExpertHand(side=side, hand=info["hand"], source=info["source"], fingertip_roles=tuple(info["fingertip_roles"]), **fields)
+            ExpertHand(
+                side=side,
+                hand=info["hand"],
+                source=info["source"],
+                fingertip_roles=tuple(info["fingertip_roles"]),
+                **fields,
+            )
         )
     fps = float(meta.pop("fps"))
     meta.pop("format")

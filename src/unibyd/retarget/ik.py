@@ -150,7 +150,7 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
     reach = c.group_radius + margin
     out_b, out_k, out_local, out_depth, out_n = [], [], [], [], []
 
-    def emit(bi: Tensor, ki: Tensor, close, depth_of) -> None:  # noqa: ANN001
+    def emit(bi: Tensor, ki: Tensor, close, depth_of) -> None:
         """Points of the (frame, body) pairs `bi, ki` that `close(frames, x)` keeps, then their depth."""
         if not len(bi):
             return
@@ -163,8 +163,11 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
         d, n = depth_of(bi[kk], x[kk, pp])
         hit = d < margin
         kk, pp = kk[hit], pp[hit]
-        out_b.append(bi[kk]), out_k.append(c.group_body[ki[kk]]), out_local.append(c.group_local[ki[kk], pp])
-        out_depth.append(margin - d[hit]), out_n.append(n[hit])
+        out_b.append(bi[kk])
+        out_k.append(c.group_body[ki[kk]])
+        out_local.append(c.group_local[ki[kk], pp])
+        out_depth.append(margin - d[hit])
+        out_n.append(n[hit])
 
     if c.sdf is not None:
         sdf = c.sdf
@@ -210,8 +213,10 @@ def _table_distance(x: Tensor, table: tuple[float, float, float], grow: Tensor |
     from unibyd.sim.scene import TABLE_HALF
 
     cx, cy, top = table
-    edge = 0.03  # the footprint grows by more than the collision points' spacing, so that no link crosses the edge between points
-    over = (torch.abs(x[..., 0] - cx) < TABLE_HALF[0] + edge + grow) & (torch.abs(x[..., 1] - cy) < TABLE_HALF[1] + edge + grow)
+    edge = 0.03  # grown by more than the points' spacing: no link crosses the edge between two points
+    over = (torch.abs(x[..., 0] - cx) < TABLE_HALF[0] + edge + grow) & (
+        torch.abs(x[..., 1] - cy) < TABLE_HALF[1] + edge + grow
+    )
     over &= x[..., 2] > top - TABLE_REACH - grow
     return torch.where(over, x[..., 2] - top, torch.full_like(x[..., 2], float("inf")))
 
@@ -239,11 +244,24 @@ def _neighbours(p: Tensor, rot: Tensor, q: Tensor, frames: Tensor) -> _Neighbour
     prev = torch.clamp(frames - 1, min=0)
     nxt = torch.clamp(frames + 1, max=n - 1)
     return _Neighbours(
-        0.5 * (p[prev] + p[nxt]), rot[prev], rot[nxt], 0.5 * (q[prev] + q[nxt]), torch.full_like(frames, 1.0 if n > 1 else 0.0, dtype=p.dtype)
+        0.5 * (p[prev] + p[nxt]),
+        rot[prev],
+        rot[nxt],
+        0.5 * (q[prev] + q[nxt]),
+        torch.full_like(frames, 1.0 if n > 1 else 0.0, dtype=p.dtype),
     )
 
 
-def _cost(prob: _Problem, pose: Pose, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, nb: _Neighbours, pen: Pen | None = None) -> Tensor:
+def _cost(
+    prob: _Problem,
+    pose: Pose,
+    p: Tensor,
+    rot: Tensor,
+    q: Tensor,
+    frames: Tensor,
+    nb: _Neighbours,
+    pen: Pen | None = None,
+) -> Tensor:
     """Objective (B,) of the LM formulation (`pen`: the penetration rows of `pose`, if known)."""
     cfg = prob.cfg
     x = prob.kin.points(pose, prob.body, prob.local)
@@ -260,7 +278,17 @@ def _cost(prob: _Problem, pose: Pose, p: Tensor, rot: Tensor, q: Tensor, frames:
     return cost
 
 
-def _lm_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, all_p: Tensor, all_rot: Tensor, all_q: Tensor, iters: int | None = None) -> tuple[Tensor, Tensor, Tensor, Tensor, int]:
+def _lm_batch(
+    prob: _Problem,
+    p: Tensor,
+    rot: Tensor,
+    q: Tensor,
+    frames: Tensor,
+    all_p: Tensor,
+    all_rot: Tensor,
+    all_q: Tensor,
+    iters: int | None = None,
+) -> tuple[Tensor, Tensor, Tensor, Tensor, int]:
     """LM on every frame of a batch at once; a frame that has settled (relative improvement below
     `tol`, or damping saturated) is frozen, so later iterations only pay for the frames still moving."""
     cfg, kin = prob.cfg, prob.kin
@@ -272,7 +300,7 @@ def _lm_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor,
     eye = torch.eye(n, dtype=p.dtype)
     p, rot, q = p.clone(), rot.clone(), q.clone()
     it = 0
-    for it in range(1, (iters or cfg.max_iters) + 1):
+    for it in range(1, (iters or cfg.max_iters) + 1):  # noqa: B007  (returned)
         idx = torch.nonzero(active, as_tuple=True)[0]
         fr = frames[idx]
         pa, ra, qa = p[idx], rot[idx], q[idx]
@@ -307,7 +335,16 @@ def _lm_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor,
     return p, rot, q, cost, it
 
 
-def _normal_equations(prob: _Problem, pose: Pose, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, nb: _Neighbours, pen: Pen | None = None) -> tuple[Tensor, Tensor]:
+def _normal_equations(
+    prob: _Problem,
+    pose: Pose,
+    p: Tensor,
+    rot: Tensor,
+    q: Tensor,
+    frames: Tensor,
+    nb: _Neighbours,
+    pen: Pen | None = None,
+) -> tuple[Tensor, Tensor]:
     """Gauss-Newton `H = J^T W J` (B, n, n) and gradient `g = J^T W r` (B, n) of the LM objective,
     with the joints held at a limit (active set) removed."""
     cfg, kin = prob.cfg, prob.kin
@@ -352,7 +389,9 @@ def _normal_equations(prob: _Problem, pose: Pose, p: Tensor, rot: Tensor, q: Ten
     return h, g
 
 
-def _adam_batch(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, all_p: Tensor, all_rot: Tensor, all_q: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor, int]:
+def _adam_batch(
+    prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, frames: Tensor, all_p: Tensor, all_rot: Tensor, all_q: Tensor
+) -> tuple[Tensor, Tensor, Tensor, Tensor, int]:
     """The paper's solver: Adam on (p, r6, q), hard clamp, weighted (non-squared) keypoint distances."""
     cfg, kin = prob.cfg, prob.kin
     nb = _neighbours(all_p, all_rot, all_q, frames)
@@ -441,7 +480,7 @@ def solve(
     `body` (K,) with `weights` (K,); `init_weights` (K,) weight the Kabsch wrist initialisation."""
     cfg = config or IKConfig()
     dt = kin.dtype
-    t = lambda a: torch.as_tensor(np.asarray(a), dtype=dt)  # noqa: E731
+    t = lambda a: torch.as_tensor(np.asarray(a), dtype=dt)
     prob = _Problem(kin, torch.as_tensor(body, dtype=torch.long), t(local), t(weights), t(targets), contact, cfg)
     nframes = targets.shape[0]
     # closed-form wrist init: the home pose's sites (in the root frame) onto the targets
@@ -478,7 +517,9 @@ def solve(
                     iters += it
                     sub = frames[hit]
                     if cfg.solver == "lm":
-                        pb, rb, qb, cb, it = _lm_batch(prob, p[sub], rot[sub], q[sub], sub, p, rot, q, cfg.contact_iters)
+                        pb, rb, qb, cb, it = _lm_batch(
+                            prob, p[sub], rot[sub], q[sub], sub, p, rot, q, cfg.contact_iters
+                        )
                     else:
                         pb, rb, qb, cb, it = batch(prob, p[sub], rot[sub], q[sub], sub, p, rot, q)
                     p, rot, q = p.clone(), rot.clone(), q.clone()

@@ -32,9 +32,7 @@ def skew(v: Tensor) -> Tensor:
     """Cross-product matrices (..., 3, 3) of vectors (..., 3)."""
     z = torch.zeros_like(v[..., 0])
     x, y, w = v[..., 0], v[..., 1], v[..., 2]
-    return torch.stack(
-        [torch.stack([z, -w, y], -1), torch.stack([w, z, -x], -1), torch.stack([-y, x, z], -1)], -2
-    )
+    return torch.stack([torch.stack([z, -w, y], -1), torch.stack([w, z, -x], -1), torch.stack([-y, x, z], -1)], -2)
 
 
 def exp_so3(w: Tensor) -> Tensor:
@@ -89,7 +87,9 @@ class HandKinematics:
         joints = [j for j in range(m.njnt) if j not in wrist]
         for j in joints:
             if int(m.jnt_type[j]) not in moving:
-                raise HandError(f"hand {hand.name!r}: joint {m.joint(j).name!r} is a ball/free joint; only hinges and slides")
+                raise HandError(
+                    f"hand {hand.name!r}: joint {m.joint(j).name!r} is a ball/free joint; only hinges and slides"
+                )
             if m.jnt_bodyid[j] == self.root:
                 raise HandError(f"hand {hand.name!r}: joint {m.joint(j).name!r} sits on the root body with the wrist")
         self.joints = joints  # MuJoCo joint ids of the finger joints
@@ -108,7 +108,7 @@ class HandKinematics:
                 raise HandError(f"hand {hand.name!r}: mimic leader {mj.leader!r} is itself a follower")
             self._followers.append((col[j], var_of[lead], list(mj.polycoef)))
         self._indep_cols = torch.tensor([col[j] for j in self.variables], dtype=torch.long)
-        t = lambda a: torch.as_tensor(np.asarray(a, dtype=np.float64), dtype=dtype)  # noqa: E731
+        t = lambda a: torch.as_tensor(np.asarray(a, dtype=np.float64), dtype=dtype)
         lo = np.where(m.jnt_limited[self.variables].astype(bool), m.jnt_range[self.variables, 0], -np.inf)
         hi = np.where(m.jnt_limited[self.variables].astype(bool), m.jnt_range[self.variables, 1], np.inf)
         self.lower, self.upper = t(lo), t(hi)
@@ -193,7 +193,7 @@ class HandKinematics:
                     r = r @ (self._eye + sin * self._k[c] + (1.0 - cos) * self._k2[c])  # Rodrigues, fixed axis
                     x = anchor - r @ self.jnt_pos[c]
             rots[b], poss[b] = r, x
-        stack = lambda xs, shape: torch.stack(xs, 1) if xs else p.new_zeros(shape)  # noqa: E731
+        stack = lambda xs, shape: torch.stack(xs, 1) if xs else p.new_zeros(shape)
         return Pose(
             torch.stack(rots, 1), torch.stack(poss, 1), stack(axes, (bsz, 0, 3)), stack(anchors, (bsz, 0, 3)), qj
         )

@@ -57,7 +57,11 @@ class ChatClient:
         base = url or os.environ.get("UNIBYD_LLM_URL")
         if not base:
             raise LLMError("no chat API given: pass --llm-url or set UNIBYD_LLM_URL (e.g. http://localhost:8000/v1)")
-        return cls(base.rstrip("/"), model or os.environ.get("UNIBYD_LLM_MODEL", DEFAULT_MODEL), os.environ.get("UNIBYD_LLM_API_KEY"))
+        return cls(
+            base.rstrip("/"),
+            model or os.environ.get("UNIBYD_LLM_MODEL", DEFAULT_MODEL),
+            os.environ.get("UNIBYD_LLM_API_KEY"),
+        )
 
     def complete(self, text: str, images: Sequence[tuple[str, np.ndarray]] = ()) -> str:
         """The model's reply to one user message of `text` and labelled RGB `images`."""
@@ -80,9 +84,13 @@ class ChatClient:
         try:
             return str(reply["choices"][0]["message"]["content"])
         except (KeyError, IndexError, TypeError):
-            raise LLMError(f"chat API at {self.base_url} answered without choices[0].message.content: {str(reply)[:200]}") from None
+            raise LLMError(
+                f"chat API at {self.base_url} answered without choices[0].message.content: {str(reply)[:200]}"
+            ) from None
 
-    def ask_json(self, text: str, required: dict[str, set[str] | None], images: Sequence[tuple[str, np.ndarray]] = ()) -> dict[str, Any]:
+    def ask_json(
+        self, text: str, required: dict[str, set[str] | None], images: Sequence[tuple[str, np.ndarray]] = ()
+    ) -> dict[str, Any]:
         """Ask until the reply parses as a JSON object with the `required` keys (and allowed values)."""
         last = ""
         for _ in range(max(1, self.retries)):
@@ -93,7 +101,9 @@ class ChatClient:
                 continue
             if all(k in obj and (allowed is None or str(obj[k]) in allowed) for k, allowed in required.items()):
                 return obj
-        raise LLMError(f"the model kept answering outside the required JSON ({sorted(required)}); last reply: {last[:300]!r}")
+        raise LLMError(
+            f"the model kept answering outside the required JSON ({sorted(required)}); last reply: {last[:300]!r}"
+        )
 
 
 def parse_json_reply(text: str) -> dict[str, Any]:
@@ -143,13 +153,16 @@ def robot_structure(hand: HandModel) -> str:
     lines = [f"Robot hand {hand.name} ({hand.side}); rigid bodies (parent -> child) and joints:"]
     for b in range(1, m.nbody):
         joints = [
-            f"{m.joint(j).name} ({'prismatic' if int(m.jnt_type[j]) == 2 else 'revolute'}, range {np.round(m.jnt_range[j], 3).tolist()})"
+            f"{m.joint(j).name} ({'prismatic' if int(m.jnt_type[j]) == 2 else 'revolute'}, "
+            f"range {np.round(m.jnt_range[j], 3).tolist()})"
             for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])
             if not m.joint(j).name.startswith("wrist_")
         ]
         lines.append(f"  {m.body(b).name} (child of {m.body(m.body_parentid[b]).name}): {', '.join(joints) or 'fixed'}")
     morph = hand.morphology
-    lines.append(f"Fingers (role: links base -> tip): " + "; ".join(f"{f.role}: {' -> '.join(f.bodies)}" for f in morph.fingers))
+    lines.append(
+        "Fingers (role: links base -> tip): " + "; ".join(f"{f.role}: {' -> '.join(f.bodies)}" for f in morph.fingers)
+    )
     lines.append(f"Actuated DoF: {morph.dof}; mimic couplings: {[(mj.follower, mj.leader) for mj in morph.mimic]}")
     sites = [m.site(i).name for i in range(m.nsite) if m.site(i).name.startswith(("tip_", "kp_"))]
     lines.append(f"Keypoint sites usable as mapping keys: {sites}")
@@ -186,7 +199,15 @@ class LLMMapper:
 
     def propose(self, hand: HandModel, context: LoopContext, history: Sequence[Round]) -> Mapping | None:
         text = "\n\n".join(
-            x for x in (MAPPING_PROMPT, human_structure(), robot_structure(hand), initial_state(context), history_text(history)) if x
+            x
+            for x in (
+                MAPPING_PROMPT,
+                human_structure(),
+                robot_structure(hand),
+                initial_state(context),
+                history_text(history),
+            )
+            if x
         )
         for _ in range(max(1, self.client.retries)):
             obj = self.client.ask_json(text, {})
@@ -211,10 +232,16 @@ class LLMValidator:
         if ruled.verdict != "GO":
             return ruled
         text = "\n\n".join(
-            (VALIDATION_PROMPT, "Mapping under validation:\n" + mapping.to_json(), robot_structure(hand), initial_state(context))
+            (
+                VALIDATION_PROMPT,
+                "Mapping under validation:\n" + mapping.to_json(),
+                robot_structure(hand),
+                initial_state(context),
+            )
         )
         obj = self.client.ask_json(
-            text, {"verdict": {"GO", "REGENERATE"}, "failed_check_type": {"None", "Kinematic", "Geometric", "Feasibility"}}
+            text,
+            {"verdict": {"GO", "REGENERATE"}, "failed_check_type": {"None", "Kinematic", "Geometric", "Feasibility"}},
         )
         return Validation(obj["verdict"], str(obj.get("reasoning_chain", "")), obj["failed_check_type"])
 
@@ -227,7 +254,9 @@ class LLMJudge:
     def judge(self, trial: Trial, hand: HandModel, context: LoopContext) -> Verdict:
         if not trial.views:
             raise LLMError("the judge needs the four rendered views of the retargeted pose")
-        text = "\n\n".join((JUDGE_PROMPT, robot_structure(hand), initial_state(context), "Mapping used:\n" + trial.mapping.to_json()))
+        text = "\n\n".join(
+            (JUDGE_PROMPT, robot_structure(hand), initial_state(context), "Mapping used:\n" + trial.mapping.to_json())
+        )
         images = [(name.capitalize(), trial.views[name]) for name in ("front", "back", "left", "right")]
         obj = self.client.ask_json(text, {"verdict": {"ACCEPT", "REGENERATE"}, "failed_criteria": None}, images)
         failed = obj["failed_criteria"]
@@ -235,7 +264,7 @@ class LLMJudge:
         return Verdict(obj["verdict"], failed, str(obj.get("reasoning_summary", "")))
 
 
-def llm_roles(client: ChatClient):  # noqa: ANN201
+def llm_roles(client: ChatClient):
     """`LoopRoles` with the model as mapper, validator (before retargeting) and judge."""
     from unibyd.retarget.pipeline import LoopRoles
 

@@ -195,13 +195,11 @@ class RuleValidator:
             pen = max(first.penetration, first.table_penetration)
             reach = float(first.tip_err.mean())
             if pen > self.feasibility_penetration:
-                return Validation(
-                    "REGENERATE", f"Feasibility check failed: {1e3 * pen:.1f} mm interpenetration at the first grasp frame", "Feasibility"
-                )  # fmt: skip
+                why = f"{1e3 * pen:.1f} mm interpenetration at the first grasp frame"
+                return Validation("REGENERATE", f"Feasibility check failed: {why}", "Feasibility")
             if reach > self.feasibility_reach:
-                return Validation(
-                    "REGENERATE", f"Feasibility check failed: fingertips {1e3 * reach:.1f} mm from their targets at the first grasp frame (unreachable)", "Feasibility"
-                )  # fmt: skip
+                why = f"fingertips {1e3 * reach:.1f} mm from their targets at the first grasp frame (unreachable)"
+                return Validation("REGENERATE", f"Feasibility check failed: {why}", "Feasibility")
         return Validation("GO", "kinematic order, DoF / joint types and first-frame feasibility all pass")
 
 
@@ -254,9 +252,8 @@ class RuleJudge:
                 notes.append(f"opposing fingertip contacts in only {share:.0%} of the held frames")
         if failed:
             return Verdict("REGENERATE", tuple(dict.fromkeys(failed)), "Failure: " + "; ".join(notes) + ".")
-        return Verdict(
-            "ACCEPT", ("None",), f"Success: fingertips {1e3 * err:.1f} mm from the human's, {1e3 * pen:.1f} mm deepest penetration, opposing contacts."
-        )  # fmt: skip
+        why = f"fingertips {1e3 * err:.1f} mm from the human's, {1e3 * pen:.1f} mm deepest penetration"
+        return Verdict("ACCEPT", ("None",), f"Success: {why}, opposing contacts.")
 
 
 # ----------------------------------------------------------------------------- the loop
@@ -300,7 +297,9 @@ def run_trial(
     human_tips = np.stack([raw[:, col[f"tip_{r}"]] for r in roles], axis=1)
     groups = human_groups(hand)
     names = ("thumb", "index", "middle", "ring", "little")
-    contact = np.stack([human_contact[frames][:, [names.index(g) for g in groups[r]]].any(axis=1) for r in roles], axis=1)
+    contact = np.stack(
+        [human_contact[frames][:, [names.index(g) for g in groups[r]]].any(axis=1) for r in roles], axis=1
+    )
     if shape is not None:
         local = to_local(tips, sub.obj_pos, sub.obj_quat)
         sdf = object_sdf(shape, config.sdf_step)
@@ -325,7 +324,18 @@ def run_trial(
             from unibyd.viz.scene_views import render_scene_views
 
             image_views = render_scene_views(scene, sdata, centre=sub.obj_pos[i])
-    return Trial(mapping, frames, np.linalg.norm(tips - human_tips, axis=-1), pen, table, dist, normal, contact, qpos, image_views)
+    return Trial(
+        mapping,
+        frames,
+        np.linalg.norm(tips - human_tips, axis=-1),
+        pen,
+        table,
+        dist,
+        normal,
+        contact,
+        qpos,
+        image_views,
+    )
 
 
 def run_loop(
@@ -338,7 +348,15 @@ def run_loop(
     validator = validator or RuleValidator()
     judge = judge or RuleJudge()
     frames = sample_frames(held, sample)
-    fingers = tuple(n for n, c in zip(("thumb", "index", "middle", "ring", "little"), human_contact[held].any(axis=0) if held.any() else np.zeros(5, bool), strict=True) if c)
+    fingers = tuple(
+        n
+        for n, c in zip(
+            ("thumb", "index", "middle", "ring", "little"),
+            np.asarray(human_contact[held].any(axis=0) if held.any() else np.zeros(5, bool)).tolist(),
+            strict=True,
+        )
+        if c
+    )
     context = LoopContext(demo, side, demo.source or "demo", fingers)
     rounds: list[Round] = []
     best: tuple[float, Mapping] | None = None

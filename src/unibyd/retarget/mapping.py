@@ -11,7 +11,8 @@ Default mapping (`default_mapping`), the same rule for every hand:
 - Joint sites `kp_<role>_<k>` <-> the human joint at the nearest fraction of the finger's length
   (robot: along its joint sites to the tip; human: along MCP-PIP-DIP-tip, thumb CMC-MCP-IP-tip):
   weight 1 (paper: 1-5; on GRAB `cubesmall_lift` at 30 Hz, weights 2 / 1 / 0.5 gave Shadow 3.4 /
-  2.5 / 1.7 mm and Inspire 9.3 / 8.0 / 7.5 mm mean fingertip error; 1 keeps the posture terms). Sites within 2 mm of an earlier one of the same
+  2.5 / 1.7 mm and Inspire 9.3 / 8.0 / 7.5 mm mean fingertip error; 1 keeps the posture terms).
+  Sites within 2 mm of an earlier one of the same
   finger are skipped (Shadow's knuckle and proximal joints share a point). A finger moved only by
   slides (a gripper jaw) cannot flex, so only its base is mapped.
 - `kp_palm` <-> the human wrist, weight 1.
@@ -139,10 +140,8 @@ def default_mapping(hand: HandModel) -> Mapping:
     links: list[Link] = []
     for f in morph.fingers:
         group = groups[f.role]
-        if five:
-            w_tip = 28.0 if f.role in ("thumb", "index") else 22.0
-        else:
-            w_tip = 28.0 if f.role == "thumb" else 25.0
+        strong = ("thumb", "index") if five else ("thumb",)
+        w_tip = 28.0 if f.role in strong else 22.0 if five else 25.0
         tips.append(Link(f"tip_{f.role}", tuple(FINGER_KEYPOINTS[g][3] for g in group), w_tip, "tip", f.role))
         chain = [sites[f"kp_{f.role}_{k}"] for k in range(len(f.bodies))] + [sites[f"tip_{f.role}"]]
         seg = np.linalg.norm(np.diff(chain, axis=0), axis=1)
@@ -255,7 +254,11 @@ def check_kinematic(mapping: Mapping, hand: HandModel) -> Check:
         if len(pos) > 1:
             problems.append(f"{link.site} averages keypoints at different chain positions ({link.human_name})")
         if link.finger is not None:
-            order = len(hand.morphology.finger(link.finger).bodies) if link.kind == "tip" else int(link.site.rsplit("_", 1)[1])
+            order = (
+                len(hand.morphology.finger(link.finger).bodies)
+                if link.kind == "tip"
+                else int(link.site.rsplit("_", 1)[1])
+            )
             per_finger.setdefault(link.finger, []).append((order, link))
     for finger, items in per_finger.items():
         items.sort(key=lambda x: x[0])
@@ -264,7 +267,7 @@ def check_kinematic(mapping: Mapping, hand: HandModel) -> Check:
         if len(groups) > 1:
             problems.append(f"robot {finger} finger maps to several human fingers {sorted(f or '' for f in fingers)}")
         chain = [max(_chain_position(h) for h in lk.human) for _, lk in items]
-        for (o1, l1), (o2, l2), c1, c2 in zip(items, items[1:], chain, chain[1:]):
+        for (_, l1), (_, l2), c1, c2 in zip(items, items[1:], chain, chain[1:], strict=False):
             if c2 < c1:
                 problems.append(
                     f"order broken on the {finger} finger: distal {l2.site} -> {l2.human_name} is proximal of "
@@ -288,12 +291,22 @@ def check_dof(mapping: Mapping, hand: HandModel) -> Check:
             problems.append(f"{role} finger does not exist on {hand.name}")
             continue
         free = [j for j in finger.joints if j not in followers]
-        coupled = [mj for mj in hand.morphology.mimic if mj.follower in finger.joints and mj.leader not in finger.joints]
+        coupled = [
+            mj for mj in hand.morphology.mimic if mj.follower in finger.joints and mj.leader not in finger.joints
+        ]
         if not free and not coupled:
             problems.append(f"{role} finger has no joint to move it")
         if _slide_only(hand, finger.joints):
-            mids = [lk for lk in mapping.links if lk.finger == role and any(_chain_position(h) in (1, 2) for h in lk.human)]
+            mids = [
+                lk for lk in mapping.links if lk.finger == role and any(_chain_position(h) in (1, 2) for h in lk.human)
+            ]
             if mids:
-                problems.append(f"{role} finger only slides (prismatic) but {mids[0].site} maps the flexing joint {mids[0].human_name}")
-    detail = "; ".join(problems) or f"{hand.morphology.dof} actuated joints, {len(mapped)} mapped fingers, joint types compatible"
+                problems.append(
+                    f"{role} finger only slides (prismatic) but {mids[0].site} maps the flexing joint "
+                    f"{mids[0].human_name}"
+                )
+    detail = (
+        "; ".join(problems)
+        or f"{hand.morphology.dof} actuated joints, {len(mapped)} mapped fingers, joint types compatible"
+    )
     return Check("Geometric", not problems, detail)

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from unibyd.hands.spec import HandModel
-from unibyd.human.demo import HandTrack, HumanDemo
+from unibyd.human.demo import HandTrack, HumanDemo, Side
 from unibyd.human.kinematics import angular_velocity, linear_velocity
 from unibyd.human.objects import ObjectShape
 from unibyd.human.prepare import prepare_demo
@@ -111,7 +111,9 @@ class RetargetReport:
             "fingertip_err_mm": round(worst.fingertip_err_mm, 2),
             "fingertip_err_p95_mm": round(worst.fingertip_err_p95_mm, 2),
             "keypoint_err_mm": round(max(h.keypoint_err_mm for h in self.hands), 2),
-            "max_penetration_mm": round(max(max(h.max_penetration_mm, h.max_table_penetration_mm) for h in self.hands), 2),
+            "max_penetration_mm": round(
+                max(max(h.max_penetration_mm, h.max_table_penetration_mm) for h in self.hands), 2
+            ),
             "cached": self.cached,
             "hands": [dataclasses.asdict(h) | {"mapping": json.loads(h.mapping)} for h in self.hands],
         }
@@ -204,7 +206,9 @@ def retarget_track(
             local=torch.as_tensor(local),
             radius=shape.radius if shape is not None else 0.0,
         )
-    res = solve(kin, m.site_bodyid[sid], m.site_pos[sid], mapping.weights(), targets, init_w, config.ik, contact, progress)
+    res = solve(
+        kin, m.site_bodyid[sid], m.site_pos[sid], mapping.weights(), targets, init_w, config.ik, contact, progress
+    )
     return res.p, res.rot, res.q, mapping, scale, targets, raw
 
 
@@ -229,7 +233,9 @@ def hand_outputs(
     ctrl[:, lim] = np.clip(ctrl[:, lim], lo[lim], hi[lim])
     roles = hand.fingertip_roles
     tip_link = {lk.site: i for i, lk in enumerate(mapping.links)}
-    human_tips = np.stack([raw[:, tip_link[f"tip_{r}"]] if f"tip_{r}" in tip_link else tips[:, i] for i, r in enumerate(roles)], axis=1)
+    human_tips = np.stack(
+        [raw[:, tip_link[f"tip_{r}"]] if f"tip_{r}" in tip_link else tips[:, i] for i, r in enumerate(roles)], axis=1
+    )
     groups = human_groups(hand)
     names = ("thumb", "index", "middle", "ring", "little")
     contacts = np.stack([human_contact[:, [names.index(g) for g in groups[r]]].any(axis=1) for r in roles], axis=1)
@@ -245,7 +251,9 @@ def hand_outputs(
     )  # fmt: skip
 
 
-def measure_penetration(expert: ExpertTrajectory, hands: dict[str, HandModel], shape: ObjectShape | None, table_z: float) -> dict[str, tuple[float, float]]:
+def measure_penetration(
+    expert: ExpertTrajectory, hands: dict[str, HandModel], shape: ObjectShape | None, table_z: float
+) -> dict[str, tuple[float, float]]:
     """Deepest hand-object and hand-table penetration [m] per side over the trajectory, by MuJoCo's
     collision detection on the task scene (the object's convex collision pieces)."""
     scene = build_scene(hands, shape, table_z, expert.obj_pos[0])
@@ -260,10 +268,17 @@ def measure_penetration(expert: ExpertTrajectory, hands: dict[str, HandModel], s
     return {s: (v[0], v[1]) for s, v in worst.items()}
 
 
-def cache_key(demo: HumanDemo, hands: dict[str, HandModel], config: RetargetConfig, mappings: dict[str, Mapping]) -> str:
+def cache_key(
+    demo: HumanDemo, hands: dict[str, HandModel], config: RetargetConfig, mappings: dict[str, Mapping]
+) -> str:
     """Hash of the demo's arrays, the hands' compiled models and every setting."""
     h = hashlib.sha256(f"v{CACHE_VERSION}".encode())
-    for arr in (demo.obj_pos, demo.obj_quat, demo.table_pos, *(x for t in demo.hands for x in (t.joints, t.wrist_pos, t.wrist_quat))):
+    for arr in (
+        demo.obj_pos,
+        demo.obj_quat,
+        demo.table_pos,
+        *(x for t in demo.hands for x in (t.joints, t.wrist_pos, t.wrist_quat)),
+    ):
         h.update(np.ascontiguousarray(arr, dtype=np.float64).tobytes())
     h.update(demo.obj.to_json().encode() + f"{demo.fps}".encode())
     for side in sorted(hands):
@@ -297,12 +312,14 @@ def retarget_demo(
 
     cfg = config or RetargetConfig()
     mappings = dict(mappings or {})
-    side = None
+    side: Side | None = None
     if len(demo.hands) == 1 and demo.sides[0] not in hands and len(hands) == 1:
-        side = next(iter(hands))
+        side = "left" if next(iter(hands)) == "left" else "right"
     missing = [s for s in (side and (side,)) or demo.sides if s not in hands]
     if missing:
-        raise MappingError(f"the demo has a {missing[0]} hand but no robot hand was given for it (given: {sorted(hands)})")
+        raise MappingError(
+            f"the demo has a {missing[0]} hand but no robot hand was given for it (given: {sorted(hands)})"
+        )
     key = cache_key(demo, hands, cfg, mappings)
     path = cache_dir / f"{key}.npz" if cache_dir is not None else None
     if path is not None and path.exists():
@@ -330,7 +347,7 @@ def retarget_demo(
             )  # fmt: skip
             mappings[track.side] = loop.mapping
         p, rot, q, mapping, scale, targets, raw = retarget_track(
-            prepared, track, hand, shape, cfg, mappings.get(track.side), bar.update if bar else None
+            prepared, track, hand, shape, cfg, mappings.get(track.side), _progress(bar)
         )
         eh = hand_outputs(hand, track.side, p, rot, q, mapping, raw, analysis.contact[track.side], shape, prepared)
         kin = HandKinematics(hand)
@@ -342,10 +359,18 @@ def retarget_demo(
         tip_err = np.linalg.norm(eh.fingertips - eh.human_tips, axis=-1).mean(axis=1)
         reports.append(
             HandReport(
-                track.side, hand.name, scale, 1e3 * float(tip_err.mean()), 1e3 * float(np.percentile(tip_err, 95)),
-                1e3 * float(kp_err.mean()), 0.0, 0.0, mapping.to_json(),
-                loop.accepted if loop else None, [rd.to_dict() for rd in loop.rounds] if loop else [],
-            )  # fmt: skip
+                track.side,
+                hand.name,
+                scale,
+                1e3 * float(tip_err.mean()),
+                1e3 * float(np.percentile(tip_err, 95)),
+                1e3 * float(kp_err.mean()),
+                0.0,
+                0.0,
+                mapping.to_json(),
+                loop.accepted if loop else None,
+                [rd.to_dict() for rd in loop.rounds] if loop else [],
+            )
         )
         out_hands.append(eh)
     if bar is not None:
@@ -368,3 +393,14 @@ def retarget_demo(
     if path is not None:
         expert.save(path)
     return expert, report
+
+
+def _progress(bar: Any) -> Callable[[int], None] | None:
+    """A frames-done callback for a tqdm bar (None without one)."""
+    if bar is None:
+        return None
+
+    def update(n: int) -> None:
+        bar.update(n)
+
+    return update

@@ -1,3 +1,4 @@
+# ruff: noqa: E501  (the paper's prompts, verbatim: their lines stay as written)
 """The paper's three prompts of the MLLM retargeting loop, verbatim (LaTeX markup removed).
 
 The provider appends the structured context (keypoint names, robot links, joints, verdict history)

@@ -114,8 +114,8 @@ def build_scene(
     spec.option.impratio = 10.0
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 960
-    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    spec.visual.headlight.ambient = np.array([0.35, 0.35, 0.35], dtype=np.float32)
+    spec.visual.headlight.diffuse = np.array([0.5, 0.5, 0.5], dtype=np.float32)
     spec.add_texture(
         name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
         rgb1=[0.85, 0.88, 0.92], rgb2=[0.45, 0.5, 0.58], width=64, height=64,

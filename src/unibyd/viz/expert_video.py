@@ -43,7 +43,9 @@ def render_expert_frames(
     try:
         renderer = mujoco.Renderer(model, size[1], size[0])
     except mujoco.FatalError as e:
-        raise RenderError(f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before importing mujoco") from None
+        raise RenderError(
+            f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before importing mujoco"
+        ) from None
     images = []
     with renderer:
         for t in idx:
@@ -67,7 +69,9 @@ def save_expert_media(
     """Human keypoints (left) and robot (right) side by side as a GIF / MP4 (or a PNG strip of six
     moments), sampled at `fps`. `demo` is the prepared demo the expert was computed from (same steps)."""
     if demo.num_frames != expert.num_steps:
-        raise RenderError(f"the demo has {demo.num_frames} frames but the expert {expert.num_steps} steps; pass the prepared demo")
+        raise RenderError(
+            f"the demo has {demo.num_frames} frames but the expert {expert.num_steps} steps; pass the prepared demo"
+        )
     path = Path(path)
     if path.suffix.lower() == ".png":
         idx = np.linspace(0, expert.num_steps - 1, 6).round().astype(np.int64)

@@ -19,7 +19,9 @@ def render_scene_views(
     try:
         renderer = mujoco.Renderer(scene.model, size, size)
     except mujoco.FatalError as e:
-        raise RenderError(f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before mujoco is imported") from None
+        raise RenderError(
+            f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before mujoco is imported"
+        ) from None
     images = {}
     with renderer:
         for view, (azimuth, elevation) in VIEWS.items():
