@@ -38,6 +38,7 @@ type: venv  ## pyright; MuJoCo ships no stubs, so they are generated once into t
 bench: venv  ## speed figures, printed (not asserted)
 	$(BIN)/python benchmarks/hands_step.py
 	$(BIN)/python benchmarks/human_grab_stats.py
+	$(BIN)/python benchmarks/retarget_speed.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache

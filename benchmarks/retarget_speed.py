@@ -9,7 +9,8 @@ contact labels and MuJoCo penetration measurement included). Prints frames/s of 
 p95 fingertip error [mm] (robot tip to the human tip it follows, world frame, unscaled), and the
 deepest object / table penetration [mm] measured by MuJoCo.
 
-usage: python benchmarks/retarget_speed.py [--data DIR] [--hands DIR] [--seqs cubesmall_lift ...]
+usage: python benchmarks/retarget_speed.py [--data DIR] [--hands DIR] [--seqs cubesmall_lift ...] [--only shadow ...]
+       python benchmarks/retarget_speed.py --solvers   # LM against the paper's Adam, 60 frames
 """
 
 from __future__ import annotations
@@ -35,14 +36,18 @@ HANDS = {
 }
 
 
-def main() -> None:
+def parse_args() -> argparse.Namespace:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", type=Path, default=SHARED / "data" / "grab_s1")
     ap.add_argument("--hands", type=Path, default=SHARED / "assets" / "hands")
     ap.add_argument("--objects", type=Path, default=SHARED / "assets" / "objects")
     ap.add_argument("--seqs", nargs="+", default=["cubesmall_lift", "mug_drink_1"])
     ap.add_argument("--only", nargs="*", default=list(HANDS))
-    args = ap.parse_args()
+    ap.add_argument("--solvers", action="store_true", help="only compare LM with the paper's Adam on 60 frames")
+    return ap.parse_args()
+
+
+def main(args: argparse.Namespace) -> None:
     if not args.data.is_dir():
         sys.exit(f"no GRAB data at {args.data} (set UNIBYD_SHARED)")
     from unibyd.hands.load import load_hand
@@ -106,5 +111,43 @@ def main() -> None:
             )
 
 
+def compare_solvers(args: argparse.Namespace) -> None:
+    """LM (default) against the paper's Adam solver on 60 frames of each sequence's window, keypoints
+    only and with contact: frames/s and fingertip error."""
+    from unibyd.hands.load import load_hand
+    from unibyd.human.demo import load_demo
+    from unibyd.human.prepare import prepare_demo
+    from unibyd.retarget.ik import IKConfig
+    from unibyd.retarget.loop import rule_candidates
+    from unibyd.retarget.pipeline import RetargetConfig, hand_outputs, retarget_track
+
+    print(
+        f"\n{'sequence':18s} {'hand':8s} {'solver':6s} {'contact':7s} {'frames':>6s} {'fps':>7s} "
+        f"{'tip mean':>8s} {'tip p95':>7s}"
+    )
+    for seq in args.seqs:
+        demo = prepare_demo(load_demo(args.data / f"{seq}.npz"), fps=30.0, object_dirs=[args.objects])
+        demo = demo.frames(slice(demo.num_frames // 2 - 30, demo.num_frames // 2 + 30))
+        shape = demo.shape([args.objects])
+        for name in args.only:
+            hand = load_hand(str(args.hands / HANDS[name]))
+            mapping = rule_candidates(hand)[0]
+            for solver in ("lm", "adam"):
+                for contact in (False, True):
+                    cfg = RetargetConfig(fps=30.0, crop=False, contact=contact, ik=IKConfig(solver=solver))
+                    t0 = time.perf_counter()
+                    p, rot, q, mapping, _, _, rawk = retarget_track(demo, demo.hands[0], hand, shape, cfg, mapping)
+                    dt = time.perf_counter() - t0
+                    eh = hand_outputs(
+                        hand, "right", p, rot, q, mapping, rawk, np.zeros((demo.num_frames, 5), bool), None, demo
+                    )
+                    err = 1e3 * np.linalg.norm(eh.fingertips - eh.human_tips, axis=-1).mean(axis=1)
+                    print(
+                        f"{seq:18s} {name:8s} {solver:6s} {contact!s:7s} {demo.num_frames:6d} "
+                        f"{demo.num_frames / dt:7.1f} {err.mean():8.1f} {np.percentile(err, 95):7.1f}"
+                    )
+
+
 if __name__ == "__main__":
-    main()
+    ARGS = parse_args()
+    compare_solvers(ARGS) if ARGS.solvers else main(ARGS)

@@ -114,6 +114,58 @@ def _farthest_points(points: np.ndarray, k: int, spacing: float) -> np.ndarray:
     return points[chosen]
 
 
+def _fibonacci_sphere(n: int) -> np.ndarray:
+    """`n` near-uniform unit vectors (n, 3)."""
+    i = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * i / n
+    r = np.sqrt(np.maximum(0.0, 1.0 - z**2))
+    phi = np.pi * (1.0 + 5**0.5) * i
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+
+
+def _ring(radius: float, spacing: float) -> np.ndarray:
+    n = max(8, int(np.ceil(2 * np.pi * radius / spacing)))
+    a = 2 * np.pi * np.arange(n) / n
+    return np.column_stack([radius * np.cos(a), radius * np.sin(a)])
+
+
+def primitive_surface(gtype: int, size: np.ndarray, spacing: float) -> np.ndarray:
+    """Points at most about `spacing` [m] apart on the surface of a MuJoCo primitive (geom frame)."""
+    g = mujoco.mjtGeom
+    if gtype in (int(g.mjGEOM_SPHERE), int(g.mjGEOM_ELLIPSOID)):
+        radii = np.full(3, size[0]) if gtype == int(g.mjGEOM_SPHERE) else np.asarray(size[:3])
+        n = max(26, int(np.ceil(4 * np.pi * radii.max() ** 2 / spacing**2)))
+        return _fibonacci_sphere(n) * radii
+    if gtype in (int(g.mjGEOM_CAPSULE), int(g.mjGEOM_CYLINDER)):
+        r, h = float(size[0]), float(size[1])
+        ring = _ring(r, spacing)
+        zs = np.linspace(-h, h, max(2, int(np.ceil(2 * h / spacing)) + 1))
+        side = [np.column_stack([ring, np.full(len(ring), z)]) for z in zs]
+        if gtype == int(g.mjGEOM_CAPSULE):
+            cap = _fibonacci_sphere(max(26, int(np.ceil(4 * np.pi * r**2 / spacing**2)))) * r
+            ends = [cap[cap[:, 2] >= 0] + [0, 0, h], cap[cap[:, 2] < 0] - [0, 0, h]]
+        else:
+            disks = [np.zeros((1, 2))] + [
+                _ring(rr, spacing) for rr in np.linspace(0, r, max(2, int(np.ceil(r / spacing)) + 1))[1:]
+            ]
+            disk = np.concatenate(disks)
+            ends = [np.column_stack([disk, np.full(len(disk), z)]) for z in (-h, h)]
+        return np.concatenate(side + ends)
+    if gtype == int(g.mjGEOM_BOX):
+        faces = []
+        for axis in range(3):
+            u, v = [a for a in range(3) if a != axis]
+            gu = np.linspace(-size[u], size[u], max(2, int(np.ceil(2 * size[u] / spacing)) + 1))
+            gv = np.linspace(-size[v], size[v], max(2, int(np.ceil(2 * size[v] / spacing)) + 1))
+            uu, vv = np.meshgrid(gu, gv, indexing="ij")
+            for sign in (-1.0, 1.0):
+                f = np.zeros((uu.size, 3))
+                f[:, u], f[:, v], f[:, axis] = uu.ravel(), vv.ravel(), sign * size[axis]
+                faces.append(f)
+        return np.concatenate(faces)
+    return np.zeros((1, 3))
+
+
 def _hull_vertices(points: np.ndarray) -> np.ndarray:
     from scipy.spatial import ConvexHull, QhullError
 
@@ -135,9 +187,12 @@ def hand_surface_points(hand: HandModel, per_body: int = 24, spacing: float = 0.
                 continue
             rot = np.zeros(9)
             mujoco.mju_quat2Mat(rot, model.geom_quat[g])
-            pts = geom_local_points(model, g)
-            if int(model.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_MESH) and len(pts) > 4:
-                pts = _hull_vertices(pts)  # MuJoCo collides with the mesh's convex hull
+            gtype = int(model.geom_type[g])
+            if gtype == int(mujoco.mjtGeom.mjGEOM_MESH):
+                pts = geom_local_points(model, g)
+                pts = _hull_vertices(pts) if len(pts) > 4 else pts  # MuJoCo collides with the hull
+            else:
+                pts = primitive_surface(gtype, model.geom_size[g], spacing)
             chunks.append(pts @ rot.reshape(3, 3).T + model.geom_pos[g])
         if not chunks:
             continue
