@@ -22,6 +22,12 @@ def shared_dir() -> Path | None:
     return path if (path / "assets").is_dir() else None
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _private_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """Caches (expert trajectories, distance grids) go to a temporary folder, not the user's."""
+    os.environ["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("cache"))
+
+
 @pytest.fixture(scope="session")
 def shared() -> Path:
     path = shared_dir()

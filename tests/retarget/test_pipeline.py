@@ -72,6 +72,24 @@ def test_grab_sequence_on_five_finger_hands(grab, object_dirs, shared_hand, name
     demo = grab("cubesmall_lift")
     _, report = retarget_demo(demo, {"right": shared_hand(name)}, RetargetConfig(fps=30.0), object_dirs=object_dirs)
     r = report.hands[0]
-    print(name, r)
-    assert r.fingertip_err_mm < 12.0
-    assert r.max_penetration_mm < 10.0
+    # dex-retargeting 0.5.0 on the same sequence: 11.9 mm (Shadow), 9.8 mm (Inspire) mean fingertip error
+    assert r.fingertip_err_mm < {"shadow": 6.0, "inspire": 9.8}[name]
+    assert r.fingertip_err_p95_mm < 20.0
+    assert r.max_penetration_mm < 5.0  # MuJoCo's collision depth, object's convex pieces
+
+
+def test_bad_inputs_raise_clear_errors(lift, tmp_path) -> None:
+    from unibyd.retarget.expert import ExpertError
+    from unibyd.retarget.mapping import MappingError
+
+    with pytest.raises(ExpertError, match="no such expert"):
+        load_expert(tmp_path / "none.npz")
+    lift.save(tmp_path / "demo.npz")
+    with pytest.raises(ExpertError, match="not an expert trajectory written by UniBYD"):
+        load_expert(tmp_path / "demo.npz")
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(ExpertError, match="not an expert trajectory"):
+        load_expert(tmp_path / "junk.npz")
+    two = synthesize("handover_r2l", seed=0)
+    with pytest.raises(MappingError, match="no robot hand was given"):
+        retarget_demo(two, {"right": hand("parallel_gripper")}, RetargetConfig(fps=10.0))

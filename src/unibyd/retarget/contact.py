@@ -13,11 +13,14 @@ the table.
 from __future__ import annotations
 
 import dataclasses
+import io
+from pathlib import Path
 
 import mujoco
 import numpy as np
 import torch
 
+from unibyd.fileio import atomic_write
 from unibyd.hands.geometry import geom_local_points, is_collision_geom
 from unibyd.hands.spec import HandModel
 from unibyd.human.objects import ObjectShape
@@ -55,6 +58,23 @@ class SdfGrid:
         values = collision_distance(shape, grid.reshape(-1, 3), exact_within).reshape(tuple(n))
         gradient = np.stack(np.gradient(values, step), axis=-1)
         return cls(lo, step, values, gradient)
+
+    VERSION = 1
+
+    def save(self, path: Path) -> Path:
+        """Write atomically as `.npz`."""
+        buf = io.BytesIO()
+        np.savez(buf, origin=self.origin, step=np.array(self.step), values=self.values, gradient=self.gradient)
+        return atomic_write(path, buf.getvalue())
+
+    @classmethod
+    def load(cls, path: Path) -> SdfGrid | None:
+        """A grid written by `save`, or None when the file is unreadable (it is then rebuilt)."""
+        try:
+            with np.load(path) as z:
+                return cls(z["origin"], float(z["step"]), z["values"], z["gradient"])
+        except (OSError, ValueError, KeyError):
+            return None
 
     def torch(self, dtype: torch.dtype = torch.float64) -> TorchSdf:
         data = np.concatenate([self.values[..., None], self.gradient], axis=-1)  # (nx, ny, nz, 4)

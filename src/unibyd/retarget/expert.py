@@ -97,8 +97,10 @@ def load_expert(path: Path | str) -> ExpertTrajectory:
     if "meta" not in data:
         raise ExpertError(f"{path}: no 'meta' entry; not written by UniBYD")
     meta = json.loads(str(data["meta"]))
+    if meta.get("format") is None:
+        raise ExpertError(f"{path}: not an expert trajectory written by UniBYD (no format tag; a demonstration?)")
     if meta.get("format") != FORMAT:
-        raise ExpertError(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r}")
+        raise ExpertError(f"{path}: expert format {meta.get('format')!r}, this version reads {FORMAT!r}")
     hands = []
     for info in meta.pop("hands"):
         side = info["side"]

@@ -69,8 +69,10 @@ class IKConfig:
     of fingertip error, it only picks a posture where the keypoints leave joints undetermined."""
     penetration_weight: float = 3000.0
     """Weight of penetration into the object and the table [1/m^2]."""
-    penetration_margin: float = 0.002
-    """Distance [m] kept between the hand's collision points and the object / table."""
+    penetration_margin: float = 0.003
+    """Distance [m] kept between the hand's collision points and the object / table. (GRAB
+    `cubesmall_lift`, Shadow: 2 / 3 mm gave 5.4 / 3.5 mm deepest MuJoCo penetration at 3.2 / 3.6 mm
+    mean fingertip error.)"""
     batch_frames: int = 512
     """Frames optimised together."""
 
@@ -88,23 +90,22 @@ class Contact:
     radius: float  # object bounding radius [m] (cull points farther than this from its origin)
 
     def __post_init__(self) -> None:
-        """Per-body layout for culling: bodies (L,), padded points (L, M, 3), mask (L, M), bounding
-        spheres (centre (L, 3) in the body frame, radius (L,))."""
-        bodies = torch.unique(self.body)
-        counts = [int((self.body == b).sum()) for b in bodies]
-        width = max(counts, default=0)
-        pts = self.local.new_zeros((len(bodies), width, 3))
-        mask = torch.zeros((len(bodies), width), dtype=torch.bool)
-        for i, b in enumerate(bodies):
-            sel = self.local[self.body == b]
-            pts[i, : len(sel)], mask[i, : len(sel)] = sel, True
-        self.group_body = bodies
-        self.group_local = pts
-        self.group_mask = mask
-        lo = torch.where(mask[..., None], pts, torch.full_like(pts, float("inf"))).amin(1)
-        hi = torch.where(mask[..., None], pts, torch.full_like(pts, -float("inf"))).amax(1)
-        self.group_centre = 0.5 * (lo + hi)
-        self.group_radius = torch.where(mask, torch.linalg.norm(pts - self.group_centre[:, None], dim=-1), 0.0).amax(1)
+        """Per-body layout for culling: bodies (L,), their points as ranges `start`/`count` of the
+        body-sorted `group_points` (P, 3), and bounding spheres (centre (L, 3) in the body frame,
+        radius (L,))."""
+        order = torch.argsort(self.body, stable=True)
+        self.group_points = self.local[order]
+        bodies, counts = torch.unique_consecutive(self.body[order], return_counts=True)
+        self.group_body, self.group_count = bodies, counts
+        self.group_start = torch.cumsum(counts, 0) - counts
+        centres, radii = [], []
+        for start, count in zip(self.group_start.tolist(), counts.tolist(), strict=True):
+            pts = self.group_points[start : start + count]
+            centre = 0.5 * (pts.amin(0) + pts.amax(0))
+            centres.append(centre)
+            radii.append(torch.linalg.norm(pts - centre, dim=-1).max())
+        self.group_centre = torch.stack(centres) if centres else self.local.new_zeros((0, 3))
+        self.group_radius = torch.stack(radii) if radii else self.local.new_zeros(0)
 
 
 @dataclasses.dataclass
@@ -150,22 +151,26 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
     reach = c.group_radius + margin
     out_b, out_k, out_local, out_depth, out_n = [], [], [], [], []
 
-    def emit(bi: Tensor, ki: Tensor, close, depth_of) -> None:
+    def emit(bi: Tensor, ki: Tensor, close, depth_of) -> None:  # noqa: ANN001
         """Points of the (frame, body) pairs `bi, ki` that `close(frames, x)` keeps, then their depth."""
         if not len(bi):
             return
-        x = pos[bi, ki, None] + torch.einsum("kij,kpj->kpi", rot[bi, ki], c.group_local[ki])  # (K, M, 3)
-        fb = bi[:, None].expand(x.shape[:2])
-        keep = c.group_mask[ki] & close(fb, x)
-        kk, pp = torch.nonzero(keep, as_tuple=True)
-        if not len(kk):
+        counts = c.group_count[ki]
+        pair = torch.repeat_interleave(torch.arange(len(bi)), counts)
+        first = torch.repeat_interleave(torch.cumsum(counts, 0) - counts, counts)
+        point = c.group_start[ki][pair] + torch.arange(len(pair)) - first  # rows of group_points
+        fb, kb = bi[pair], ki[pair]
+        local = c.group_points[point]
+        x = pos[fb, kb] + torch.einsum("aij,aj->ai", rot[fb, kb], local)
+        keep = close(fb, x)
+        fb, kb, local, x = fb[keep], kb[keep], local[keep], x[keep]
+        if not len(fb):
             return
-        d, n = depth_of(bi[kk], x[kk, pp])
+        d, n = depth_of(fb, x)
         hit = d < margin
-        kk, pp = kk[hit], pp[hit]
-        out_b.append(bi[kk])
-        out_k.append(c.group_body[ki[kk]])
-        out_local.append(c.group_local[ki[kk], pp])
+        out_b.append(fb[hit])
+        out_k.append(c.group_body[kb[hit]])
+        out_local.append(local[hit])
         out_depth.append(margin - d[hit])
         out_n.append(n[hit])
 

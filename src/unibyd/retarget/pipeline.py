@@ -162,10 +162,21 @@ _SDF_CACHE: dict[str, SdfGrid] = {}
 
 
 def object_sdf(shape: ObjectShape, step: float) -> TorchSdf:
-    """The object's distance grid (memoised per object and spacing)."""
-    key = f"{shape.geometry.to_json()}|{shape.mesh_path}|{step}"
+    """The object's distance grid, memoised in memory and on disk (`$XDG_CACHE_HOME/unibyd/sdf`,
+    keyed by the geometry, the bytes of its mesh files and the spacing): a many-piece mesh takes
+    tens of seconds to sample exactly, once."""
+    h = hashlib.sha256(f"{SdfGrid.VERSION}|{shape.geometry.to_json()}|{step}".encode())
+    for f in (shape.mesh_path, *shape.collision_paths):
+        if f is not None:
+            h.update(Path(f).read_bytes())
+    key = h.hexdigest()[:20]
     if key not in _SDF_CACHE:
-        _SDF_CACHE[key] = SdfGrid.build(shape, step=step)
+        path = default_cache_dir().parent / "sdf" / f"{key}.npz"
+        grid = SdfGrid.load(path) if path.exists() else None
+        if grid is None:
+            grid = SdfGrid.build(shape, step=step)
+            grid.save(path)
+        _SDF_CACHE[key] = grid
     return _SDF_CACHE[key].torch()
 
 
