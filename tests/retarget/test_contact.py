@@ -19,7 +19,7 @@ def test_grid_matches_the_exact_box_distance() -> None:
     pts = rng.uniform(-(half + 0.025), half + 0.025, (3000, 3))  # inside the grid (30 mm padding)
     q = np.abs(pts) - half
     exact = np.linalg.norm(np.maximum(q, 0), axis=1) + np.minimum(q.max(axis=1), 0)  # box SDF by hand
-    dist, grad = grid.query(torch.tensor(pts))
+    dist, _ = grid.query(torch.tensor(pts))
     inside_grid = np.isfinite(dist.numpy())
     assert inside_grid.all()
     near = inside_grid & (np.abs(exact) < 0.02)
@@ -35,7 +35,9 @@ def test_primitive_samples_lie_on_the_surface_densely() -> None:
     r, h = 0.01, 0.03
     caps = primitive_surface(int(g.mjGEOM_CAPSULE), np.array([r, h, 0]), 0.004)
     axis = np.clip(caps[:, 2], -h, h)
-    np.testing.assert_allclose(np.linalg.norm(caps - np.column_stack([0 * axis, 0 * axis, axis]), axis=1), r, atol=1e-12)
+    np.testing.assert_allclose(
+        np.linalg.norm(caps - np.column_stack([0 * axis, 0 * axis, axis]), axis=1), r, atol=1e-12
+    )
     cyl = primitive_surface(int(g.mjGEOM_CYLINDER), np.array([r, h, 0]), 0.004)
     on_side = np.isclose(np.linalg.norm(cyl[:, :2], axis=1), r)
     on_cap = np.isclose(np.abs(cyl[:, 2]), h) & (np.linalg.norm(cyl[:, :2], axis=1) <= r + 1e-12)

@@ -151,7 +151,7 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
     reach = c.group_radius + margin
     out_b, out_k, out_local, out_depth, out_n = [], [], [], [], []
 
-    def emit(bi: Tensor, ki: Tensor, close, depth_of) -> None:  # noqa: ANN001
+    def emit(bi: Tensor, ki: Tensor, close: Callable[[Tensor, Tensor], Tensor], depth_of: Callable) -> None:
         """Points of the (frame, body) pairs `bi, ki` that `close(frames, x)` keeps, then their depth."""
         if not len(bi):
             return
