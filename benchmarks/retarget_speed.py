@@ -54,6 +54,7 @@ def main(args: argparse.Namespace) -> None:
     from unibyd.human.demo import load_demo
     from unibyd.human.kinematics import resample
     from unibyd.retarget.expert import ExpertTrajectory
+    from unibyd.sim.table import table_of
     from unibyd.retarget.loop import rule_candidates
     from unibyd.retarget.pipeline import (
         RetargetConfig,
@@ -94,7 +95,7 @@ def main(args: argparse.Namespace) -> None:
                     demo.obj_pos,
                     demo.obj_pos,
                 )
-                pen = measure_penetration(ex, {"right": hand}, shape, float(demo.table_pos[2]))["right"]
+                pen = measure_penetration(ex, {"right": hand}, shape, table_of(demo, shape))["right"]
                 print(
                     f"{seq:18s} {name:8s} {mode:11s} {demo.num_frames:6d} {demo.num_frames / dt:6.0f} "
                     f"{err.mean():8.1f} "

@@ -7,7 +7,7 @@ the table.
   are far from the object (distance +inf).
 - `hand_surface_points`: points on every collision geom of every hand body, in the body frame
   (farthest-point subsampled to at least `per_body` and at most `spacing` apart), `(body, local)`.
-- The table is the plane `z = table_height`, inside below it.
+- The table is its top face over its footprint (`sim.table`), inside below it.
 """
 
 from __future__ import annotations
@@ -186,18 +186,43 @@ def primitive_surface(gtype: int, size: np.ndarray, spacing: float) -> np.ndarra
     return np.zeros((1, 3))
 
 
-def _hull_vertices(points: np.ndarray) -> np.ndarray:
+def _hull_surface(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Points on the convex hull of `points` (P, 3): its vertices and its faces sampled about
+    `spacing` [m] apart (a long hull face, a forearm's, has no vertex where it meets the table)."""
     from scipy.spatial import ConvexHull, QhullError
 
     try:
-        return points[ConvexHull(points).vertices]
+        hull = ConvexHull(points)
     except (QhullError, ValueError):  # flat or degenerate meshes
         return points
+    out = [points[hull.vertices]]
+    for tri in points[hull.simplices]:
+        n = int(np.ceil(max(np.linalg.norm(tri[1] - tri[0]), np.linalg.norm(tri[2] - tri[0])) / spacing))
+        if n < 2:
+            continue
+        i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+        keep = i + j <= n
+        a, b = i[keep] / n, j[keep] / n
+        out.append(tri[0] + a[:, None] * (tri[1] - tri[0]) + b[:, None] * (tri[2] - tri[0]))
+    return np.concatenate(out)
 
 
 def hand_surface_points(hand: HandModel, per_body: int = 24, spacing: float = 0.006) -> tuple[np.ndarray, np.ndarray]:
     """Collision surface points of the hand: body ids (P,) and body-frame positions (P, 3) [m];
     at least `per_body` per link and no surface point farther than `spacing` [m] from one."""
+    key = (id(hand.model), per_body, spacing)
+    hit = _POINTS.get(key)
+    if hit is not None and hit[0] is hand.model:
+        return hit[1], hit[2]
+    body, local = _surface_points(hand, per_body, spacing)
+    _POINTS[key] = (hand.model, body, local)
+    return body, local
+
+
+_POINTS: dict[tuple[int, int, float], tuple[mujoco.MjModel, np.ndarray, np.ndarray]] = {}
+
+
+def _surface_points(hand: HandModel, per_body: int, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     model = hand.model
     bodies, local = [], []
     for b in range(1, model.nbody):
@@ -210,7 +235,7 @@ def hand_surface_points(hand: HandModel, per_body: int = 24, spacing: float = 0.
             gtype = int(model.geom_type[g])
             if gtype == int(mujoco.mjtGeom.mjGEOM_MESH):
                 pts = geom_local_points(model, g)
-                pts = _hull_vertices(pts) if len(pts) > 4 else pts  # MuJoCo collides with the hull
+                pts = _hull_surface(pts, spacing) if len(pts) > 4 else pts  # MuJoCo collides with the hull
             else:
                 pts = primitive_surface(gtype, model.geom_size[g], spacing)
             chunks.append(pts @ rot.reshape(3, 3).T + model.geom_pos[g])

@@ -84,7 +84,7 @@ class Contact:
     sdf: TorchSdf | None  # the object's signed distance in its frame
     obj_pos: Tensor  # (T, 3)
     obj_rot: Tensor  # (T, 3, 3)
-    table: tuple[float, float, float] | None  # table top centre (x, y, z) [m]; the box of `sim.scene`
+    table: tuple[float, float, float, float, float] | None  # `sim.table.Table.terms`: x, y, top, half x, half y [m]
     body: Tensor  # (P,) hand bodies of the collision points
     local: Tensor  # (P, 3) their body-frame positions
     radius: float  # object bounding radius [m] (cull points farther than this from its origin)
@@ -211,17 +211,13 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
     return torch.cat(out_b), torch.cat(out_k), torch.cat(out_local), torch.cat(out_depth), torch.cat(out_n)
 
 
-def _table_distance(x: Tensor, table: tuple[float, float, float], grow: Tensor | float = 0.0) -> Tensor:
+def _table_distance(x: Tensor, table: tuple[float, float, float, float, float], grow: Tensor | float = 0.0) -> Tensor:
     """Height above the table top (...) [m] of points (..., 3) over the table's footprint and less
     than `TABLE_REACH` below its top; +inf elsewhere (a hand beside or far under the table, as GRAB
     hands start, does not touch it; a link that pierces the slab is pushed up even past its bottom)."""
-    from unibyd.sim.scene import TABLE_HALF
-
-    cx, cy, top = table
+    cx, cy, top, hx, hy = table
     edge = 0.03  # grown by more than the points' spacing: no link crosses the edge between two points
-    over = (torch.abs(x[..., 0] - cx) < TABLE_HALF[0] + edge + grow) & (
-        torch.abs(x[..., 1] - cy) < TABLE_HALF[1] + edge + grow
-    )
+    over = (torch.abs(x[..., 0] - cx) < hx + edge + grow) & (torch.abs(x[..., 1] - cy) < hy + edge + grow)
     over &= x[..., 2] > top - TABLE_REACH - grow
     return torch.where(over, x[..., 2] - top, torch.full_like(x[..., 2], float("inf")))
 

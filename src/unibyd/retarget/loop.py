@@ -278,6 +278,7 @@ def run_trial(
     from unibyd.retarget.mapping import human_groups
     from unibyd.retarget.pipeline import object_sdf, retarget_track
     from unibyd.sim.scene import build_scene
+    from unibyd.sim.table import table_of
 
     sub = demo.frames(frames)
     cfg = dataclasses.replace(config, ik=dataclasses.replace(config.ik or IKConfig(), smooth_weight=0.0))
@@ -311,7 +312,7 @@ def run_trial(
         normal /= np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True), 1e-9)
     else:
         dist, normal = np.full(contact.shape, np.inf), np.zeros((*contact.shape, 3))
-    scene = build_scene({side: hand}, shape, float(sub.table_pos[2]), demo.obj_pos[0])
+    scene = build_scene({side: hand}, shape, table_of(demo, shape), demo.obj_pos[0])
     sdata = mujoco.MjData(scene.model)
     pen, table = 0.0, 0.0
     image_views = None

@@ -38,6 +38,7 @@ from unibyd.retarget.kinematics import HandKinematics
 from unibyd.retarget.loop import Judge, Mapper, Validator, run_loop
 from unibyd.retarget.mapping import Mapping, MappingError, check_dof, check_kinematic, default_mapping, human_groups
 from unibyd.sim.scene import build_scene
+from unibyd.sim.table import Table, table_of
 
 CACHE_VERSION = 1
 
@@ -212,7 +213,7 @@ def retarget_track(
             sdf=object_sdf(shape, config.sdf_step) if shape is not None else None,
             obj_pos=torch.as_tensor(demo.obj_pos),
             obj_rot=torch.as_tensor(matrices(demo.obj_quat)),
-            table=(float(demo.obj_pos[0, 0]), float(demo.obj_pos[0, 1]), float(demo.table_pos[2])),
+            table=table_of(demo, shape).terms,
             body=torch.as_tensor(body),
             local=torch.as_tensor(local),
             radius=shape.radius if shape is not None else 0.0,
@@ -263,11 +264,11 @@ def hand_outputs(
 
 
 def measure_penetration(
-    expert: ExpertTrajectory, hands: dict[str, HandModel], shape: ObjectShape | None, table_z: float
+    expert: ExpertTrajectory, hands: dict[str, HandModel], shape: ObjectShape | None, table: Table | None
 ) -> dict[str, tuple[float, float]]:
     """Deepest hand-object and hand-table penetration [m] per side over the trajectory, by MuJoCo's
     collision detection on the task scene (the object's convex collision pieces)."""
-    scene = build_scene(hands, shape, table_z, expert.obj_pos[0])
+    scene = build_scene(hands, shape, table, expert.obj_pos[0])
     data = mujoco.MjData(scene.model)
     worst = {side: [0.0, 0.0] for side in hands}
     for t in range(expert.num_steps):
@@ -393,7 +394,7 @@ def retarget_demo(
         obj_angvel=angular_velocity(prepared.obj_quat, fps),
     )  # fmt: skip
     seconds = time.perf_counter() - start
-    pen = measure_penetration(expert, {h.side: hands[h.side] for h in out_hands}, shape, float(prepared.table_pos[2]))
+    pen = measure_penetration(expert, {h.side: hands[h.side] for h in out_hands}, shape, table_of(prepared, shape))
     for r in reports:
         r.max_penetration_mm, r.max_table_penetration_mm = 1e3 * pen[r.side][0], 1e3 * pen[r.side][1]
     report = RetargetReport(prepared.num_frames, seconds, reports)

@@ -1,6 +1,6 @@
 """Task scene: a table, the demo's object and one or two robot hands in one MuJoCo model.
 
-- Table: a box whose top is at `table_height` [m], centred under the object's start.
+- Table: a box whose top is at the table's height, over its footprint (`sim.table.Table`).
 - Object: body `object` with a free joint; the visual mesh (no collisions, group 1) and its convex
   collision pieces (group 3), or a primitive. Mass from `ObjectGeometry.mass`, else its density.
 - Hands: each `HandModel`'s spec attached under the prefix `<side>/` (`right/wrist_tx`, ...).
@@ -20,6 +20,7 @@ import numpy as np
 from unibyd.errors import UniBYDError
 from unibyd.hands.spec import HandModel
 from unibyd.human.objects import ObjectShape
+from unibyd.sim.table import SLAB_HALF, Table
 
 _PRIMITIVES = {
     "box": mujoco.mjtGeom.mjGEOM_BOX,
@@ -28,7 +29,6 @@ _PRIMITIVES = {
     "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
 }
 OBJECT_COLOUR = (0.75, 0.75, 0.8, 1.0)
-TABLE_HALF = (0.6, 0.45, 0.02)
 
 
 class SceneError(UniBYDError, ValueError):
@@ -103,11 +103,11 @@ def _add_object(spec: mujoco.MjSpec, shape: ObjectShape, pos: np.ndarray) -> Non
 def build_scene(
     hands: dict[str, HandModel],
     shape: ObjectShape | None = None,
-    table_height: float | None = None,
+    table: Table | None = None,
     object_pos: Sequence[float] = (0.0, 0.0, 0.0),
 ) -> Scene:
     """Compile a scene of `hands` (side -> hand), the object of `shape` starting at `object_pos`
-    [m], and a table whose top is at `table_height` [m] (no table when None)."""
+    [m], and `table` (none when None)."""
     spec = mujoco.MjSpec()
     spec.option.timestep = 0.002
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -124,10 +124,10 @@ def build_scene(
     world.add_light(pos=[0.3, 0.6, 2.5], dir=[0, -0.2, -1], diffuse=[0.7, 0.7, 0.7])
     world.add_light(pos=[-0.6, -0.4, 2.0], dir=[0.3, 0.2, -1], diffuse=[0.3, 0.3, 0.3])
     pos = np.asarray(object_pos, dtype=np.float64)
-    if table_height is not None:
+    if table is not None:
         world.add_geom(
-            name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(TABLE_HALF),
-            pos=[float(pos[0]), float(pos[1]), table_height - TABLE_HALF[2]], rgba=[0.55, 0.45, 0.35, 1],
+            name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[table.half_x, table.half_y, SLAB_HALF],
+            pos=[table.x, table.y, table.top - SLAB_HALF], rgba=[0.55, 0.45, 0.35, 1],
         )  # fmt: skip
     if shape is not None:
         _add_object(spec, shape, pos)
@@ -158,5 +158,5 @@ def build_scene(
         )
     obj_q = int(model.jnt_qposadr[model.joint("object_free").id]) if shape is not None else -1
     obj_geoms = np.array([g for g in range(model.ngeom) if model.geom(g).name.startswith("object_collision")])
-    table = model.geom("table").id if table_height is not None else -1
-    return Scene(model, spec, dict(hands), hand_qpos, hand_geoms, obj_q, obj_geoms, table)
+    table_geom = model.geom("table").id if table is not None else -1
+    return Scene(model, spec, dict(hands), hand_qpos, hand_geoms, obj_q, obj_geoms, table_geom)

@@ -15,6 +15,7 @@ from unibyd.human.demo import HumanDemo
 from unibyd.human.objects import ObjectShape
 from unibyd.retarget.expert import ExpertTrajectory
 from unibyd.sim.scene import build_scene
+from unibyd.sim.table import Table, table_of
 from unibyd.viz.demo_video import render_demo_frames, write_media
 
 
@@ -22,7 +23,7 @@ def render_expert_frames(
     expert: ExpertTrajectory,
     hands: dict[str, HandModel],
     shape: ObjectShape | None,
-    table_height: float,
+    table: Table | None,
     frames: npt.ArrayLike,
     size: tuple[int, int] = (480, 360),
     azimuth: float = 120.0,
@@ -31,7 +32,7 @@ def render_expert_frames(
     """RGB images (H, W, 3) of the robot hand(s) of `expert` at the given steps, camera framed on
     the object's path as `render_demo_frames` frames it."""
     idx = np.asarray(frames, dtype=np.int64)
-    scene = build_scene(hands, shape, table_height, expert.obj_pos[0])
+    scene = build_scene(hands, shape, table, expert.obj_pos[0])
     model = scene.model
     model.vis.global_.offwidth, model.vis.global_.offheight = max(size[0], 640), max(size[1], 480)
     data = mujoco.MjData(model)
@@ -79,7 +80,7 @@ def save_expert_media(
         step = max(1, round(expert.fps / fps))
         idx = np.arange(0, expert.num_steps, step)[:max_frames]
     human = render_demo_frames(demo, shape, idx, size, None) if shape is not None else []
-    robot = render_expert_frames(expert, hands, shape, float(demo.table_pos[2]), idx, size)
+    robot = render_expert_frames(expert, hands, shape, table_of(demo, shape), idx, size)
     pairs = [np.concatenate([a, b], axis=1) for a, b in zip(human, robot, strict=True)] if human else robot
     if path.suffix.lower() == ".png":
         import imageio.v3 as iio
