@@ -54,7 +54,6 @@ def main(args: argparse.Namespace) -> None:
     from unibyd.human.demo import load_demo
     from unibyd.human.kinematics import resample
     from unibyd.retarget.expert import ExpertTrajectory
-    from unibyd.sim.table import table_of
     from unibyd.retarget.loop import rule_candidates
     from unibyd.retarget.pipeline import (
         RetargetConfig,
@@ -63,6 +62,7 @@ def main(args: argparse.Namespace) -> None:
         retarget_demo,
         retarget_track,
     )
+    from unibyd.sim.table import table_of
 
     print(
         f"{'sequence':18s} {'hand':8s} {'mode':11s} {'frames':>6s} {'fps':>6s} "

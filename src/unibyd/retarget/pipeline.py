@@ -275,8 +275,8 @@ def measure_penetration(
         scene.set_pose(data, {h.side: h.qpos[t] for h in expert.hands}, expert.obj_pos[t], expert.obj_quat[t])
         mujoco.mj_kinematics(scene.model, data)
         mujoco.mj_collision(scene.model, data)
-        for side, (obj, table) in scene.penetration(data).items():
-            worst[side] = [max(worst[side][0], obj), max(worst[side][1], table)]
+        for side, (obj, top) in scene.penetration(data).items():
+            worst[side] = [max(worst[side][0], obj), max(worst[side][1], top)]
     return {s: (v[0], v[1]) for s, v in worst.items()}
 
 
