@@ -121,6 +121,16 @@ def collision_distance(shape: ObjectShape, local: np.ndarray, exact_within: floa
     return np.min([piece.signed_distance(local, exact_within) for piece in pieces], axis=0)
 
 
+def _thin(points: np.ndarray, k: int, spacing: float) -> np.ndarray:
+    """`points` (P, 3) thinned to one per cube of side `spacing` [m] (every input point is within
+    sqrt(3) `spacing` of a kept one), or spread by farthest-point sampling when that leaves fewer
+    than `k`."""
+    cell = np.floor(points / spacing).astype(np.int64)
+    _, first = np.unique(cell, axis=0, return_index=True)
+    kept = points[np.sort(first)]
+    return kept if len(kept) >= k else _farthest_points(points, k, spacing)
+
+
 def _farthest_points(points: np.ndarray, k: int, spacing: float) -> np.ndarray:
     """At least `k` of `points` (P, 3) spread by farthest-point sampling, more until no point is
     farther than `spacing` [m] from a chosen one (all when there are fewer)."""
@@ -207,9 +217,9 @@ def _hull_surface(points: np.ndarray, spacing: float) -> np.ndarray:
     return np.concatenate(out)
 
 
-def hand_surface_points(hand: HandModel, per_body: int = 24, spacing: float = 0.006) -> tuple[np.ndarray, np.ndarray]:
+def hand_surface_points(hand: HandModel, per_body: int = 24, spacing: float = 0.007) -> tuple[np.ndarray, np.ndarray]:
     """Collision surface points of the hand: body ids (P,) and body-frame positions (P, 3) [m];
-    at least `per_body` per link and no surface point farther than `spacing` [m] from one."""
+    at least `per_body` per link, one per `spacing`-sized cube of its surface."""
     key = (id(hand.model), per_body, spacing)
     hit = _POINTS.get(key)
     if hit is not None and hit[0] is hand.model:
@@ -241,7 +251,7 @@ def _surface_points(hand: HandModel, per_body: int, spacing: float) -> tuple[np.
             chunks.append(pts @ rot.reshape(3, 3).T + model.geom_pos[g])
         if not chunks:
             continue
-        pts = _farthest_points(np.concatenate(chunks), per_body, spacing)
+        pts = _thin(np.concatenate(chunks), per_body, spacing)
         bodies.append(np.full(len(pts), b))
         local.append(pts)
     if not bodies:

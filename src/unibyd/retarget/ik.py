@@ -90,12 +90,17 @@ class Contact:
     radius: float  # object bounding radius [m] (cull points farther than this from its origin)
 
     def __post_init__(self) -> None:
-        """Per-body layout for culling: bodies (L,), their points as ranges `start`/`count` of the
-        body-sorted `group_points` (P, 3), and bounding spheres (centre (L, 3) in the body frame,
-        radius (L,))."""
-        order = torch.argsort(self.body, stable=True)
+        """Layout for culling: the points of each body split into spatially compact chunks of at
+        most `CHUNK` points (a forearm is mostly far from the table even when its end is on it);
+        per chunk its body (L,), its rows `start`/`count` of `group_points` (P, 3), and its
+        bounding sphere (centre (L, 3) in the body frame, radius (L,))."""
+        chunks: list[Tensor] = []  # rows of `local`, one spatially compact chunk each
+        for b in torch.unique(self.body):
+            chunks.extend(_split(self.local, torch.nonzero(self.body == b)[:, 0]))
+        order = torch.cat(chunks) if chunks else torch.zeros(0, dtype=torch.long)
         self.group_points = self.local[order]
-        bodies, counts = torch.unique_consecutive(self.body[order], return_counts=True)
+        counts = torch.tensor([len(c) for c in chunks], dtype=torch.long)
+        bodies = torch.stack([self.body[c[0]] for c in chunks]) if chunks else torch.zeros(0, dtype=torch.long)
         self.group_body, self.group_count = bodies, counts
         self.group_start = torch.cumsum(counts, 0) - counts
         centres, radii = [], []
@@ -106,6 +111,21 @@ class Contact:
             radii.append(torch.linalg.norm(pts - centre, dim=-1).max())
         self.group_centre = torch.stack(centres) if centres else self.local.new_zeros((0, 3))
         self.group_radius = torch.stack(radii) if radii else self.local.new_zeros(0)
+
+
+CHUNK = 48
+"""Most collision points in one culling chunk."""
+
+
+def _split(points: Tensor, rows: Tensor) -> list[Tensor]:
+    """`rows` of `points` split in halves along their longest extent until at most `CHUNK` each."""
+    if len(rows) <= CHUNK:
+        return [rows]
+    p = points[rows]
+    axis = int(torch.argmax(p.amax(0) - p.amin(0)))
+    order = rows[torch.argsort(p[:, axis])]
+    half = len(order) // 2
+    return _split(points, order[:half]) + _split(points, order[half:])
 
 
 @dataclasses.dataclass
@@ -336,6 +356,19 @@ def _lm_batch(
     return p, rot, q, cost, it
 
 
+def _gram_by_frame(row: Tensor, frame: Tensor, nframes: int) -> Tensor:
+    """`sum_a row_a row_a^T` per frame (nframes, n, n) for rows (A, n) tagged with `frame` (A,):
+    rows padded into one block per frame and multiplied in one batched product (an outer product
+    per row would allocate A x n x n)."""
+    order = torch.argsort(frame, stable=True)
+    frame, row = frame[order], row[order]
+    counts = torch.bincount(frame, minlength=nframes)
+    slot = torch.arange(len(frame)) - torch.repeat_interleave(torch.cumsum(counts, 0) - counts, counts)
+    block = row.new_zeros((nframes, int(counts.max()), row.shape[1]))
+    block[frame, slot] = row
+    return torch.bmm(block.transpose(1, 2), block)
+
+
 def _normal_equations(
     prob: _Problem,
     pose: Pose,
@@ -377,7 +410,7 @@ def _normal_equations(
                 "ai,ain->an", torch.cross(lever, normal, dim=-1), jw_[ui, bodies]
             )
             wp = cfg.penetration_weight
-            h.index_add_(0, bi, wp * torch.einsum("an,am->anm", row, row))
+            h[uf] += wp * _gram_by_frame(row, ui, len(uf))
             g.index_add_(0, bi, -wp * row * depth[:, None])
     # joints at a limit that the descent direction pushes further out stay there this step (active
     # set); clamping alone would shorten the whole step and stall LM
