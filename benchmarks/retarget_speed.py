@@ -36,6 +36,17 @@ HANDS = {
 }
 
 
+def solve_and_measure(demo, hand, shape, cfg, mapping):
+    """Solve every frame of one-hand `demo`: (ExpertHand, fingertip error per frame [mm], seconds)."""
+    from unibyd.retarget.pipeline import hand_outputs, retarget_track
+
+    t0 = time.perf_counter()
+    p, rot, q, mapping, _, _, raw = retarget_track(demo, demo.hands[0], hand, shape, cfg, mapping)
+    dt = time.perf_counter() - t0
+    eh = hand_outputs(hand, "right", p, rot, q, mapping, raw, np.zeros((demo.num_frames, 5), bool), None, demo)
+    return eh, 1e3 * np.linalg.norm(eh.fingertips - eh.human_tips, axis=-1).mean(axis=1), dt
+
+
 def parse_args() -> argparse.Namespace:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", type=Path, default=SHARED / "data" / "grab_s1")
@@ -57,7 +68,6 @@ def main(args: argparse.Namespace) -> None:
     from unibyd.retarget.loop import rule_candidates
     from unibyd.retarget.pipeline import (
         RetargetConfig,
-        hand_outputs,
         measure_penetration,
         retarget_demo,
         retarget_track,
@@ -79,13 +89,7 @@ def main(args: argparse.Namespace) -> None:
                 cfg = RetargetConfig(fps=30.0, crop=False, contact=contact)
                 warm = demo.frames(slice(0, 8))
                 retarget_track(warm, warm.hands[0], hand, shape, cfg, mapping)  # warm-up (and the object's grid)
-                t0 = time.perf_counter()
-                p, rot, q, mapping, _, _, rawk = retarget_track(demo, demo.hands[0], hand, shape, cfg, mapping)
-                dt = time.perf_counter() - t0
-                eh = hand_outputs(
-                    hand, "right", p, rot, q, mapping, rawk, np.zeros((demo.num_frames, 5), bool), None, demo
-                )
-                err = 1e3 * np.linalg.norm(eh.fingertips - eh.human_tips, axis=-1).mean(axis=1)
+                eh, err, dt = solve_and_measure(demo, hand, shape, cfg, mapping)
                 ex = ExpertTrajectory(
                     30.0,
                     np.arange(demo.num_frames) / 30.0,
@@ -101,7 +105,6 @@ def main(args: argparse.Namespace) -> None:
                     f"{err.mean():8.1f} "
                     f"{np.percentile(err, 95):7.1f} {1e3 * pen[0]:7.1f} {1e3 * pen[1]:6.1f}"
                 )
-            t0 = time.perf_counter()
             _, rep = retarget_demo(raw, {"right": hand}, RetargetConfig(fps=30.0), [args.objects])
             h = rep.hands[0]
             print(
@@ -120,7 +123,7 @@ def compare_solvers(args: argparse.Namespace) -> None:
     from unibyd.human.prepare import prepare_demo
     from unibyd.retarget.ik import IKConfig
     from unibyd.retarget.loop import rule_candidates
-    from unibyd.retarget.pipeline import RetargetConfig, hand_outputs, retarget_track
+    from unibyd.retarget.pipeline import RetargetConfig
 
     print(
         f"\n{'sequence':18s} {'hand':8s} {'solver':6s} {'contact':7s} {'frames':>6s} {'fps':>7s} "
@@ -136,13 +139,7 @@ def compare_solvers(args: argparse.Namespace) -> None:
             for solver in ("lm", "adam"):
                 for contact in (False, True):
                     cfg = RetargetConfig(fps=30.0, crop=False, contact=contact, ik=IKConfig(solver=solver))
-                    t0 = time.perf_counter()
-                    p, rot, q, mapping, _, _, rawk = retarget_track(demo, demo.hands[0], hand, shape, cfg, mapping)
-                    dt = time.perf_counter() - t0
-                    eh = hand_outputs(
-                        hand, "right", p, rot, q, mapping, rawk, np.zeros((demo.num_frames, 5), bool), None, demo
-                    )
-                    err = 1e3 * np.linalg.norm(eh.fingertips - eh.human_tips, axis=-1).mean(axis=1)
+                    _, err, dt = solve_and_measure(demo, hand, shape, cfg, mapping)
                     print(
                         f"{seq:18s} {name:8s} {solver:6s} {contact!s:7s} {demo.num_frames:6d} "
                         f"{demo.num_frames / dt:7.1f} {err.mean():8.1f} {np.percentile(err, 95):7.1f}"

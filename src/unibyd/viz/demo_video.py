@@ -83,18 +83,8 @@ def render_demo_frames(
     model = _scene(demo, shape, size)
     data = mujoco.MjData(model)
     idx = np.asarray(frames, dtype=np.int64)
-    # frame the object's path (where the manipulation happens), not the far approach of the hands
-    path = demo.obj_pos[idx]
-    cam = mujoco.MjvCamera()
-    cam.lookat[:] = 0.5 * (path.min(axis=0) + path.max(axis=0)) + [0.0, 0.0, 0.0 if distance else 0.05]
-    cam.distance = distance or 0.75 + 1.2 * float(np.linalg.norm(path.max(axis=0) - path.min(axis=0)))
-    cam.azimuth, cam.elevation = azimuth, elevation
-    try:
-        renderer = mujoco.Renderer(model, size[1], size[0])
-    except mujoco.FatalError as e:
-        raise RenderError(
-            f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before importing mujoco"
-        ) from None
+    cam = path_camera(demo.obj_pos[idx], azimuth, elevation, distance)
+    renderer = offscreen_renderer(model, size)
     images = []
     with renderer:
         for t in idx:
@@ -107,6 +97,26 @@ def render_demo_frames(
                 _draw_skeleton(renderer.scene, hand.joints[t], HAND_COLOURS[hand.side], touching)
             images.append(renderer.render().copy())
     return images
+
+
+def path_camera(path: np.ndarray, azimuth: float, elevation: float, distance: float | None = None) -> mujoco.MjvCamera:
+    """A fixed camera framing the object's path (T, 3) [m] (where the manipulation happens, not the
+    far approach of the hands)."""
+    cam = mujoco.MjvCamera()
+    cam.lookat[:] = 0.5 * (path.min(axis=0) + path.max(axis=0)) + [0.0, 0.0, 0.0 if distance else 0.05]
+    cam.distance = distance or 0.75 + 1.2 * float(np.linalg.norm(path.max(axis=0) - path.min(axis=0)))
+    cam.azimuth, cam.elevation = azimuth, elevation
+    return cam
+
+
+def offscreen_renderer(model: mujoco.MjModel, size: tuple[int, int]) -> mujoco.Renderer:
+    """A `mujoco.Renderer` of `size` (width, height), or a `RenderError` saying how to get one."""
+    try:
+        return mujoco.Renderer(model, size[1], size[0])
+    except mujoco.FatalError as e:
+        raise RenderError(
+            f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before importing mujoco"
+        ) from None
 
 
 def _draw_skeleton(

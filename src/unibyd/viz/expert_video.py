@@ -16,7 +16,7 @@ from unibyd.human.objects import ObjectShape
 from unibyd.retarget.expert import ExpertTrajectory
 from unibyd.sim.scene import build_scene
 from unibyd.sim.table import Table, table_of
-from unibyd.viz.demo_video import render_demo_frames, write_media
+from unibyd.viz.demo_video import offscreen_renderer, path_camera, render_demo_frames, write_media
 
 
 def render_expert_frames(
@@ -36,17 +36,8 @@ def render_expert_frames(
     model = scene.model
     model.vis.global_.offwidth, model.vis.global_.offheight = max(size[0], 640), max(size[1], 480)
     data = mujoco.MjData(model)
-    path = expert.obj_pos[idx]
-    cam = mujoco.MjvCamera()
-    cam.lookat[:] = 0.5 * (path.min(axis=0) + path.max(axis=0)) + [0.0, 0.0, 0.05]
-    cam.distance = 0.75 + 1.2 * float(np.linalg.norm(path.max(axis=0) - path.min(axis=0)))
-    cam.azimuth, cam.elevation = azimuth, elevation
-    try:
-        renderer = mujoco.Renderer(model, size[1], size[0])
-    except mujoco.FatalError as e:
-        raise RenderError(
-            f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before importing mujoco"
-        ) from None
+    cam = path_camera(expert.obj_pos[idx], azimuth, elevation)
+    renderer = offscreen_renderer(model, size)
     images = []
     with renderer:
         for t in idx:

@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from unibyd.errors import RenderError
 from unibyd.sim.scene import Scene
+from unibyd.viz.demo_video import offscreen_renderer
 from unibyd.viz.render import VIEWS
 
 
@@ -16,12 +16,7 @@ def render_scene_views(
 ) -> dict[str, npt.NDArray[np.uint8]]:
     """RGB images (size, size, 3) of `scene` in state `data` from the four standard views, looking at
     `centre` (3,) [m] from `distance` [m]."""
-    try:
-        renderer = mujoco.Renderer(scene.model, size, size)
-    except mujoco.FatalError as e:
-        raise RenderError(
-            f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before mujoco is imported"
-        ) from None
+    renderer = offscreen_renderer(scene.model, (size, size))
     images = {}
     with renderer:
         for view, (azimuth, elevation) in VIEWS.items():
