@@ -36,8 +36,8 @@ import torch
 from unibyd.hands.spec import HandModel
 from unibyd.human.demo import HumanDemo
 from unibyd.human.objects import ObjectShape
-from unibyd.human.rotations import to_local
-from unibyd.human.skeleton import FINGER_KEYPOINTS
+from unibyd.human.rotations import matrices, to_local
+from unibyd.human.skeleton import FINGER_KEYPOINTS, FINGERS
 from unibyd.retarget.mapping import Link, Mapping, check_dof, check_kinematic, default_mapping
 
 Image = npt.NDArray[np.uint8]
@@ -274,9 +274,7 @@ def run_trial(
 ) -> Trial:  # fmt: skip
     """Retarget `frames` of `demo` (no smoothing across them) with `mapping` and measure them."""
     from unibyd.retarget.ik import IKConfig
-    from unibyd.retarget.kinematics import HandKinematics
-    from unibyd.retarget.mapping import human_groups
-    from unibyd.retarget.pipeline import object_sdf, retarget_track
+    from unibyd.retarget.pipeline import hand_outputs, object_sdf, retarget_track
     from unibyd.sim.scene import build_scene
     from unibyd.sim.table import table_of
 
@@ -284,59 +282,28 @@ def run_trial(
     cfg = dataclasses.replace(config, ik=dataclasses.replace(config.ik or IKConfig(), smooth_weight=0.0))
     track = sub.hand(side)  # type: ignore[arg-type]
     p, rot, q, mapping, _, _, raw = retarget_track(sub, track, hand, shape, cfg, mapping)
-    kin = HandKinematics(hand)
-    qpos = kin.qpos(p, rot, q)
-    m = hand.model
-    data = mujoco.MjData(m)
-    tips = np.zeros((len(frames), len(hand.fingertip_sites), 3))
-    for i, qp in enumerate(qpos):
-        data.qpos[:] = qp
-        mujoco.mj_kinematics(m, data)
-        tips[i] = data.site_xpos[hand.fingertip_sites]
-    roles = hand.fingertip_roles
-    col = {lk.site: i for i, lk in enumerate(mapping.links)}
-    human_tips = np.stack([raw[:, col[f"tip_{r}"]] for r in roles], axis=1)
-    groups = human_groups(hand)
-    names = ("thumb", "index", "middle", "ring", "little")
-    contact = np.stack(
-        [human_contact[frames][:, [names.index(g) for g in groups[r]]].any(axis=1) for r in roles], axis=1
-    )
-    if shape is not None:
-        local = to_local(tips, sub.obj_pos, sub.obj_quat)
-        sdf = object_sdf(shape, config.sdf_step)
-        dist_t, grad = sdf.query(torch.as_tensor(local))
+    eh = hand_outputs(hand, side, p, rot, q, mapping, raw, human_contact[frames], None, sub)
+    if shape is not None:  # distance and outward normal at the fingertips, from the object's grid
+        dist_t, grad = object_sdf(shape, config.sdf_step).query(
+            torch.as_tensor(to_local(eh.fingertips, sub.obj_pos, sub.obj_quat))
+        )
         dist = dist_t.numpy()
-        from unibyd.human.rotations import matrices
-
         normal = np.einsum("sij,sfj->sfi", matrices(sub.obj_quat), grad.numpy())
         normal /= np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True), 1e-9)
     else:
-        dist, normal = np.full(contact.shape, np.inf), np.zeros((*contact.shape, 3))
+        dist, normal = eh.tip_distance, np.zeros((*eh.contacts.shape, 3))
     scene = build_scene({side: hand}, shape, table_of(demo, shape), demo.obj_pos[0])
     sdata = mujoco.MjData(scene.model)
-    pen, table = 0.0, 0.0
+    pen, table = scene.worst_penetration(sdata, {side: eh.qpos}, sub.obj_pos, sub.obj_quat)[side]
     image_views = None
-    for i in range(len(frames)):
-        scene.set_pose(sdata, {side: qpos[i]}, sub.obj_pos[i], sub.obj_quat[i])
-        mujoco.mj_forward(scene.model, sdata)
-        o, tb = scene.penetration(sdata)[side]
-        pen, table = max(pen, o), max(table, tb)
-        if views and i == 0:
-            from unibyd.viz.scene_views import render_scene_views
+    if views:
+        from unibyd.viz.scene_views import render_scene_views
 
-            image_views = render_scene_views(scene, sdata, centre=sub.obj_pos[i])
-    return Trial(
-        mapping,
-        frames,
-        np.linalg.norm(tips - human_tips, axis=-1),
-        pen,
-        table,
-        dist,
-        normal,
-        contact,
-        qpos,
-        image_views,
-    )
+        scene.set_pose(sdata, {side: eh.qpos[0]}, sub.obj_pos[0], sub.obj_quat[0])
+        mujoco.mj_forward(scene.model, sdata)
+        image_views = render_scene_views(scene, sdata, centre=sub.obj_pos[0])
+    tip_err = np.linalg.norm(eh.fingertips - eh.human_tips, axis=-1)
+    return Trial(mapping, frames, tip_err, pen, table, dist, normal, eh.contacts, eh.qpos, image_views)
 
 
 def run_loop(
@@ -352,7 +319,7 @@ def run_loop(
     fingers = tuple(
         n
         for n, c in zip(
-            ("thumb", "index", "middle", "ring", "little"),
+            FINGERS,
             np.asarray(human_contact[held].any(axis=0) if held.any() else np.zeros(5, bool)).tolist(),
             strict=True,
         )

@@ -34,12 +34,11 @@ import numpy as np
 
 from unibyd.errors import UniBYDError
 from unibyd.hands.spec import HandModel
-from unibyd.human.skeleton import BONE_LENGTHS, FINGER_KEYPOINTS, KEYPOINT_NAMES, PALM_KEYPOINTS, TIPS
+from unibyd.human.skeleton import BONE_LENGTHS, FINGER_KEYPOINTS, FINGERS, KEYPOINT_NAMES, PALM_KEYPOINTS, TIPS
 
 LinkKind = Literal["tip", "link", "palm"]
 LINK_WEIGHT = 1.0
 """Weight of every non-fingertip finger link (paper: 1-5; 1 measured best for fingertip accuracy)."""
-HUMAN_FINGERS = ("thumb", "index", "middle", "ring", "little")
 
 
 class MappingError(UniBYDError, ValueError):
@@ -112,7 +111,7 @@ def human_groups(hand: HandModel) -> dict[str, tuple[str, ...]]:
 
 def _human_fractions(finger: str) -> np.ndarray:
     """Fractions (4,) of the human finger's length at its base joint, two middle joints and tip."""
-    k = HUMAN_FINGERS.index(finger)
+    k = FINGERS.index(finger)
     bones = BONE_LENGTHS[4 * k + 1 : 4 * k + 4]  # base->j1, j1->j2, j2->tip
     return np.concatenate([[0.0], np.cumsum(bones) / bones.sum()])
 

@@ -30,7 +30,7 @@ from unibyd.human.objects import ObjectShape
 from unibyd.human.prepare import prepare_demo
 from unibyd.human.rotations import from_matrices, matrices
 from unibyd.human.segment import analyse_contacts
-from unibyd.human.skeleton import FINGER_KEYPOINTS
+from unibyd.human.skeleton import FINGER_KEYPOINTS, FINGERS
 from unibyd.retarget.contact import SdfGrid, TorchSdf, hand_surface_points
 from unibyd.retarget.expert import ExpertHand, ExpertTrajectory
 from unibyd.retarget.ik import Contact, IKConfig, solve
@@ -249,8 +249,7 @@ def hand_outputs(
         [raw[:, tip_link[f"tip_{r}"]] if f"tip_{r}" in tip_link else tips[:, i] for i, r in enumerate(roles)], axis=1
     )
     groups = human_groups(hand)
-    names = ("thumb", "index", "middle", "ring", "little")
-    contacts = np.stack([human_contact[:, [names.index(g) for g in groups[r]]].any(axis=1) for r in roles], axis=1)
+    contacts = np.stack([human_contact[:, [FINGERS.index(g) for g in groups[r]]].any(axis=1) for r in roles], axis=1)
     if shape is not None:
         from unibyd.human.rotations import to_local
 
@@ -269,15 +268,8 @@ def measure_penetration(
     """Deepest hand-object and hand-table penetration [m] per side over the trajectory, by MuJoCo's
     collision detection on the task scene (the object's convex collision pieces)."""
     scene = build_scene(hands, shape, table, expert.obj_pos[0])
-    data = mujoco.MjData(scene.model)
-    worst = {side: [0.0, 0.0] for side in hands}
-    for t in range(expert.num_steps):
-        scene.set_pose(data, {h.side: h.qpos[t] for h in expert.hands}, expert.obj_pos[t], expert.obj_quat[t])
-        mujoco.mj_kinematics(scene.model, data)
-        mujoco.mj_collision(scene.model, data)
-        for side, (obj, top) in scene.penetration(data).items():
-            worst[side] = [max(worst[side][0], obj), max(worst[side][1], top)]
-    return {s: (v[0], v[1]) for s, v in worst.items()}
+    qpos = {h.side: h.qpos for h in expert.hands}
+    return scene.worst_penetration(mujoco.MjData(scene.model), qpos, expert.obj_pos, expert.obj_quat)
 
 
 def cache_key(

@@ -73,6 +73,20 @@ class Scene:
                 out[side][slot] = max(out[side][slot], -float(c.dist))
         return {side: (v[0], v[1]) for side, v in out.items()}
 
+    def worst_penetration(
+        self, data: mujoco.MjData, hand_qpos: dict[str, np.ndarray], obj_pos: np.ndarray, obj_quat: np.ndarray
+    ) -> dict[str, tuple[float, float]]:
+        """`penetration` maximised over frames: hand-model qpos (T, nq) per side, object pose (T, 3),
+        (T, 4); leaves `data` at the last frame."""
+        worst = {side: (0.0, 0.0) for side in self.hands}
+        for t in range(len(obj_pos)):
+            self.set_pose(data, {side: q[t] for side, q in hand_qpos.items()}, obj_pos[t], obj_quat[t])
+            mujoco.mj_kinematics(self.model, data)
+            mujoco.mj_collision(self.model, data)
+            for side, (obj, top) in self.penetration(data).items():
+                worst[side] = (max(worst[side][0], obj), max(worst[side][1], top))
+        return worst
+
 
 def _add_object(spec: mujoco.MjSpec, shape: ObjectShape, pos: np.ndarray) -> None:
     geom = shape.geometry
