@@ -5,8 +5,9 @@
   collision pieces (group 3), or a primitive. Mass from `ObjectGeometry.mass`, else its density.
 - Hands: each `HandModel`'s spec attached under the prefix `<side>/` (`right/wrist_tx`, ...).
 
-Retargeting uses it to measure penetration with MuJoCo's own collision detection; the simulation
-issue extends it (friction, solver settings) without changing the layout.
+Retargeting uses it to measure penetration with MuJoCo's own collision detection. Given a
+`PhysicsConfig`, the scene is ready to simulate: its solver options and object contact properties
+are set, and the task sensors of `sim.sensors` are added (`Scene.sensors` says where they are).
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ import numpy as np
 from unibyd.errors import UniBYDError
 from unibyd.hands.spec import HandModel
 from unibyd.human.objects import ObjectShape
+from unibyd.sim.physics import PhysicsConfig
+from unibyd.sim.sensors import SensorMap, add_task_sensors
 from unibyd.sim.table import SLAB_HALF, Table
 
 _PRIMITIVES = {
@@ -47,6 +50,13 @@ class Scene:
     object_qpos: int  # address of the object's free joint (7 values: pos, quat wxyz); -1 without object
     object_geoms: np.ndarray
     table_geom: int  # -1 without a table
+    physics: PhysicsConfig | None = None  # None: a kinematic scene (no task sensors)
+    sensors: SensorMap | None = None
+
+    @property
+    def object_body(self) -> int:
+        """Body id of the object; -1 without one."""
+        return int(self.model.body("object").id) if self.object_qpos >= 0 else -1
 
     def set_pose(self, data: mujoco.MjData, hand_qpos: dict[str, np.ndarray], obj_pos=None, obj_quat=None) -> None:
         """Write hand configurations (side -> hand-model qpos) and the object pose into `data`."""
@@ -88,8 +98,10 @@ class Scene:
         return worst
 
 
-def _add_object(spec: mujoco.MjSpec, shape: ObjectShape, pos: np.ndarray) -> None:
+def _add_object(spec: mujoco.MjSpec, shape: ObjectShape, pos: np.ndarray, physics: PhysicsConfig | None) -> None:
     geom = shape.geometry
+    density = geom.density if physics is None or physics.object_density is None else physics.object_density
+    contact = {} if physics is None else {"friction": list(physics.object_friction), "condim": physics.object_condim}
     body = spec.worldbody.add_body(name="object", pos=list(pos))
     body.add_freejoint(name="object_free")
     if geom.kind == "mesh":
@@ -104,13 +116,13 @@ def _add_object(spec: mujoco.MjSpec, shape: ObjectShape, pos: np.ndarray) -> Non
             spec.add_mesh(name=f"object_piece{i}", file=str(piece), scale=scale)
             body.add_geom(
                 name=f"object_collision{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"object_piece{i}",
-                group=3, density=geom.density, rgba=[0.4, 0.6, 0.9, 0.4],
+                group=3, density=density, rgba=[0.4, 0.6, 0.9, 0.4], **contact,
             )  # fmt: skip
     else:
         size = [*geom.size, 0.0, 0.0][:3]
         body.add_geom(
-            name="object_collision0", type=_PRIMITIVES[geom.kind], size=size, density=geom.density,
-            rgba=list(OBJECT_COLOUR),
+            name="object_collision0", type=_PRIMITIVES[geom.kind], size=size, density=density,
+            rgba=list(OBJECT_COLOUR), **contact,
         )  # fmt: skip
 
 
@@ -119,14 +131,12 @@ def build_scene(
     shape: ObjectShape | None = None,
     table: Table | None = None,
     object_pos: Sequence[float] = (0.0, 0.0, 0.0),
+    physics: PhysicsConfig | None = None,
 ) -> Scene:
     """Compile a scene of `hands` (side -> hand), the object of `shape` starting at `object_pos`
-    [m], and `table` (none when None)."""
+    [m], and `table` (none when None); with `physics`, ready to simulate (settings and sensors)."""
     spec = mujoco.MjSpec()
-    spec.option.timestep = 0.002
-    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    spec.option.impratio = 10.0
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    (physics or PhysicsConfig()).apply(spec)
     spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 960
     spec.visual.headlight.ambient = np.array([0.35, 0.35, 0.35], dtype=np.float32)
     spec.visual.headlight.diffuse = np.array([0.5, 0.5, 0.5], dtype=np.float32)
@@ -144,16 +154,21 @@ def build_scene(
             pos=[table.x, table.y, table.top - SLAB_HALF], rgba=[0.55, 0.45, 0.35, 1],
         )  # fmt: skip
     if shape is not None:
-        _add_object(spec, shape, pos)
+        _add_object(spec, shape, pos, physics)
     for side, hand in hands.items():
         spec.attach(hand.spec.copy(), prefix=f"{side}/", frame=world.add_frame())
+    if physics is not None:
+        add_task_sensors(spec, hands, shape is not None)
     try:
         model = spec.compile()
     except ValueError as e:
         raise SceneError(f"cannot build the scene: {e}") from None
-    if shape is not None and shape.geometry.mass is not None:
+    mass = shape.geometry.mass if shape is not None else None
+    if physics is not None and physics.object_mass is not None:
+        mass = physics.object_mass
+    if shape is not None and mass is not None:
         body = model.body("object").id
-        factor = shape.geometry.mass / float(model.body_mass[body])
+        factor = mass / float(model.body_mass[body])
         for g in spec.geoms:
             if g.name.startswith("object_collision"):
                 g.density = g.density * factor
@@ -173,4 +188,5 @@ def build_scene(
     obj_q = int(model.jnt_qposadr[model.joint("object_free").id]) if shape is not None else -1
     obj_geoms = np.array([g for g in range(model.ngeom) if model.geom(g).name.startswith("object_collision")])
     table_geom = model.geom("table").id if table is not None else -1
-    return Scene(model, spec, dict(hands), hand_qpos, hand_geoms, obj_q, obj_geoms, table_geom)
+    sensors = SensorMap.of(model) if physics is not None else None
+    return Scene(model, spec, dict(hands), hand_qpos, hand_geoms, obj_q, obj_geoms, table_geom, physics, sensors)

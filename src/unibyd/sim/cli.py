@@ -1,0 +1,76 @@
+"""`unibyd replay`: an expert trajectory replayed in physics, scored with the paper's SR / PE / OE.
+
+Without `--support` this is the paper's Retarget baseline (the hand tracks the expert; nothing else
+holds the object); with `--support` the shadow engine's full object support acts (beta = 1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+from unibyd.retarget.cli import _Inputs
+from unibyd.sim.backend import SimName
+from unibyd.sim.grip import GripConfig
+from unibyd.sim.physics import PhysicsConfig
+from unibyd.sim.support import SupportConfig
+
+
+@dataclasses.dataclass
+class Replay(_Inputs):
+    """Replay a retargeted demonstration in physics (retargets first, or reads the cache)."""
+
+    support: bool = False
+    """Apply the full object support (beta = 1); off: the Retarget baseline."""
+    beta: float | None = None
+    """Support share in [0, 1] (overrides `--support`)."""
+    sim: SimName = "cpu"
+    """Simulation backend."""
+    physics: PhysicsConfig = dataclasses.field(default_factory=PhysicsConfig)
+    grip: GripConfig = dataclasses.field(default_factory=GripConfig)
+    gains: SupportConfig = dataclasses.field(default_factory=SupportConfig)
+    json: bool = False
+    """Print the result as JSON."""
+    video: Path | None = None
+    """Also write the expert (left) and the physics (right) side by side (.gif / .mp4)."""
+
+    def run(self) -> None:
+        import numpy as np
+
+        from unibyd.human.prepare import prepare_demo
+        from unibyd.sim.replay import replay
+        from unibyd.sim.scene import build_scene
+        from unibyd.sim.table import table_of
+
+        demo, hands, cfg, expert, report, _ = self._run(progress=not self.json)
+        side = next(iter(hands)) if len(demo.hands) == 1 else None
+        prepared = prepare_demo(demo, fps=cfg.fps, side=side, object_dirs=self.objects, crop=cfg.crop)  # type: ignore[arg-type]
+        shape = prepared.shape(self.objects)
+        table = table_of(prepared, shape)
+        physics = dataclasses.replace(self.physics, control_hz=cfg.fps)
+        scene = build_scene(hands, shape, table, expert.obj_pos[0], physics=physics)
+        beta = self.beta if self.beta is not None else 1.0 if self.support else 0.0
+        result = replay(scene, expert, beta, self.gains, self.sim, shape=shape, grip=self.grip, progress=not self.json)
+        info = {
+            "demo": str(self.demo), "hands": {s: h.name for s, h in hands.items()}, "beta": beta,
+            **result.metrics.as_dict(), "success": result.success, "steps": len(result.pe),
+            "max_pe_cm": float(result.pe.max() * 100), "max_oe_deg": float(np.rad2deg(result.oe.max())),
+            "mean_tip_force_n": {s: float(f.sum(1).mean()) for s, f in result.tip_force.items()},
+            "diverged": result.diverged, "object_mass_kg": float(scene.model.body_mass[scene.object_body]),
+        }  # fmt: skip
+        if self.video is not None:
+            from unibyd.viz.replay_video import save_replay_media
+
+            info["video"] = str(save_replay_media(scene, result, expert, hands, shape, table, self.video))
+        if self.json:
+            print(json.dumps(info, indent=1))
+            return
+        mode = "Retarget baseline (no support)" if beta == 0 else f"support beta = {beta:g}"
+        print(f"{mode}: {info['steps']} steps at {cfg.fps:g} Hz, object {info['object_mass_kg'] * 1e3:.0f} g")
+        print(
+            f"  SR {info['SR']:.0%}  PE {info['PE_cm']:.2f} cm  OE {info['OE_deg']:.1f} deg  "
+            f"(worst step: {info['max_pe_cm']:.2f} cm, {info['max_oe_deg']:.1f} deg; diverged {result.diverged})"
+        )
+        if "video" in info:
+            print(f"  video: {info['video']}")

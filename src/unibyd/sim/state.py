@@ -1,0 +1,93 @@
+"""Exact physics states of a scene, and the state of a scene at a frame of an expert trajectory.
+
+A state is MuJoCo's `mjSTATE_FULLPHYSICS` vector (`mj_getState`): time, qpos, qvel, act, then the
+rest of the full physics state, (nstate,) float64. Restoring it with `mj_setState` and stepping with
+the same controls reproduces a trajectory bit for bit (the backends start every control step with a
+zero solver warm-start, so nothing outside the vector carries over).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+from unibyd.retarget.expert import ExpertTrajectory
+from unibyd.sim.scene import Scene
+
+FULLPHYSICS = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+
+
+@dataclasses.dataclass(frozen=True)
+class StateLayout:
+    """Offsets of the parts of a full-physics state vector."""
+
+    nstate: int
+    time: int
+    qpos: slice
+    qvel: slice
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel) -> StateLayout:
+        nstate = mujoco.mj_stateSize(model, FULLPHYSICS)
+        t = mujoco.mj_stateSize(model, int(mujoco.mjtState.mjSTATE_TIME))
+        return cls(nstate, 0, slice(t, t + model.nq), slice(t + model.nq, t + model.nq + model.nv))
+
+
+def default_state(model: mujoco.MjModel) -> np.ndarray:
+    """The state of a fresh `MjData` (qpos0, at rest, time 0), (nstate,)."""
+    data = mujoco.MjData(model)
+    out = np.empty(mujoco.mj_stateSize(model, FULLPHYSICS))
+    mujoco.mj_getState(model, data, out, FULLPHYSICS)
+    return out
+
+
+def _velocity(x: np.ndarray, dt: float, t: int) -> np.ndarray:
+    """Finite-difference rate of `x` (T, ...) at frame t (central inside, one-sided at the ends)."""
+    if len(x) < 2:
+        return np.zeros_like(x[0])
+    lo, hi = max(t - 1, 0), min(t + 1, len(x) - 1)
+    return (x[hi] - x[lo]) / ((hi - lo) * dt)
+
+
+def expert_state(scene: Scene, expert: ExpertTrajectory, t: int) -> np.ndarray:
+    """The scene posed and moving as the expert at frame `t`: hand joints and their rates from the
+    expert's qpos, object pose and velocities from the demo. (nstate,)"""
+    model = scene.model
+    data = mujoco.MjData(model)
+    dt = 1.0 / expert.fps
+    for side, adr in scene.hand_qpos.items():
+        q = expert.hand(side).qpos
+        data.qpos[adr] = q[t]
+        data.qvel[hand_dofs(scene)[side]] = _velocity(q, dt, t)
+    if scene.object_qpos >= 0:
+        a = scene.object_qpos
+        data.qpos[a : a + 3] = expert.obj_pos[t]
+        data.qpos[a + 3 : a + 7] = expert.obj_quat[t]
+        dof = model.jnt_dofadr[model.joint("object_free").id]
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, expert.obj_quat[t])
+        data.qvel[dof : dof + 3] = expert.obj_linvel[t]
+        data.qvel[dof + 3 : dof + 6] = rot.reshape(3, 3).T @ expert.obj_angvel[t]  # free joint: body frame
+    out = np.empty(mujoco.mj_stateSize(model, FULLPHYSICS))
+    mujoco.mj_getState(model, data, out, FULLPHYSICS)
+    return out
+
+
+def hand_dofs(scene: Scene) -> dict[str, np.ndarray]:
+    """Side -> scene dof addresses of the hand's joints, in the hand model's qpos order (all its joints
+    are 1-dof hinges or slides)."""
+    joint_of = {int(model_adr): j for j, model_adr in enumerate(scene.model.jnt_qposadr)}
+    return {side: scene.model.jnt_dofadr[[joint_of[int(a)] for a in adr]] for side, adr in scene.hand_qpos.items()}
+
+
+def _actuators(scene: Scene, side: str) -> np.ndarray:
+    """Scene actuator ids of a hand's actuators, in the hand model's order, (nu_hand,)."""
+    hand = scene.hands[side]
+    return np.array([scene.model.actuator(f"{side}/{hand.model.actuator(a).name}").id for a in range(hand.model.nu)])
+
+
+def hand_actuators(scene: Scene) -> dict[str, np.ndarray]:
+    """Side -> scene actuator ids of that hand, in the hand model's actuator order."""
+    return {side: _actuators(scene, side) for side in scene.hands}
