@@ -48,7 +48,7 @@ class Replay(_Inputs):
         prepared = prepare_demo(demo, fps=cfg.fps, side=side, object_dirs=self.objects, crop=cfg.crop)  # type: ignore[arg-type]
         shape = prepared.shape(self.objects)
         table = table_of(prepared, shape)
-        physics = dataclasses.replace(self.physics, control_hz=cfg.fps)
+        physics = self.physics.at_rate(cfg.fps)
         scene = build_scene(hands, shape, table, expert.obj_pos[0], physics=physics)
         beta = self.beta if self.beta is not None else 1.0 if self.support else 0.0
         result = replay(scene, expert, beta, self.gains, self.sim, shape=shape, grip=self.grip, progress=not self.json)

@@ -57,6 +57,11 @@ class PhysicsConfig:
         """Physics timestep [s]."""
         return 1.0 / (self.control_hz * self.substeps)
 
+    def at_rate(self, control_hz: float) -> PhysicsConfig:
+        """The same physics at another control rate: substeps rescaled to keep the timestep (at least 1)."""
+        substeps = max(1, round(self.substeps * self.control_hz / control_hz))
+        return dataclasses.replace(self, control_hz=control_hz, substeps=substeps)
+
     def apply(self, spec: mujoco.MjSpec) -> None:
         """Write the solver options into `spec` (geom properties are set where the object is built)."""
         opt = spec.option

@@ -1,0 +1,138 @@
+"""Control steps per second of the batched CPU backend, beside raw MuJoCo on the same model.
+
+The scene is a task scene (hand, object, table) whose envs start at frames spread over a retargeted
+demo (GRAB `cubesmall_lift` from ../shared when present, else the synthetic `lift`), holding the
+expert's targets of that frame, so the envs have the contacts of real grasps. Per thread count:
+  - raw rollout: `mujoco.rollout` called once per control step (`substeps` physics steps, the same
+    model, threads and preallocated outputs, nothing read) - what the backend is built on;
+  - raw mj_step loop: one `MjData` per env, `mj_step` in a Python loop (1 thread);
+  - backend: `CpuBackend.step()` with every task tensor gathered;
+  - backend + support: the object support on (substeps one rollout call each).
+Ratios are taken within one run. Prints env steps/s (control steps x envs per second).
+
+usage: python benchmarks/sim_throughput.py [--hand shadow] [--envs 256] [--steps 50] [--threads 1 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+warnings.filterwarnings("ignore")
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from retarget_speed import HANDS, SHARED  # noqa: E402
+
+
+def _task(hand_name: str):
+    from unibyd.hands.load import load_hand
+    from unibyd.human.demo import load_demo
+    from unibyd.human.prepare import prepare_demo
+    from unibyd.human.synth.tasks import synthesize
+    from unibyd.retarget.pipeline import RetargetConfig, default_cache_dir, retarget_demo
+    from unibyd.sim.physics import PhysicsConfig
+    from unibyd.sim.scene import build_scene
+    from unibyd.sim.table import table_of
+
+    source = str(SHARED / "assets" / "hands" / HANDS[hand_name]) if hand_name in HANDS else hand_name
+    hand = load_hand(source)
+    grab = SHARED / "data" / "grab_s1" / "cubesmall_lift.npz"
+    objects = [SHARED / "assets" / "objects"]
+    demo = load_demo(grab) if grab.exists() else synthesize("lift", seed=0)
+    expert, _ = retarget_demo(demo, {"right": hand}, RetargetConfig(), objects, cache_dir=default_cache_dir())
+    prepared = prepare_demo(demo, fps=60.0, side="right", object_dirs=objects)
+    shape = prepared.shape(objects)
+    scene = build_scene({"right": hand}, shape, table_of(prepared, shape), expert.obj_pos[0], physics=PhysicsConfig())
+    return scene, expert, shape, demo.source
+
+
+def _rate(fn, steps: int, envs: int) -> float:
+    fn()  # warm-up
+    t = time.perf_counter()
+    for _ in range(steps):
+        fn()
+    return steps * envs / (time.perf_counter() - t)
+
+
+def main() -> None:
+    import mujoco
+    import torch
+    from mujoco import rollout
+
+    from unibyd.sim.backend import make_backend
+    from unibyd.sim.replay import expert_ctrl
+    from unibyd.sim.state import expert_state
+    from unibyd.sim.support import ObjectTarget
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--hand", default="shadow", help=f"one of {list(HANDS)} or any load_hand source")
+    ap.add_argument("--envs", type=int, default=256)
+    ap.add_argument("--steps", type=int, default=50, help="control steps timed per measurement")
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    scene, expert, shape, source = _task(args.hand)
+    model, n = scene.model, args.envs
+    frames = np.linspace(0, expert.num_steps - 1, n).round().astype(int)
+    states = np.stack([expert_state(scene, expert, int(f)) for f in frames])
+    ctrl = expert_ctrl(scene, expert, shape)[frames]
+    substeps = scene.physics.substeps if scene.physics else 1
+    print(f"{args.hand} on {source}: nq {model.nq}, nv {model.nv}, nu {model.nu}, ngeom {model.ngeom}, "
+          f"{substeps} substeps of {model.opt.timestep * 1e3:.2f} ms, {n} envs")  # fmt: skip
+    data = mujoco.MjData(model)
+    ncon = []
+    for s in states:
+        mujoco.mj_setState(model, data, s, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        mujoco.mj_forward(model, data)
+        ncon.append(data.ncon)
+    print(f"contacts per env at the start: mean {np.mean(ncon):.1f}, max {max(ncon)}")
+    print(f"{'threads':>7s} {'raw rollout':>12s} {'raw mj_step':>12s} {'backend':>10s} {'ratio':>6s} {'+support':>10s}")
+    for nthread in args.threads:
+        pool = rollout.Rollout(nthread=nthread if nthread > 1 else 0)
+        datas = [mujoco.MjData(model) for _ in range(nthread)]
+        models = [model] * n
+        raw_state = states.copy()
+        control = np.repeat(ctrl[:, None, :], substeps, axis=1).copy()
+        out_s = np.zeros((n, substeps, len(states[0])))
+        out_d = np.zeros((n, substeps, model.nsensordata))
+
+        def raw() -> None:
+            pool.rollout(models, datas, raw_state, control, skip_checks=True, nstep=substeps, state=out_s,
+                         sensordata=out_d, chunk_size=max(1, n // (4 * nthread)))  # fmt: skip
+            raw_state[:] = out_s[:, -1]
+
+        r_raw = _rate(raw, args.steps, n)
+        r_loop = float("nan")
+        if nthread == 1:
+            ds = [mujoco.MjData(model) for _ in range(n)]
+            for d, s, c in zip(ds, states, ctrl, strict=True):
+                mujoco.mj_setState(model, d, s, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+                d.ctrl[:] = c
+
+            def loop() -> None:
+                for d in ds:
+                    for _ in range(substeps):
+                        mujoco.mj_step(model, d)
+
+            r_loop = _rate(loop, max(5, args.steps // 5), n)
+        backend = make_backend(scene, n, nthread=nthread)
+        backend.reset(np.arange(n), states)
+        backend.set_ctrl(ctrl)
+        r_backend = _rate(backend.step, args.steps, n)
+        target = ObjectTarget(*(torch.as_tensor(getattr(expert, k)[frames]) for k in ("obj_pos", "obj_quat", "obj_linvel", "obj_angvel")))
+        backend.reset(np.arange(n), states)
+        backend.set_object_support(target, 1.0)
+        r_support = _rate(backend.step, args.steps, n)
+        print(f"{nthread:7d} {r_raw:12.0f} {r_loop:12.0f} {r_backend:10.0f} {r_backend / r_raw:6.2f} {r_support:10.0f}")
+        pool.close()
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    main()

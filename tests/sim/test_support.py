@@ -1,0 +1,76 @@
+"""The object support against hand-computed wrenches, and tracking in physics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from unibyd.hands.spec import HandModel
+from unibyd.human.objects import ObjectShape
+from unibyd.sim.backend import make_backend
+from unibyd.sim.physics import PhysicsConfig
+from unibyd.sim.quat import quat_angle, quat_mul, quat_to_matrix, quat_to_rotvec
+from unibyd.sim.scene import build_scene
+from unibyd.sim.state import default_state
+from unibyd.sim.support import ObjectInertia, ObjectTarget, SupportConfig, support_wrench
+
+T = lambda *x: torch.tensor([x], dtype=torch.float64)  # noqa: E731
+
+
+def _axis_angle(axis, angle: float) -> torch.Tensor:
+    axis = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
+    return torch.tensor([[np.cos(angle / 2), *(np.sin(angle / 2) * axis)]], dtype=torch.float64)
+
+
+def test_quaternion_helpers() -> None:
+    q = _axis_angle([1, 2, 2], 0.7)
+    np.testing.assert_allclose(quat_to_rotvec(q)[0].numpy(), 0.7 * np.array([1, 2, 2]) / 3, atol=1e-12)
+    np.testing.assert_allclose(quat_to_rotvec(-q)[0].numpy(), 0.7 * np.array([1, 2, 2]) / 3, atol=1e-12)
+    assert float(quat_angle(q, quat_mul(_axis_angle([0, 0, 1], 0.3), q))[0]) == pytest.approx(0.3)
+    rz = quat_to_matrix(_axis_angle([0, 0, 1], np.pi / 2))[0].numpy()
+    np.testing.assert_allclose(rz @ [1, 0, 0], [0, 1, 0], atol=1e-12)
+
+
+def test_support_wrench_matches_the_paper_formula_by_hand() -> None:
+    """F = beta m/m_ref (Kp_cfg e + Kd_cfg de) + beta m g; tau = beta I (kp e_rot + kd de_rot)."""
+    cfg = SupportConfig.paper()
+    inertia = ObjectInertia(0.5, np.array([1e-3, 2e-3, 3e-3]), np.array([1.0, 0, 0, 0]))
+    ident = T(1.0, 0, 0, 0)
+    w = support_wrench(
+        0.5, T(0.1, 0, 0), ident, T(0, 0, 0), T(0, 0, 0),
+        T(0.11, 0, 0), _axis_angle([0, 0, 1], 0.2), T(0, 0.1, 0), T(0, 0, 0), inertia, cfg,
+    )[0].numpy()  # fmt: skip
+    scale = 0.5 * 0.5 / 0.03788
+    np.testing.assert_allclose(w[:3], [scale * 10 * 0.01, scale * 3 * 0.1, 0.5 * 0.5 * 9.81], rtol=1e-9)
+    np.testing.assert_allclose(w[3:], [0.0, 0.0, 0.5 * 3e-3 * (10 / 0.03788) * 0.2], rtol=1e-9, atol=1e-15)
+    # beta = 0: nothing at all; the implicit form divides by 1 + kd dt + kp dt^2
+    zero = support_wrench(0.0, T(0.1, 0, 0), ident, T(0, 0, 0), T(0, 0, 0), T(0.2, 0, 0), ident,
+                          T(1, 0, 0), T(0, 0, 0), inertia, cfg)  # fmt: skip
+    assert torch.count_nonzero(zero) == 0
+    dt = 0.004
+    imp = support_wrench(1.0, T(0, 0, 0), ident, T(0, 0, 0), T(0, 0, 0), T(0.01, 0, 0), ident, T(0, 0, 0),
+                         T(0, 0, 0), inertia, SupportConfig(10, 3, gravity_compensation=False), dt=dt)  # fmt: skip
+    kp, kd = 10 / 0.03788, 3 / 0.03788
+    assert float(imp[0, 0]) == pytest.approx(0.5 * kp * 0.01 / (1 + kd * dt + kp * dt * dt))
+
+
+def test_full_support_holds_a_free_object_on_a_moving_target(gripper: HandModel, box: ObjectShape) -> None:
+    """The hand far away; beta = 1 carries the box along a circle, beta = 0 lets it fall."""
+    scene = build_scene({"right": gripper}, box, None, (0.5, 0.0, 0.3), physics=PhysicsConfig())
+    backend = make_backend(scene, 2, nthread=1)
+    start = default_state(scene.model)
+    backend.reset(np.arange(2), np.stack([start, start]))
+    ten = backend.tensors
+    errors = []
+    for k in range(120):
+        t = (k + 1) * backend.dt
+        pos = torch.tensor([[0.5 + 0.05 * np.cos(t * 2 * np.pi) - 0.05, 0.05 * np.sin(t * 2 * np.pi), 0.3]] * 2)
+        vel = torch.tensor([[-0.1 * np.pi * np.sin(t * 2 * np.pi), 0.1 * np.pi * np.cos(t * 2 * np.pi), 0.0]] * 2)
+        quat = _axis_angle([0, 0, 1], 0.5 * t).expand(2, 4)
+        backend.set_object_support(ObjectTarget(pos, quat, vel, torch.tensor([[0, 0, 0.5]] * 2)), torch.tensor([1.0, 0.0]))
+        backend.step()
+        errors.append(float((ten.obj_pos[0].double() - pos[0]).norm()))
+    assert max(errors[30:]) < 0.005  # within 5 mm of a target moving at 0.31 m/s
+    assert float(quat_angle(ten.obj_quat[:1].double(), quat)[0]) < np.deg2rad(2)
+    assert float(ten.obj_pos[1, 2]) < 0.3 - 0.5 * 9.81 * 1.9**2 * 0.9  # beta = 0: free fall
