@@ -33,12 +33,16 @@ format: venv
 
 type: venv  ## pyright; MuJoCo ships no stubs, so they are generated once into typings/
 	test -d typings/mujoco || $(BIN)/pybind11-stubgen mujoco -o typings --ignore-all-errors > /dev/null
+	cp stubs/mujoco/rollout.pyi typings/mujoco/rollout.pyi
 	$(BIN)/pyright
 
 bench: venv  ## speed figures, printed (not asserted)
 	$(BIN)/python benchmarks/hands_step.py
 	$(BIN)/python benchmarks/human_grab_stats.py
 	$(BIN)/python benchmarks/retarget_speed.py
+	$(BIN)/python benchmarks/sim_throughput.py --hand shadow --envs 256
+	$(BIN)/python benchmarks/grasp_hold.py
+	$(BIN)/python benchmarks/support_tracking.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache

@@ -11,7 +11,6 @@ usage: python benchmarks/grasp_hold.py [--seqs cubesmall_lift ...] [--hands shad
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import sys
 import time
@@ -72,7 +71,8 @@ def main() -> None:
                 slips = np.minimum(r.max_slip_m * 1e3, 999.0)
                 print(
                     f"{seq:20s} {name:8s} {v:16s} {int(r.held().sum()):>3d}/{len(r.frames):<2d} "
-                    f"{np.median(slips):15.1f}  {' '.join(f'{s:.1f}' for s in slips)}  ({time.perf_counter() - t:.0f} s)",
+                    f"{np.median(slips):15.1f}  {' '.join(f'{s:.1f}' for s in slips)}  "
+                    f"({time.perf_counter() - t:.0f} s)",
                     flush=True,
                 )
 

@@ -52,6 +52,53 @@ def _task(hand_name: str):
     return scene, expert, shape, demo.source
 
 
+class _RawRollout:
+    """`mujoco.rollout` once per control step on preallocated arrays, nothing read."""
+
+    def __init__(self, model, states: np.ndarray, ctrl: np.ndarray, substeps: int, nthread: int) -> None:
+        import mujoco
+        from mujoco import rollout
+
+        n = len(states)
+        self.pool = rollout.Rollout(nthread=nthread if nthread > 1 else 0)
+        self.datas = [mujoco.MjData(model) for _ in range(nthread)]
+        self.models, self.state, self.substeps, self.chunk = (
+            [model] * n,
+            states.copy(),
+            substeps,
+            max(1, n // (4 * nthread)),
+        )
+        self.control = np.repeat(ctrl[:, None, :], substeps, axis=1).copy()
+        self.out_s = np.zeros((n, substeps, states.shape[1]))
+        self.out_d = np.zeros((n, substeps, model.nsensordata))
+
+    def step(self) -> None:
+        self.pool.rollout(
+            self.models, self.datas, self.state, self.control, skip_checks=True, nstep=self.substeps,
+            state=self.out_s, sensordata=self.out_d, chunk_size=self.chunk,
+        )  # fmt: skip
+        self.state[:] = self.out_s[:, -1]
+
+
+class _MjStepLoop:
+    """One `MjData` per env, `mj_step` in a Python loop."""
+
+    def __init__(self, model, states: np.ndarray, ctrl: np.ndarray, substeps: int) -> None:
+        import mujoco
+
+        self.model, self.substeps, self.datas = model, substeps, [mujoco.MjData(model) for _ in states]
+        for d, s, c in zip(self.datas, states, ctrl, strict=True):
+            mujoco.mj_setState(model, d, s, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+            d.ctrl[:] = c
+
+    def step(self) -> None:
+        import mujoco
+
+        for d in self.datas:
+            for _ in range(self.substeps):
+                mujoco.mj_step(self.model, d)
+
+
 def _rate(fn, steps: int, envs: int) -> float:
     fn()  # warm-up
     t = time.perf_counter()
@@ -63,7 +110,6 @@ def _rate(fn, steps: int, envs: int) -> float:
 def main() -> None:
     import mujoco
     import torch
-    from mujoco import rollout
 
     from unibyd.sim.backend import make_backend
     from unibyd.sim.replay import expert_ctrl
@@ -94,43 +140,25 @@ def main() -> None:
     print(f"contacts per env at the start: mean {np.mean(ncon):.1f}, max {max(ncon)}")
     print(f"{'threads':>7s} {'raw rollout':>12s} {'raw mj_step':>12s} {'backend':>10s} {'ratio':>6s} {'+support':>10s}")
     for nthread in args.threads:
-        pool = rollout.Rollout(nthread=nthread if nthread > 1 else 0)
-        datas = [mujoco.MjData(model) for _ in range(nthread)]
-        models = [model] * n
-        raw_state = states.copy()
-        control = np.repeat(ctrl[:, None, :], substeps, axis=1).copy()
-        out_s = np.zeros((n, substeps, len(states[0])))
-        out_d = np.zeros((n, substeps, model.nsensordata))
-
-        def raw() -> None:
-            pool.rollout(models, datas, raw_state, control, skip_checks=True, nstep=substeps, state=out_s,
-                         sensordata=out_d, chunk_size=max(1, n // (4 * nthread)))  # fmt: skip
-            raw_state[:] = out_s[:, -1]
-
-        r_raw = _rate(raw, args.steps, n)
-        r_loop = float("nan")
-        if nthread == 1:
-            ds = [mujoco.MjData(model) for _ in range(n)]
-            for d, s, c in zip(ds, states, ctrl, strict=True):
-                mujoco.mj_setState(model, d, s, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-                d.ctrl[:] = c
-
-            def loop() -> None:
-                for d in ds:
-                    for _ in range(substeps):
-                        mujoco.mj_step(model, d)
-
-            r_loop = _rate(loop, max(5, args.steps // 5), n)
+        raw = _RawRollout(model, states, ctrl, substeps, nthread)
+        r_raw = _rate(raw.step, args.steps, n)
+        r_loop = (
+            _rate(_MjStepLoop(model, states, ctrl, substeps).step, max(5, args.steps // 5), n)
+            if nthread == 1
+            else float("nan")
+        )
         backend = make_backend(scene, n, nthread=nthread)
         backend.reset(np.arange(n), states)
         backend.set_ctrl(ctrl)
         r_backend = _rate(backend.step, args.steps, n)
-        target = ObjectTarget(*(torch.as_tensor(getattr(expert, k)[frames]) for k in ("obj_pos", "obj_quat", "obj_linvel", "obj_angvel")))
+        target = ObjectTarget(
+            *(torch.as_tensor(getattr(expert, k)[frames]) for k in ("obj_pos", "obj_quat", "obj_linvel", "obj_angvel"))
+        )
         backend.reset(np.arange(n), states)
         backend.set_object_support(target, 1.0)
         r_support = _rate(backend.step, args.steps, n)
         print(f"{nthread:7d} {r_raw:12.0f} {r_loop:12.0f} {r_backend:10.0f} {r_backend / r_raw:6.2f} {r_support:10.0f}")
-        pool.close()
+        raw.pool.close()
 
 
 if __name__ == "__main__":

@@ -12,7 +12,9 @@ def test_errors_per_step() -> None:
     pe = position_error(np.array([[0.0, 0, 0], [0.03, 0.04, 0]]), np.zeros((2, 3)))
     np.testing.assert_allclose(pe, [0.0, 0.05])
     half = np.deg2rad(40) / 2
-    oe = orientation_error(np.array([[1.0, 0, 0, 0], [np.cos(half), 0, np.sin(half), 0]]), np.array([[-1.0, 0, 0, 0]] * 2))
+    oe = orientation_error(
+        np.array([[1.0, 0, 0, 0], [np.cos(half), 0, np.sin(half), 0]]), np.array([[-1.0, 0, 0, 0]] * 2)
+    )
     np.testing.assert_allclose(np.rad2deg(oe), [0.0, 40.0], atol=1e-6)
 
 

@@ -29,7 +29,9 @@ def box() -> ObjectShape:
 
 @pytest.fixture(scope="session")
 def scene(gripper: HandModel, box: ObjectShape) -> Scene:
-    return build_scene({"right": gripper}, box, Table(0.0, 0.0, 0.0, 0.3, 0.3), (0.0, 0.0, BOX_HALF), physics=PhysicsConfig())
+    return build_scene(
+        {"right": gripper}, box, Table(0.0, 0.0, 0.0, 0.3, 0.3), (0.0, 0.0, BOX_HALF), physics=PhysicsConfig()
+    )
 
 
 def grip_state(scene: Scene, opening: float, lift: float = 0.0) -> tuple[np.ndarray, np.ndarray]:

@@ -28,7 +28,13 @@ def _floating_expert(hand: HandModel, steps: int = 90, fps: float = 60.0) -> Exp
         tuple(hand.fingertip_roles),
     )  # fmt: skip
     return ExpertTrajectory(
-        fps, t, (eh,), obj_pos, np.tile([1.0, 0, 0, 0], (steps, 1)), np.gradient(obj_pos, t, axis=0), np.zeros((steps, 3))
+        fps,
+        t,
+        (eh,),
+        obj_pos,
+        np.tile([1.0, 0, 0, 0], (steps, 1)),
+        np.gradient(obj_pos, t, axis=0),
+        np.zeros((steps, 3)),
     )
 
 
@@ -48,7 +54,7 @@ def test_full_support_follows_the_demo_and_none_is_the_retarget_baseline(gripper
 def test_replay_refuses_a_mismatched_rate(gripper: HandModel, box: ObjectShape) -> None:
     expert = _floating_expert(gripper, fps=30.0)
     scene = build_scene({"right": gripper}, box, None, expert.obj_pos[0], physics=PhysicsConfig())
-    with pytest.raises(ValueError, match="60.0 Hz but the expert at 30.0 Hz"):
+    with pytest.raises(ValueError, match=r"60\.0 Hz but the expert at 30\.0 Hz"):
         replay(scene, expert)
 
 

@@ -15,7 +15,7 @@ from unibyd.sim.scene import build_scene
 from unibyd.sim.state import default_state
 from unibyd.sim.support import ObjectInertia, ObjectTarget, SupportConfig, support_wrench
 
-T = lambda *x: torch.tensor([x], dtype=torch.float64)  # noqa: E731
+T = lambda *x: torch.tensor([x], dtype=torch.float64)
 
 
 def _axis_angle(axis, angle: float) -> torch.Tensor:
@@ -63,12 +63,15 @@ def test_full_support_holds_a_free_object_on_a_moving_target(gripper: HandModel,
     backend.reset(np.arange(2), np.stack([start, start]))
     ten = backend.tensors
     errors = []
+    quat = torch.zeros((2, 4))
     for k in range(120):
         t = (k + 1) * backend.dt
         pos = torch.tensor([[0.5 + 0.05 * np.cos(t * 2 * np.pi) - 0.05, 0.05 * np.sin(t * 2 * np.pi), 0.3]] * 2)
         vel = torch.tensor([[-0.1 * np.pi * np.sin(t * 2 * np.pi), 0.1 * np.pi * np.cos(t * 2 * np.pi), 0.0]] * 2)
         quat = _axis_angle([0, 0, 1], 0.5 * t).expand(2, 4)
-        backend.set_object_support(ObjectTarget(pos, quat, vel, torch.tensor([[0, 0, 0.5]] * 2)), torch.tensor([1.0, 0.0]))
+        backend.set_object_support(
+            ObjectTarget(pos, quat, vel, torch.tensor([[0, 0, 0.5]] * 2)), torch.tensor([1.0, 0.0])
+        )
         backend.step()
         errors.append(float((ten.obj_pos[0].double() - pos[0]).norm()))
     assert max(errors[30:]) < 0.005  # within 5 mm of a target moving at 0.31 m/s

@@ -43,7 +43,7 @@ class Replay(_Inputs):
         from unibyd.sim.scene import build_scene
         from unibyd.sim.table import table_of
 
-        demo, hands, cfg, expert, report, _ = self._run(progress=not self.json)
+        demo, hands, cfg, expert, _, _ = self._run(progress=not self.json)
         side = next(iter(hands)) if len(demo.hands) == 1 else None
         prepared = prepare_demo(demo, fps=cfg.fps, side=side, object_dirs=self.objects, crop=cfg.crop)  # type: ignore[arg-type]
         shape = prepared.shape(self.objects)

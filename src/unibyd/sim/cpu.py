@@ -18,9 +18,9 @@ import torch
 from mujoco import rollout
 
 from unibyd.sim.backend import MAX_QVEL, Backend
-from unibyd.sim.support import SupportConfig
 from unibyd.sim.scene import Scene
 from unibyd.sim.state import FULLPHYSICS, default_state
+from unibyd.sim.support import SupportConfig
 from unibyd.sim.tensors import SimTensors
 
 _CONTROL = int(mujoco.mjtState.mjSTATE_CTRL) | int(mujoco.mjtState.mjSTATE_XFRC_APPLIED)
@@ -75,7 +75,13 @@ class CpuBackend(Backend):
     def _run(self, env: np.ndarray | None, nstep: int) -> None:
         """Roll envs (`None` = all) out for `nstep` (1 or `substeps`) physics steps from their states."""
         if env is None:
-            state, control, out_s, out_d, models = self._state, self._control, self._out_state, self._out_sens, self._models
+            state, control, out_s, out_d, models = (
+                self._state,
+                self._control,
+                self._out_state,
+                self._out_sens,
+                self._models,
+            )
         else:
             state, control = self._state[env], np.ascontiguousarray(self._control[env, :nstep])
             out_s, out_d = self._out_state[env, :nstep].copy(), self._out_sens[env, :nstep].copy()

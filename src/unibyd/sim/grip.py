@@ -3,10 +3,11 @@
 Kinematic retargeting puts a touching fingertip *on* the object's surface (a few mm off, as the
 penetration terms want), so a position-controlled finger aimed there exerts no force and a lifted
 object falls out (measured in `docs/sim.md`). For every frame where at least `min_fingers` fingers
-touch the object, and every finger whose human finger touches it (`ExpertHand.contacts`), the target moves that fingertip to `depth` inside the
-surface: `dq = J^T (J J^T + lambda I)^-1 dx` with `dx = -n (max(d, 0) + depth)`, `d` the tip's signed
-distance and `n` the outward surface normal (signed-distance gradient), `J` the fingertip Jacobian in
-the finger's joint variables (mimic couplings included). The finger stops at the surface and its servo
+touch the object, and every finger whose human finger touches it (`ExpertHand.contacts`), the target
+moves that fingertip to `depth` inside the surface: `dq = J^T (J J^T + lambda I)^-1 dx` with
+`dx = -n (max(d, 0) + depth)`, `d` the tip's signed distance and `n` the outward surface normal
+(signed-distance gradient), `J` the fingertip Jacobian in the finger's joint variables (mimic
+couplings included). The finger stops at the surface and its servo
 presses with about `kp * dq`.
 """
 

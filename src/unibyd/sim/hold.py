@@ -78,13 +78,15 @@ def hold(
         obj, wrist, quat = (x.numpy().astype(np.float64) for x in (ten.obj_pos, hand.wrist_pos, hand.wrist_quat))
         return to_local(obj[:, None], wrist, quat)[:, 0]
 
-    backend.set_object_support(ObjectTarget.at_rest(*(torch.as_tensor(x[frames]) for x in (expert.obj_pos, expert.obj_quat))), 1.0)
-    for _ in range(int(round(settle / backend.dt))):
+    backend.set_object_support(
+        ObjectTarget.at_rest(*(torch.as_tensor(x[frames]) for x in (expert.obj_pos, expert.obj_quat))), 1.0
+    )
+    for _ in range(round(settle / backend.dt)):
         backend.step()
     backend.set_object_support(ObjectTarget.at_rest(torch.zeros((n, 3)), torch.zeros((n, 4))), 0.0)
     start, z0 = local(), ten.obj_pos[:, 2].numpy().copy()
     worst, contacts = np.zeros(n), np.zeros(n)
-    steps = int(round(seconds / backend.dt))
+    steps = round(seconds / backend.dt)
     for _ in range(steps):
         backend.step()
         worst = np.maximum(worst, np.linalg.norm(local() - start, axis=1))

@@ -18,8 +18,8 @@ from tqdm import tqdm
 from unibyd.bench.metrics import Metrics, episode_success, orientation_error, position_error, summarise
 from unibyd.human.objects import ObjectShape
 from unibyd.retarget.expert import ExpertTrajectory
-from unibyd.sim.grip import GripConfig, grip_ctrl
 from unibyd.sim.backend import SimName, make_backend
+from unibyd.sim.grip import GripConfig, grip_ctrl
 from unibyd.sim.scene import Scene
 from unibyd.sim.state import expert_state, hand_actuators
 from unibyd.sim.support import ObjectTarget, SupportConfig
@@ -57,7 +57,9 @@ def expert_ctrl(
     ctrl = np.zeros((expert.num_steps, scene.model.nu))
     for side, ids in hand_actuators(scene).items():
         eh = expert.hand(side)
-        ctrl[:, ids] = eh.ctrl if shape is None else grip_ctrl(scene.hands[side], eh, shape, expert.obj_pos, expert.obj_quat, grip)
+        ctrl[:, ids] = (
+            eh.ctrl if shape is None else grip_ctrl(scene.hands[side], eh, shape, expert.obj_pos, expert.obj_quat, grip)
+        )
     return ctrl
 
 

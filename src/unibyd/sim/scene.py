@@ -130,7 +130,7 @@ def build_scene(
     hands: dict[str, HandModel],
     shape: ObjectShape | None = None,
     table: Table | None = None,
-    object_pos: Sequence[float] = (0.0, 0.0, 0.0),
+    object_pos: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
     physics: PhysicsConfig | None = None,
 ) -> Scene:
     """Compile a scene of `hands` (side -> hand), the object of `shape` starting at `object_pos`

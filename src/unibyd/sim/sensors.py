@@ -41,9 +41,7 @@ def _frame_sensors(spec: mujoco.MjSpec, prefix: str, objtype: mujoco.mjtObj, obj
         spec.add_sensor(name=f"{prefix}_{key}", type=kind, objtype=objtype, objname=objname)
 
 
-def _contact_sensor(
-    spec: mujoco.MjSpec, name: str, subtree: str, obj: str, data: int, reduce: int
-) -> None:
+def _contact_sensor(spec: mujoco.MjSpec, name: str, subtree: str, obj: str, data: int, reduce: int) -> None:
     spec.add_sensor(
         name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=subtree,
         reftype=mujoco.mjtObj.mjOBJ_BODY, refname=obj, intprm=[data, reduce, 1],

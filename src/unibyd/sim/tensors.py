@@ -81,7 +81,9 @@ class TensorLayout:
             roles = hand.fingertip_roles
             joints = [hand.model.joint(j).name for j in range(hand.model.njnt)]
             torques = sm.columns(*(f"{side}/torque_{j}" for j in joints))
-            sensor_parts += [(f"{side}/wrist_{k}", sm.columns(f"{side}/wrist_{k}")) for k in ("pos", "quat", "linvel", "angvel")]
+            sensor_parts += [
+                (f"{side}/wrist_{k}", sm.columns(f"{side}/wrist_{k}")) for k in ("pos", "quat", "linvel", "angvel")
+            ]
             sensor_parts += [
                 (f"{side}/wrist_torque", torques[:6]), (f"{side}/joint_torque", torques[6:]),
                 (f"{side}/fingertip_pos", sm.columns(*(f"{side}/tip_{r}" for r in roles))),
@@ -127,5 +129,10 @@ class TensorLayout:
                 col(f"{side}/object_contacts", 1)[:, 0],
             )  # fmt: skip
         return SimTensors(
-            col("time", 1)[:, 0], hands, col("obj_pos", 3), col("obj_quat", 4), col("obj_linvel", 3), col("obj_angvel", 3)
+            col("time", 1)[:, 0],
+            hands,
+            col("obj_pos", 3),
+            col("obj_quat", 4),
+            col("obj_linvel", 3),
+            col("obj_angvel", 3),
         )
