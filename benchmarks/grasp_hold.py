@@ -25,12 +25,12 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from retarget_speed import HANDS, SHARED  # noqa: E402
 
 VARIANTS: dict[str, tuple[dict, float]] = {
-    "default": ({}, 0.01),
-    "substeps 8": ({"substeps": 8}, 0.01),
-    "impratio 1": ({"impratio": 1.0}, 0.01),
-    "condim 3": ({"object_condim": 3}, 0.01),
+    "default": ({}, 0.005),
+    "substeps 8": ({"substeps": 8}, 0.005),
+    "impratio 1": ({"impratio": 1.0}, 0.005),
+    "condim 3": ({"object_condim": 3}, 0.005),
     "no grip preload": ({}, 0.0),
-    "grip 5 mm": ({}, 0.005),
+    "grip 10 mm": ({}, 0.01),
     "grip 20 mm": ({}, 0.02),
 }
 

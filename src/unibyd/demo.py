@@ -5,8 +5,10 @@ every built-in hand, left and right, is built, its morphology derived, held stil
 1 s as a physics check, and rendered with its fingertips marked; then a one-hand and a two-hand
 synthetic demonstration are made, validated, analysed and rendered (a GIF, a picture strip and the
 contact plot); then each is retargeted to a 2-, 3- and 5-finger built-in hand (the two-hand one to a
-pair), with the human and the robot rendered side by side and the errors printed. Training extends
-this job later.
+pair), with the human and the robot rendered side by side and the errors printed; finally each expert
+is replayed in physics, without support (the paper's Retarget baseline) and with the shadow engine's
+full object support, scored with SR / PE / OE, and the supported replay rendered beside the expert.
+Training extends this job later.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ def run_demo(out: Path) -> dict[str, dict[str, object]]:
     summary = _hands(out)
     _demonstrations(out / "human")
     _retargeting(out / "human", out / "retarget")
+    _replays(out / "human", out / "retarget", out / "replay")
     return summary
 
 
@@ -76,6 +79,43 @@ def _retargeting(demos: Path, out: Path) -> None:
     for task, hand, err, p95, pen, fps in rows:
         print(f"{task:14s} {hand:30s} {err:10.1f} / {p95:5.1f}      {pen:11.1f} {fps:10.0f}")
     print(f"\nexpert trajectories and side-by-side GIFs (human left, robot right): {out}/")
+
+
+def _replays(demos: Path, experts: Path, out: Path) -> None:
+    from unibyd.human.demo import load_demo
+    from unibyd.human.prepare import prepare_demo
+    from unibyd.retarget.expert import load_expert
+    from unibyd.sim.physics import PhysicsConfig
+    from unibyd.sim.replay import replay
+    from unibyd.sim.scene import build_scene
+    from unibyd.sim.table import table_of
+    from unibyd.viz.replay_video import save_replay_media
+
+    rows = []
+    jobs = [(task, name) for task in DEMO_TASKS for name in RETARGET_HANDS]
+    for task, name in tqdm(jobs, desc="physics replays", unit="run"):
+        demo = load_demo(demos / f"{task}.npz")
+        expert = load_expert(experts / f"{task}_{name}.npz")
+        hands = {side: load_hand(name if side == "right" else f"{name}_left") for side in demo.sides}
+        side = demo.sides[0] if len(demo.sides) == 1 else None
+        prepared = prepare_demo(demo, fps=expert.fps, side=side)
+        shape, table = prepared.shape(), table_of(prepared, prepared.shape())
+        scene = build_scene(hands, shape, table, expert.obj_pos[0], physics=PhysicsConfig().at_rate(expert.fps))
+        baseline = replay(scene, expert, 0.0, shape=shape)
+        supported = replay(scene, expert, 1.0, shape=shape)
+        save_replay_media(
+            scene, supported, expert, hands, shape, table, out / f"{task}_{name}.gif", fps=12, size=(320, 240)
+        )
+        rows.append((task, name, baseline, supported))
+    print(
+        f"\n{'demo':14s} {'robot hand':24s} {'Retarget baseline: SR  PE[cm] OE[deg]':>38s} {'full support: SR  PE  OE':>28s}"
+    )
+    for task, name, b, f in rows:
+        mb, mf = b.metrics, f.metrics
+        print(
+            f"{task:14s} {name:24s} {mb.sr:>22.0%} {mb.pe_cm:6.2f} {mb.oe_deg:6.1f} {mf.sr:>14.0%} {mf.pe_cm:5.2f} {mf.oe_deg:5.1f}"
+        )
+    print(f"\nphysics replays with full support beside the expert (expert left, physics right): {out}/")
 
 
 def _demonstrations(out: Path) -> None:

@@ -29,8 +29,10 @@ from unibyd.retarget.kinematics import HandKinematics
 class GripConfig:
     """How much the expert's touching fingers squeeze."""
 
-    depth: float = 0.01
-    """How far inside the object surface a touching fingertip is aimed [m]; 0 keeps the kinematic targets."""
+    depth: float = 0.005
+    """How far inside the object surface a touching fingertip is aimed [m]; 0 keeps the kinematic targets.
+    Measured (`benchmarks/grasp_hold.py --variants`): 0 holds no GRAB grasp; 5 mm holds 20 of 48 lifted
+    grasps (Shadow, Allegro, Barrett on two objects), 10 mm 19, 20 mm 13."""
     min_fingers: int = 2
     """Squeeze only in frames where at least this many fingers touch (a lone finger would shove the object)."""
     damping: float = 1e-4
