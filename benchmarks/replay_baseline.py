@@ -14,8 +14,6 @@ import sys
 import warnings
 from pathlib import Path
 
-import numpy as np
-
 warnings.filterwarnings("ignore")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -37,7 +35,10 @@ def main() -> None:
     ap.add_argument("--hands", nargs="+", default=list(HANDS))
     args = ap.parse_args()
     objects = [SHARED / "assets" / "objects"]
-    print(f"{'sequence':20s} {'hand':8s} {'steps':>5s} | Retarget: SR  PE   OE  mean PE | full support: SR  PE   OE  mean PE")
+    print(
+        f"{'sequence':20s} {'hand':8s} {'steps':>5s} | Retarget: SR  PE   OE  mean PE"
+        " | full support: SR  PE   OE  mean PE"
+    )
     for seq in args.seqs:
         demo = load_demo(SHARED / "data" / "grab_s1" / f"{seq}.npz")
         prepared = prepare_demo(demo, fps=60.0, side="right", object_dirs=objects)
@@ -52,7 +53,9 @@ def main() -> None:
                 r = replay(scene, expert, beta, shape=shape)
                 m = r.metrics
                 cells.append(f"{m.sr:4.0%} {m.pe_cm:4.1f} {m.oe_deg:4.0f} {r.pe.mean() * 100:7.2f}")
-            print(f"{seq:20s} {name:8s} {expert.num_steps:5d} |          {cells[0]} |              {cells[1]}", flush=True)
+            print(
+                f"{seq:20s} {name:8s} {expert.num_steps:5d} |          {cells[0]} |              {cells[1]}", flush=True
+            )
 
 
 if __name__ == "__main__":

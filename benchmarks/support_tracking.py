@@ -106,7 +106,7 @@ def main() -> None:
             pe, oe, div = control_rate_replay(scene, expert, shape, cfg)
         else:
             r = replay(scene, expert, 1.0, cfg, shape=shape)
-            pe, oe, div = r.pe, r.oe, r.diverged
+            pe, oe, div = r.pe, r.oe, int(r.diverged_at is not None)
         p = np.percentile(pe * 100, [50, 90, 100])
         print(f"{name:40s} {p[0]:7.2f} {p[1]:6.2f} {p[2]:6.2f} {pe.mean() * 100:6.2f}      {np.rad2deg(oe.max()):7.1f} "
               f"{int((oe > np.deg2rad(30)).sum()):6d}  {int(episode_success(pe, oe))}   {div}")  # fmt: skip

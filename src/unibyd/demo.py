@@ -108,12 +108,14 @@ def _replays(demos: Path, experts: Path, out: Path) -> None:
         )
         rows.append((task, name, baseline, supported))
     print(
-        f"\n{'demo':14s} {'robot hand':24s} {'Retarget baseline: SR  PE[cm] OE[deg]':>38s} {'full support: SR  PE  OE':>28s}"
+        f"\n{'demo':14s} {'robot hand':24s} {'Retarget baseline: SR  PE[cm] OE[deg]':>38s}"
+        f" {'full support: SR  PE  OE':>28s}"
     )
     for task, name, b, f in rows:
         mb, mf = b.metrics, f.metrics
         print(
-            f"{task:14s} {name:24s} {mb.sr:>22.0%} {mb.pe_cm:6.2f} {mb.oe_deg:6.1f} {mf.sr:>14.0%} {mf.pe_cm:5.2f} {mf.oe_deg:5.1f}"
+            f"{task:14s} {name:24s} {mb.sr:>22.0%} {mb.pe_cm:6.2f} {mb.oe_deg:6.1f}"
+            f" {mf.sr:>14.0%} {mf.pe_cm:5.2f} {mf.oe_deg:5.1f}"
         )
     print(f"\nphysics replays with full support beside the expert (expert left, physics right): {out}/")
 

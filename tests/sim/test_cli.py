@@ -22,7 +22,7 @@ def test_replay_prints_the_paper_metrics_and_writes_a_video(demo_file: Path, tmp
             "--cache-dir", str(tmp_path / "cache"), "--json"]  # fmt: skip
     main([*args, "--support", "--video", str(tmp_path / "replay.gif")])
     supported = json.loads(capsys.readouterr().out)
-    for key in ("SR", "PE_cm", "OE_deg", "steps", "max_pe_cm", "diverged", "video"):
+    for key in ("SR", "PE_cm", "OE_deg", "steps", "max_pe_cm", "diverged_at_step", "video"):
         assert key in supported
     assert supported["beta"] == 1.0 and supported["max_pe_cm"] < 3.0 and supported["SR"] == 1.0
     assert (tmp_path / "replay.gif").stat().st_size > 10_000

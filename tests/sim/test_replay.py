@@ -85,4 +85,4 @@ def test_grab_replay_with_full_support_tracks_within_a_centimetre(shadow_cube) -
     hand, expert, prepared, shape = shadow_cube
     scene = build_scene({"right": hand}, shape, table_of(prepared, shape), expert.obj_pos[0], physics=PhysicsConfig())
     result = replay(scene, expert, beta=1.0, shape=shape)
-    assert result.pe.mean() < 0.01 and result.diverged == 0
+    assert result.pe.mean() < 0.01 and result.diverged_at is None

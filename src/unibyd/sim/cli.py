@@ -55,9 +55,10 @@ class Replay(_Inputs):
         info = {
             "demo": str(self.demo), "hands": {s: h.name for s, h in hands.items()}, "beta": beta,
             **result.metrics.as_dict(), "success": result.success, "steps": len(result.pe),
-            "max_pe_cm": float(result.pe.max() * 100), "max_oe_deg": float(np.rad2deg(result.oe.max())),
+            "max_pe_cm": float(result.pe.max(initial=0) * 100),
+            "max_oe_deg": float(np.rad2deg(result.oe.max(initial=0))),
             "mean_tip_force_n": {s: float(f.sum(1).mean()) for s, f in result.tip_force.items()},
-            "diverged": result.diverged, "object_mass_kg": float(scene.model.body_mass[scene.object_body]),
+            "diverged_at_step": result.diverged_at, "object_mass_kg": float(scene.model.body_mass[scene.object_body]),
         }  # fmt: skip
         if self.video is not None:
             from unibyd.viz.replay_video import save_replay_media
@@ -70,7 +71,9 @@ class Replay(_Inputs):
         print(f"{mode}: {info['steps']} steps at {cfg.fps:g} Hz, object {info['object_mass_kg'] * 1e3:.0f} g")
         print(
             f"  SR {info['SR']:.0%}  PE {info['PE_cm']:.2f} cm  OE {info['OE_deg']:.1f} deg  "
-            f"(worst step: {info['max_pe_cm']:.2f} cm, {info['max_oe_deg']:.1f} deg; diverged {result.diverged})"
+            f"(worst step: {info['max_pe_cm']:.2f} cm, {info['max_oe_deg']:.1f} deg)"
         )
+        if result.diverged_at is not None:
+            print(f"  the simulation diverged at step {result.diverged_at}: the episode ends there, as a failure")
         if "video" in info:
             print(f"  video: {info['video']}")

@@ -29,7 +29,8 @@ _TARGET = ("obj_pos", "obj_quat", "obj_linvel", "obj_angvel")
 
 @dataclasses.dataclass
 class ReplayResult:
-    """One replayed episode: object and hand trajectories (T-1 steps), errors and the verdict."""
+    """One replayed episode: object and hand trajectories (K <= T-1 steps), errors and the verdict. A
+    simulation that diverges ends the episode there (`diverged_at`), as a failure."""
 
     obj_pos: np.ndarray  # (T-1, 3) [m]
     obj_quat: np.ndarray  # (T-1, 4)
@@ -37,15 +38,17 @@ class ReplayResult:
     pe: np.ndarray  # (T-1,) [m] object position error against the demo
     oe: np.ndarray  # (T-1,) [rad]
     tip_force: dict[str, np.ndarray]  # side -> (T-1, F) fingertip contact force magnitude [N]
-    diverged: int
+    diverged_at: int | None  # the step at which the simulation diverged (the episode ends), else None
     beta: float
 
     @property
     def success(self) -> bool:
-        return episode_success(self.pe, self.oe)
+        return self.diverged_at is None and episode_success(self.pe, self.oe)
 
     @property
     def metrics(self) -> Metrics:
+        if self.diverged_at is not None:  # a failed episode, whatever its steps so far
+            return summarise([(np.array([np.inf]), np.array([np.inf]))])
         return summarise([(self.pe, self.oe)])
 
 
@@ -87,16 +90,19 @@ def replay(
     obj_pos, obj_quat, qpos = np.zeros((steps, 3)), np.zeros((steps, 4)), np.zeros((steps, scene.model.nq))
     forces = {side: np.zeros((steps, len(h.fingertip_roles))) for side, h in scene.hands.items()}
     qslice = backend.state_layout.qpos
-    diverged = 0
+    diverged_at, done = None, steps
     for k in tqdm(range(steps), desc="replay", disable=not progress, leave=False):
         backend.set_ctrl(ctrl[k + 1][None])
         if beta > 0:
             backend.set_object_support(ObjectTarget(*(target[key][k + 1 : k + 2] for key in _TARGET)), beta)
-        diverged += int(backend.step().sum())
+        if bool(backend.step()[0]):
+            diverged_at, done = k, k
+            break
         obj_pos[k], obj_quat[k] = ten.obj_pos[0].numpy(), ten.obj_quat[0].numpy()
         qpos[k] = backend.get_state()[0, qslice].numpy()
         for side, h in ten.hands.items():
             forces[side][k] = h.fingertip_force[0].norm(dim=-1).numpy()
-    pe = position_error(obj_pos, expert.obj_pos[1:])
-    oe = orientation_error(obj_quat, expert.obj_quat[1:])
-    return ReplayResult(obj_pos, obj_quat, qpos, pe, oe, forces, diverged, beta)
+    pe = position_error(obj_pos[:done], expert.obj_pos[1 : done + 1])
+    oe = orientation_error(obj_quat[:done], expert.obj_quat[1 : done + 1])
+    forces = {side: f[:done] for side, f in forces.items()}
+    return ReplayResult(obj_pos[:done], obj_quat[:done], qpos[:done], pe, oe, forces, diverged_at, beta)
