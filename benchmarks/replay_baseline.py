@@ -2,7 +2,8 @@
 
 For each GRAB sequence x hand: retarget (cached), replay the whole cropped demo in physics with
 `beta = 0` and `beta = 1`; prints the paper's SR, PE [cm], OE [deg] (one episode each) and the mean
-object position error over all steps [cm] (defined even when the episode fails).
+object position error over all steps [cm] (defined even when the episode fails; up to the step where
+the simulation diverged, if it did: the episode ends there as a failure).
 
 usage: python benchmarks/replay_baseline.py [--seqs cubesmall_lift ...] [--hands shadow ...]
 """
@@ -52,7 +53,8 @@ def main() -> None:
             for beta in (0.0, 1.0):
                 r = replay(scene, expert, beta, shape=shape)
                 m = r.metrics
-                cells.append(f"{m.sr:4.0%} {m.pe_cm:4.1f} {m.oe_deg:4.0f} {r.pe.mean() * 100:7.2f}")
+                div = "" if r.diverged_at is None else f" (diverged at step {r.diverged_at})"
+                cells.append(f"{m.sr:4.0%} {m.pe_cm:4.1f} {m.oe_deg:4.0f} {r.pe.mean() * 100:7.2f}{div}")
             print(
                 f"{seq:20s} {name:8s} {expert.num_steps:5d} |          {cells[0]} |              {cells[1]}", flush=True
             )

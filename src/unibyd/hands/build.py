@@ -173,8 +173,15 @@ def _add_actuators(spec: mujoco.MjSpec, model: mujoco.MjModel, joints: tuple[str
     omega = 2 * np.pi * cfg.wrist_bandwidth_hz
     for jname in WRIST_JOINTS:
         dof = model.jnt_dofadr[model.joint(jname).id]
+        inertia = float(mass[dof, dof])
+        if spec.joint(jname).type == mujoco.mjtJoint.mjJNT_HINGE:
+            # the three wrist hinges are Euler angles: their inertia block loses rank as wrist_ry nears
+            # +-90 deg (measured: MuJoCo's factorisation failed at 68 deg on the light gripper). An
+            # armature equal to the hand's own inertia about each axis keeps it well conditioned.
+            spec.joint(jname).armature = inertia
+            inertia *= 2.0
         act = spec.add_actuator(name=f"act_{jname}", target=jname, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        act.set_to_position(kp=float(mass[dof, dof] * omega**2), dampratio=1.0)
+        act.set_to_position(kp=inertia * omega**2, dampratio=1.0)
     for jname in joints:
         joint = spec.joint(jname)
         jid = model.joint(jname).id
