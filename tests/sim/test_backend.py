@@ -157,6 +157,8 @@ def test_bad_requests_are_named(scene: Scene) -> None:
         make_backend(scene, 1, "gpu")  # type: ignore[arg-type]
     with pytest.raises(SimError, match="num_envs"):
         make_backend(scene, 0)
+    with pytest.raises(SimError, match="warp backend is not available"):
+        make_backend(scene, 1, "warp")
 
 
 def test_a_two_hand_scene_has_both_hands_in_the_tensors(box) -> None:

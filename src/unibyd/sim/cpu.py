@@ -19,7 +19,7 @@ from mujoco import rollout
 
 from unibyd.sim.backend import MAX_QVEL, Backend
 from unibyd.sim.scene import Scene
-from unibyd.sim.state import FULLPHYSICS, default_state
+from unibyd.sim.state import default_state
 from unibyd.sim.support import SupportConfig
 from unibyd.sim.tensors import SimTensors
 
@@ -107,7 +107,8 @@ class CpuBackend(Backend):
             raise ValueError(f"states must be (K, {self.state_layout.nstate}), got {st.shape}")
         self._state[env] = st
         self._reset_state[env] = st
-        # one physics step of the reset envs computes their sensors at the reset state (discarded step)
+        # one physics step of the reset envs computes their sensors at the reset state (the step is
+        # discarded; actuator forces read the envs' current targets)
         self._run(env, 1)
         self._gather(env, st, self._out_sens[env, 0])
 
@@ -164,6 +165,3 @@ class CpuBackend(Backend):
         pool = getattr(self, "_pool", None)
         if pool is not None and pool.rollout_ is not None:
             pool.close()
-
-
-__all__ = ["FULLPHYSICS", "CpuBackend"]
