@@ -24,14 +24,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from retarget_speed import HANDS, SHARED  # noqa: E402
 
-VARIANTS: dict[str, tuple[dict, float]] = {
-    "default": ({}, 0.005),
-    "substeps 8": ({"substeps": 8}, 0.005),
-    "impratio 1": ({"impratio": 1.0}, 0.005),
-    "condim 3": ({"object_condim": 3}, 0.005),
-    "no grip preload": ({}, 0.0),
-    "grip 10 mm": ({}, 0.01),
-    "grip 20 mm": ({}, 0.02),
+VARIANTS: dict[str, tuple[dict, tuple[float, float]]] = {
+    # name: (PhysicsConfig overrides, (grip depth [m], grip force [N]))
+    "default": ({}, (0.0, 5.0)),
+    "substeps 8": ({"substeps": 8}, (0.0, 5.0)),
+    "impratio 1": ({"impratio": 1.0}, (0.0, 5.0)),
+    "condim 3": ({"object_condim": 3}, (0.0, 5.0)),
+    "no grip preload": ({}, (0.0, 0.0)),
+    "grip 5 mm": ({}, (0.005, 0.0)),
+    "grip 10 mm": ({}, (0.01, 0.0)),
+    "grip 20 mm": ({}, (0.02, 0.0)),
 }
 
 
@@ -49,9 +51,10 @@ def main() -> None:
     ap.add_argument("--seqs", nargs="+", default=["cubesmall_lift", "apple_lift", "cylindersmall_lift", "mug_lift"])
     ap.add_argument("--hands", nargs="+", default=list(HANDS))
     ap.add_argument("--variants", action="store_true")
+    ap.add_argument("--only", nargs="+", choices=list(VARIANTS), help="with --variants: just these")
     args = ap.parse_args()
     objects = [SHARED / "assets" / "objects"]
-    names = list(VARIANTS) if args.variants else ["default"]
+    names = (args.only or list(VARIANTS)) if args.variants else ["default"]
     print(f"{'sequence':20s} {'hand':8s} {'variant':16s} {'held':>6s} {'median slip mm':>15s}  per-frame max slip [mm]")
     for seq in args.seqs:
         demo = load_demo(args.data / f"{seq}.npz")
@@ -61,10 +64,11 @@ def main() -> None:
             hand = load_hand(str(SHARED / "assets" / "hands" / HANDS[name]))
             expert, _ = retarget_demo(demo, {"right": hand}, RetargetConfig(), objects, cache_dir=default_cache_dir())
             for v in names:
-                phys, depth = VARIANTS[v]
+                phys, (depth, force) = VARIANTS[v]
                 t = time.perf_counter()
                 try:
-                    r = hold({"right": hand}, shape, expert, PhysicsConfig(**phys), grip=GripConfig(depth=depth))
+                    grip = GripConfig(depth=depth, force=force)
+                    r = hold({"right": hand}, shape, expert, PhysicsConfig(**phys), grip=grip)
                 except ValueError as e:
                     print(f"{seq:20s} {name:8s} {v:16s} skipped: {e}")
                     continue

@@ -4,11 +4,11 @@ Kinematic retargeting puts a touching fingertip *on* the object's surface (a few
 penetration terms want), so a position-controlled finger aimed there exerts no force and a lifted
 object falls out (measured in `docs/sim.md`). For every frame where at least `min_fingers` fingers
 touch the object, and every finger whose human finger touches it (`ExpertHand.contacts`), the target
-moves that fingertip to `depth` inside the surface: `dq = J^T (J J^T + lambda I)^-1 dx` with
-`dx = -n (max(d, 0) + depth)`, `d` the tip's signed distance and `n` the outward surface normal
+moves that fingertip onto the surface and `depth` beyond, `dq = J^T (J J^T + lambda I)^-1 dx` with
+`dx = -n (max(d, 0) + depth)`, plus the joint offset at which the blocked servo presses with `force`,
+`dq += K^-1 J^T (-n force)`; `d` is the tip's signed distance, `n` the outward surface normal
 (signed-distance gradient), `J` the fingertip Jacobian in the finger's joint variables (mimic
-couplings included). The finger stops at the surface and its servo
-presses with about `kp * dq`.
+couplings included), `K` the servo gains.
 """
 
 from __future__ import annotations
@@ -29,10 +29,15 @@ from unibyd.retarget.kinematics import HandKinematics
 class GripConfig:
     """How much the expert's touching fingers squeeze."""
 
-    depth: float = 0.005
-    """How far inside the object surface a touching fingertip is aimed [m]; 0 keeps the kinematic targets.
-    Measured (`benchmarks/grasp_hold.py --variants`): 0 holds no GRAB grasp; 5 mm holds 20 of 48 lifted
-    grasps (Shadow, Allegro, Barrett on two objects), 10 mm 19, 20 mm 13."""
+    depth: float = 0.0
+    """How far inside the object surface a touching fingertip is aimed [m], beyond reaching the surface."""
+    force: float = 5.0
+    """Aim each touching finger so that its servo, blocked at a rigid surface, would press with this
+    force [N] along the normal: `dq += K^-1 J^T (-n force)`, K the finger servos' stiffness (so weak
+    and stiff hands squeeze alike; MuJoCo's soft contacts and the pads' thickness make the actual force
+    differ: on the gripper test +0.3 N per N asked). Measured (`benchmarks/grasp_hold.py --variants`, lifted GRAB grasps): no
+    preload holds 1 of 48; a fixed 5 mm depth 20 of 48 (10 mm: 19, 20 mm: 13); on a second set of 48
+    (with Inspire) 5 N holds 16 where 5 mm holds 14. Both 0: the kinematic targets."""
     min_fingers: int = 2
     """Squeeze only in frames where at least this many fingers touch (a lone finger would shove the object)."""
     damping: float = 1e-4
@@ -50,6 +55,16 @@ def _normals(shape: ObjectShape, local: np.ndarray, h: float = 1e-3) -> tuple[np
     return d.reshape(local.shape[:-1]), normal.reshape(local.shape)
 
 
+def _stiffness(hand: HandModel, joints: list[int]) -> np.ndarray:
+    """Position-servo gain [N m/rad or N/m] driving each joint (inf where no actuator drives it)."""
+    m = hand.model
+    kp = np.full(len(joints), np.inf)
+    for a in range(m.nu):
+        if m.actuator_trntype[a] == 0 and int(m.actuator_trnid[a, 0]) in joints:  # joint transmission
+            kp[joints.index(int(m.actuator_trnid[a, 0]))] = float(m.actuator_gainprm[a, 0])
+    return kp
+
+
 def grip_qpos(
     hand: HandModel, expert: ExpertHand, shape: ObjectShape, obj_pos: np.ndarray, obj_quat: np.ndarray,
     cfg: GripConfig = GripConfig(),
@@ -58,7 +73,7 @@ def grip_qpos(
     qpos = expert.qpos.copy()
     touching = np.asarray(expert.contacts, dtype=bool)
     touching &= touching.sum(axis=1, keepdims=True) >= min(cfg.min_fingers, touching.shape[1])
-    if cfg.depth <= 0 or not touching.any():
+    if (cfg.depth <= 0 and cfg.force <= 0) or not touching.any():
         return qpos
     kin = HandKinematics(hand)
     m = hand.model
@@ -73,9 +88,16 @@ def grip_qpos(
     dist, normal_local = _normals(shape, local)
     normal = np.einsum("tij,tfj->tfi", matrices(obj_quat), normal_local)
     dx = -normal * (np.maximum(dist, 0.0) + cfg.depth)[..., None] * touching[..., None]  # (T, F, 3)
-    jj = jac @ jac.transpose(-1, -2) + cfg.damping * torch.eye(3, dtype=jac.dtype)
-    step = (jac.transpose(-1, -2) @ torch.linalg.solve(jj, torch.as_tensor(dx)[..., None]))[..., 0]  # (T, F, V)
-    q_new = kin.clamp(q + step.sum(1))
+    # one least-squares step for all touching tips together (fingers coupled by a mimic joint or a
+    # shared palm joint move once, not once per tip); rows of the other fingers leave them free
+    jt = (jac * torch.as_tensor(touching)[..., None, None]).flatten(1, 2)  # (T, 3F, V)
+    jj = jt @ jt.transpose(-1, -2) + cfg.damping * torch.eye(jt.shape[1], dtype=jt.dtype)
+    step = (jt.transpose(-1, -2) @ torch.linalg.solve(jj, torch.as_tensor(dx).flatten(1)[..., None]))[..., 0]
+    if cfg.force > 0:  # virtual work: the servo torques that press each touching tip with `force`
+        push = torch.as_tensor(-normal * cfg.force * touching[..., None]).flatten(1)  # (T, 3F) [N]
+        torque = (jt.transpose(-1, -2) @ push[..., None])[..., 0]  # (T, V)
+        step = step + torque / torch.as_tensor(_stiffness(hand, kin.variables))
+    q_new = kin.clamp(q + step)
     qpos[:, kin.var_qpos_adr] = q_new.numpy()
     qj = kin.joint_values(q_new).numpy()
     qpos[:, kin.qpos_adr.numpy()] = qj
@@ -87,7 +109,7 @@ def grip_ctrl(
     cfg: GripConfig = GripConfig(),
 ) -> np.ndarray:  # fmt: skip
     """Actuator targets (T, nu) of `grip_qpos` (the expert's own `ctrl` when nothing touches)."""
-    if cfg.depth <= 0 or not np.asarray(expert.contacts).any():
+    if (cfg.depth <= 0 and cfg.force <= 0) or not np.asarray(expert.contacts).any():
         return expert.ctrl.copy()
     qpos = grip_qpos(hand, expert, shape, obj_pos, obj_quat, cfg)
     return np.stack([hand.ctrl_for(x) for x in qpos])
