@@ -35,9 +35,9 @@ class GripConfig:
     """Aim each touching finger so that its servo, blocked at a rigid surface, would press with this
     force [N] along the normal: `dq += K^-1 J^T (-n force)`, K the finger servos' stiffness (so weak
     and stiff hands squeeze alike; MuJoCo's soft contacts and the pads' thickness make the actual force
-    differ: on the gripper test +0.3 N per N asked). Measured (`benchmarks/grasp_hold.py --variants`, lifted GRAB grasps): no
-    preload holds 1 of 48; a fixed 5 mm depth 20 of 48 (10 mm: 19, 20 mm: 13); on a second set of 48
-    (with Inspire) 5 N holds 16 where 5 mm holds 14. Both 0: the kinematic targets."""
+    differ: on the gripper test +0.3 N per N asked). Measured (`benchmarks/grasp_hold.py --variants`,
+    48 lifted GRAB grasps): 5 N holds 20, no preload 1, a fixed depth of 5 / 10 / 20 mm 18 / 18 / 15.
+    Both 0: the kinematic targets."""
     min_fingers: int = 2
     """Squeeze only in frames where at least this many fingers touch (a lone finger would shove the object)."""
     damping: float = 1e-4

@@ -13,11 +13,11 @@ gravity), so by default the support also cancels gravity, `+ beta m g`, fading w
 at `beta = 1` the object floats on the PD, at `beta = 0` nothing acts.
 
 Gains and where they are evaluated (measured on GRAB cubesmall_lift with the Shadow hand, full
-support, `docs/sim.md`): at the paper's gains the fingers push the object 1.4 cm off the demo on
-median (10 cm at worst); a PD computed once per control step (60 Hz) and held over the substeps goes
+support, `docs/sim.md`): at the paper's gains the fingers push the object 1.2 cm off the demo on
+median (5 cm at worst); a PD computed once per control step (60 Hz) and held over the substeps goes
 unstable at 40x those gains. `ObjectSupport` therefore evaluates the PD at every physics substep
 from the state itself (the backends call it between substeps), where `Kp_cfg = 1000`, `Kd_cfg = 10`
-(the defaults) are stable and keep the object 0.3 cm from the demo on average. The paper's values are
+(the defaults) are stable and keep the object 0.23 cm from the demo on average. The paper's values are
 `SupportConfig.paper()`.
 """
 
