@@ -127,7 +127,7 @@ def main() -> None:
     model, n = scene.model, args.envs
     frames = np.linspace(0, expert.num_steps - 1, n).round().astype(int)
     states = np.stack([expert_state(scene, expert, int(f)) for f in frames])
-    ctrl = expert_ctrl(scene, expert, shape)[frames]
+    ctrl = expert_ctrl(scene, expert, shape, frames=frames)
     substeps = scene.physics.substeps if scene.physics else 1
     print(f"{args.hand} on {source}: nq {model.nq}, nv {model.nv}, nu {model.nu}, ngeom {model.ngeom}, "
           f"{substeps} substeps of {model.opt.timestep * 1e3:.2f} ms, {n} envs")  # fmt: skip

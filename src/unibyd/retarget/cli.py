@@ -74,6 +74,13 @@ class _Inputs:
         expert, report = retarget_demo(demo, hands, cfg, self.objects, cache_dir=cache, progress=progress, roles=roles)
         return demo, hands, cfg, expert, report, cache
 
+    def _prepared(self, demo, hands: dict, cfg: RetargetConfig):
+        """The demo prepared as the retargeting saw it (same rate, crop and side): step t = expert step t."""
+        from unibyd.human.prepare import prepare_demo
+
+        side = next(iter(hands)) if len(demo.hands) == 1 else None
+        return prepare_demo(demo, fps=cfg.fps, side=side, object_dirs=self.objects, crop=cfg.crop)
+
 
 @dataclasses.dataclass
 class Retarget(_Inputs):
@@ -112,12 +119,10 @@ class RetargetShow(_Inputs):
     """Frame rate of the video."""
 
     def run(self) -> None:
-        from unibyd.human.prepare import prepare_demo
         from unibyd.viz.expert_video import save_expert_media
 
         demo, hands, cfg, expert, report, _ = self._run(progress=True)
-        side = next(iter(hands)) if len(demo.hands) == 1 else None
-        prepared = prepare_demo(demo, fps=cfg.fps, side=side, object_dirs=self.objects, crop=cfg.crop)  # type: ignore[arg-type]
+        prepared = self._prepared(demo, hands, cfg)
         path = save_expert_media(expert, prepared, hands, prepared.shape(self.objects), self.out, fps=self.video_fps)
         print(f"{report.frames} steps -> {path}")
 

@@ -38,14 +38,12 @@ class Replay(_Inputs):
     def run(self) -> None:
         import numpy as np
 
-        from unibyd.human.prepare import prepare_demo
         from unibyd.sim.replay import replay
         from unibyd.sim.scene import build_scene
         from unibyd.sim.table import table_of
 
         demo, hands, cfg, expert, _, _ = self._run(progress=not self.json)
-        side = next(iter(hands)) if len(demo.hands) == 1 else None
-        prepared = prepare_demo(demo, fps=cfg.fps, side=side, object_dirs=self.objects, crop=cfg.crop)  # type: ignore[arg-type]
+        prepared = self._prepared(demo, hands, cfg)
         shape = prepared.shape(self.objects)
         table = table_of(prepared, shape)
         physics = self.physics.at_rate(cfg.fps)

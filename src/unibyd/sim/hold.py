@@ -70,7 +70,7 @@ def hold(
     states = np.stack([expert_state(scene, expert, int(f)) for f in frames])
     states[:, lay.qvel] = 0.0
     backend.reset(np.arange(n), states)
-    backend.set_ctrl(expert_ctrl(scene, expert, shape, grip)[frames])
+    backend.set_ctrl(expert_ctrl(scene, expert, shape, grip, frames))
     ten = backend.tensors
     hand = ten.hands[next(iter(scene.hands))]
 

@@ -53,16 +53,31 @@ class ReplayResult:
 
 
 def expert_ctrl(
-    scene: Scene, expert: ExpertTrajectory, shape: ObjectShape | None = None, grip: GripConfig = GripConfig()
+    scene: Scene,
+    expert: ExpertTrajectory,
+    shape: ObjectShape | None = None,
+    grip: GripConfig = GripConfig(),
+    frames: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The expert's actuator targets in the scene's actuator order, (T, nu); with `shape`, the touching
+    """The expert's actuator targets in the scene's actuator order, (T, nu), or (K, nu) at `frames`
+    only (the grip preload is then computed for those frames alone); with `shape`, the touching
     fingers squeeze as `grip` says (`sim.grip`)."""
-    ctrl = np.zeros((expert.num_steps, scene.model.nu))
+    idx = np.arange(expert.num_steps) if frames is None else np.asarray(frames, dtype=np.int64)
+    ctrl = np.zeros((len(idx), scene.model.nu))
     for side, ids in hand_actuators(scene).items():
         eh = expert.hand(side)
-        ctrl[:, ids] = (
-            eh.ctrl if shape is None else grip_ctrl(scene.hands[side], eh, shape, expert.obj_pos, expert.obj_quat, grip)
+        if shape is None:
+            ctrl[:, ids] = eh.ctrl[idx]
+            continue
+        at = dataclasses.replace(
+            eh,
+            **{
+                f.name: getattr(eh, f.name)[idx]
+                for f in dataclasses.fields(eh)
+                if isinstance(getattr(eh, f.name), np.ndarray)
+            },
         )
+        ctrl[:, ids] = grip_ctrl(scene.hands[side], at, shape, expert.obj_pos[idx], expert.obj_quat[idx], grip)
     return ctrl
 
 
