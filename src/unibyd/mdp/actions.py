@@ -1,0 +1,125 @@
+"""The unified action space: the same size for every hand and task, in [-1, 1].
+
+Layout: one block per hand slot (`SLOTS`: right, then left; a one-hand task leaves the other slot
+unused), each `6 + D_max` wide:
+
+- `[0:6]` the wrist joints (tx, ty, tz, rx, ry, rz), **relative**: the wrist target of the step is
+  the wrist's current joint position plus `a * v_max * dt` (`v_max` = `wrist_speed` [m/s] for the
+  translations, `wrist_ang_speed` [rad/s] for the rotations). A relative wrist keeps millimetre
+  resolution over any workspace.
+- `[6:6 + D_h]` the finger actuators in the hand model's actuator order, **absolute**: the target is
+  the actuator's control range mapped linearly onto [-1, 1]; `[6 + D_h:]` is padding (ignored).
+
+The expert action `Δa^E` is the expert's next targets in this space: the wrist offset from the current
+wrist to the expert's next wrist pose (clipped to [-1, 1]), the normalised finger targets (with the
+grip preload). Executed at `beta = 1`, it reproduces the physics replay (`sim.replay`) exactly as long
+as the expert's wrist moves less than `v_max dt` per step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from unibyd.errors import UniBYDError
+from unibyd.sim.scene import Scene
+from unibyd.sim.state import hand_actuators
+
+SLOTS: tuple[str, ...] = ("right", "left")
+"""Hand slots of the unified spaces, in order."""
+D_MAX = 22
+"""`D_max`: finger degrees of freedom every hand slot holds (the paper's value)."""
+WRIST = 6
+
+
+class SpaceError(UniBYDError, ValueError):
+    """A hand or task does not fit the unified observation / action space."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ActionConfig:
+    """How a unified action commands a hand."""
+
+    wrist_speed: float = 2.0
+    """Wrist translation speed [m/s] of a full action (|a| = 1)."""
+    wrist_ang_speed: float = 12.0
+    """Wrist rotation speed [rad/s] (per wrist joint) of a full action."""
+    d_max: int = D_MAX
+    """Finger action slots per hand."""
+
+
+def blend(policy: Tensor, expert: Tensor, beta: Tensor | float) -> Tensor:
+    """The shadow engine's executed action `Δa_exec = (1 - beta) Δa^π + beta Δa^E`; `beta` scalar or (N,)."""
+    b = torch.as_tensor(beta, dtype=policy.dtype, device=policy.device)
+    if b.ndim == 1:
+        b = b[:, None]
+    return (1.0 - b) * policy + b * expert
+
+
+class ActionSpace:
+    """Unified actions (N, A) <-> actuator targets (N, nu) of one scene."""
+
+    def __init__(self, scene: Scene, cfg: ActionConfig, dt: float) -> None:
+        self.cfg = cfg
+        self.width = WRIST + cfg.d_max
+        self.size = len(SLOTS) * self.width
+        model = scene.model
+        self.nu = int(model.nu)
+        self.mask = torch.zeros(self.size, dtype=torch.bool)
+        step = np.array([cfg.wrist_speed] * 3 + [cfg.wrist_ang_speed] * 3) * dt
+        self.wrist_step = torch.as_tensor(step, dtype=torch.float32)
+        self.sides: list[tuple[str, int]] = []  # (side, slot block start)
+        self.wrist_ids: dict[str, Tensor] = {}
+        self.finger_ids: dict[str, Tensor] = {}
+        self.finger_lo: dict[str, Tensor] = {}
+        self.finger_half: dict[str, Tensor] = {}
+        for side, ids in hand_actuators(scene).items():
+            if side not in SLOTS:
+                raise SpaceError(f"hand side {side!r} has no slot; slots: {SLOTS}")
+            hand = scene.hands[side]
+            fingers = ids[hand.finger_actuators]
+            if len(fingers) > cfg.d_max:
+                raise SpaceError(
+                    f"hand {hand.name!r} has {len(fingers)} finger actuators, more than D_max = {cfg.d_max}; "
+                    f"raise --action.d-max (and --obs.d-max)"
+                )
+            unlimited = [model.actuator(int(a)).name for a in fingers if not model.actuator_ctrllimited[a]]
+            if unlimited:
+                raise SpaceError(f"hand {hand.name!r}: actuators {unlimited} have no control range to normalise")
+            start = SLOTS.index(side) * self.width
+            self.sides.append((side, start))
+            self.wrist_ids[side] = torch.as_tensor(ids[hand.wrist_actuators])
+            self.finger_ids[side] = torch.as_tensor(fingers)
+            lo, hi = model.actuator_ctrlrange[fingers].T
+            self.finger_lo[side] = torch.as_tensor((hi + lo) / 2, dtype=torch.float32)
+            self.finger_half[side] = torch.as_tensor((hi - lo) / 2, dtype=torch.float32)
+            self.mask[start : start + WRIST + len(fingers)] = True
+
+    def decode(self, action: Tensor, wrist_qpos: dict[str, Tensor]) -> Tensor:
+        """Actuator targets (N, nu) from actions (N, A) (clipped to [-1, 1]) and each hand's current
+        wrist joint positions (N, 6)."""
+        a = action.clamp(-1.0, 1.0)
+        ctrl = torch.zeros((a.shape[0], self.nu), dtype=torch.float32)
+        for side, s in self.sides:
+            nf = len(self.finger_ids[side])
+            ctrl[:, self.wrist_ids[side]] = wrist_qpos[side] + a[:, s : s + WRIST] * self.wrist_step
+            ctrl[:, self.finger_ids[side]] = (
+                self.finger_lo[side] + a[:, s + WRIST : s + WRIST + nf] * self.finger_half[side]
+            )
+        return ctrl
+
+    def encode(
+        self, wrist_target: dict[str, Tensor], finger_ctrl: dict[str, Tensor], wrist_qpos: dict[str, Tensor]
+    ) -> Tensor:
+        """Actions (N, A) that command the wrist targets (N, 6) and finger targets (N, nu_f) from the
+        current wrist joint positions (N, 6); clipped to [-1, 1], zero in the padding."""
+        n = next(iter(wrist_qpos.values())).shape[0]
+        out = torch.zeros((n, self.size), dtype=torch.float32)
+        for side, s in self.sides:
+            nf = len(self.finger_ids[side])
+            out[:, s : s + WRIST] = (wrist_target[side] - wrist_qpos[side]) / self.wrist_step
+            out[:, s + WRIST : s + WRIST + nf] = (finger_ctrl[side] - self.finger_lo[side]) / self.finger_half[side]
+        return out.clamp(-1.0, 1.0)

@@ -1,0 +1,303 @@
+"""`TaskVecEnv`: the batched task MDP (tensors in, tensors out) over one or several tasks and hands.
+
+Envs are grouped by task (one simulation backend per task); observations and actions have the same
+size for every hand (`observations`, `actions`), so a batch can mix hands and tasks behind one
+interface and one network. Per step, for an env at trajectory frame `t`:
+
+1. the policy's action `Δa^π` (clipped to [-1, 1]) is blended with the expert's `Δa^E` (towards frame
+   `t + 1`) by the schedule's `beta`, decoded into actuator targets, and the object support pulls the
+   object towards the expert's frame `t + 1` with share `beta` (shadow engine, training only);
+2. one control step; the env is now at frame `t + 1`, where rewards and terminations are evaluated
+   against the expert;
+3. envs whose episode ended are reset at once (same-step auto-reset): `obs` is the first observation
+   of the new episode, `final_obs` the last one of the old (for bootstrapping time-outs).
+
+`terminated` (failure, or success at the trajectory's end: no bootstrap) and `truncated` (the
+`max_episode_steps` time-out: bootstrap from `final_obs`) are kept apart.
+
+Training episodes start at a uniformly random frame (paper's appendix); evaluation episodes
+(`Schedule.evaluation()`) at frame 0, with the policy alone and the fixed PE/OE test.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import torch
+from torch import Tensor
+
+from unibyd.mdp import rewards as R
+from unibyd.mdp import terminations as T
+from unibyd.mdp.actions import ActionConfig, ActionSpace, blend
+from unibyd.mdp.curriculum import Curriculum, Schedule
+from unibyd.mdp.observations import ObsBuilder, ObsConfig, ObsLayout
+from unibyd.mdp.shadow import ShadowConfig
+from unibyd.mdp.targets import HandTargets
+from unibyd.mdp.task import Task
+from unibyd.sim.backend import SimName, make_backend
+from unibyd.sim.quat import quat_angle
+from unibyd.sim.support import ObjectTarget
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvConfig:
+    """Everything about the task MDP of a run."""
+
+    obs: ObsConfig = ObsConfig()
+    action: ActionConfig = ActionConfig()
+    reward: R.RewardConfig = R.RewardConfig()
+    termination: T.TerminationConfig = T.TerminationConfig()
+    shadow: ShadowConfig = ShadowConfig()
+    max_episode_steps: int | None = None
+    """Time-out [steps] of a training episode (None: until the trajectory ends)."""
+    random_start: bool = True
+    """Training episodes start at a random frame (else frame 0)."""
+    seed: int = 0
+    """Seed of the start frames."""
+
+
+@dataclasses.dataclass
+class StepResult:
+    """One step of N envs."""
+
+    obs: Tensor  # (N, O) after auto-reset
+    reward: Tensor  # (N,) R = w_imi R_imitation + w_goal R_goal
+    terminated: Tensor  # (N,) bool: failure or success
+    truncated: Tensor  # (N,) bool: time-out
+    success: Tensor  # (N,) bool: the episode ended successfully at this step
+    final_obs: Tensor  # (N, O) observation before the reset (meaningful where an episode ended)
+    stored_action: Tensor  # (N, A) the action PPO should store (`ShadowConfig.stored_action`)
+    terms: dict[str, Tensor]  # name -> (N,) each weighted imitation term, `goal`, `imitation`
+    pe: Tensor  # (N,) object position error [m] against the expert at this step
+    oe: Tensor  # (N,) [rad]
+    diverged: Tensor  # (N,) bool: the simulation diverged (the episode ended as a failure)
+
+    @property
+    def done(self) -> Tensor:
+        return self.terminated | self.truncated
+
+
+def _at(h: HandTargets, frame: Tensor) -> HandTargets:
+    return HandTargets(*(getattr(h, f.name)[frame] for f in dataclasses.fields(h)))
+
+
+class _Group:
+    """The envs of one task."""
+
+    def __init__(self, task: Task, n: int, cfg: EnvConfig, sim: SimName, nthread: int | None, gen: torch.Generator):
+        self.task, self.n, self.cfg, self.gen = task, n, cfg, gen
+        self.e = task.targets
+        self.backend = make_backend(task.scene, n, sim, nthread=nthread, support=cfg.shadow.gains)
+        self.actions = ActionSpace(task.scene, cfg.action, self.e.dt)
+        self.obs = ObsBuilder(task.scene, self.e, cfg.obs)
+        self.roles = {side: hand.fingertip_roles for side, hand in task.scene.hands.items()}
+        self.n_min = cfg.termination.n_min_one_hand if len(self.roles) == 1 else cfg.termination.n_min_two_hands
+        self.t_max = self.e.num_frames
+        self.frame = torch.zeros(n, dtype=torch.long)
+        self.steps = torch.zeros(n, dtype=torch.long)
+
+    def start_frames(self, k: int, schedule: Schedule) -> Tensor:
+        if not (schedule.training and self.cfg.random_start):
+            return torch.zeros(k, dtype=torch.long)
+        last = max(self.t_max - 2 - self.cfg.termination.t_stable, 0)
+        return torch.randint(0, last + 1, (k,), generator=self.gen)
+
+    def reset(self, ids: Tensor, schedule: Schedule) -> None:
+        frames = self.start_frames(len(ids), schedule)
+        self.backend.reset(ids, self.e.states[frames])
+        self.frame[ids], self.steps[ids] = frames, 0
+
+    def observe(self) -> Tensor:
+        return self.obs(self.backend.tensors, self.frame)
+
+    def wrist_qpos(self) -> dict[str, Tensor]:
+        return {side: h.wrist_qpos.clone() for side, h in self.backend.tensors.hands.items()}
+
+    def expert_action(self) -> Tensor:
+        """`Δa^E` (n, A) of the envs' current frames (towards frame t + 1)."""
+        nxt = (self.frame + 1).clamp(max=self.t_max - 1)
+        wq = self.wrist_qpos()
+        return self.actions.encode(
+            {s: h.wrist_qpos[nxt] for s, h in self.e.hands.items()},
+            {s: h.finger_ctrl[nxt] for s, h in self.e.hands.items()},
+            wq,
+        )
+
+    def step(self, action: Tensor, schedule: Schedule) -> StepResult:
+        cfg, e = self.cfg, self.e
+        policy = action.clamp(-1.0, 1.0)
+        shadow = cfg.shadow.enabled and schedule.training
+        beta = schedule.beta if shadow else 0.0
+        expert = self.expert_action()
+        executed = blend(policy, expert, beta) if beta > 0 else policy
+        self.backend.set_ctrl(self.actions.decode(executed, self.wrist_qpos()))
+        nxt = (self.frame + 1).clamp(max=self.t_max - 1)
+        if self.backend.support is not None:
+            target = ObjectTarget(e.obj_pos[nxt], e.obj_quat[nxt], e.obj_linvel[nxt], e.obj_angvel[nxt])
+            self.backend.set_object_support(target, beta if shadow and cfg.shadow.support else 0.0)
+        diverged = self.backend.step()
+        self.frame, self.steps = nxt, self.steps + 1
+        sim, f = self.backend.tensors, self.frame
+        terms: dict[str, Tensor] = {}
+        for side, h in sim.hands.items():
+            for k, v in R.hand_rewards(h, _at(e.hands[side], f), self.roles[side], cfg.reward).items():
+                terms[k] = terms[k] + v if k in terms else v
+        terms |= R.object_rewards(
+            sim.obj_pos, sim.obj_quat, sim.obj_linvel, sim.obj_angvel,
+            e.obj_pos[f], e.obj_quat[f], e.obj_linvel[f], e.obj_angvel[f], cfg.reward,
+        )  # fmt: skip
+        if beta > 0:
+            terms["action"] = R.action_reward(policy, expert, self.actions.mask, beta, cfg.reward)
+        imitation = torch.stack(list(terms.values())).sum(0)
+        pe = (sim.obj_pos - e.obj_pos[f]).norm(dim=-1)
+        oe = quat_angle(sim.obj_quat, e.obj_quat[f])
+        failed = self._failed(pe, oe, schedule) | diverged
+        if schedule.training:
+            success = T.episode_succeeds(f, self.t_max, failed, cfg.termination.t_stable)
+        else:
+            success = (f >= self.t_max - 1) & ~failed
+        terminated = failed | success
+        truncated = torch.zeros_like(terminated)
+        if cfg.max_episode_steps is not None and schedule.training:
+            truncated = (self.steps >= cfg.max_episode_steps) & ~terminated
+        goal = cfg.reward.goal_bonus * success.float()
+        reward = R.total_reward(imitation, success, schedule.w_imi, schedule.w_goal, cfg.reward.goal_bonus)
+        terms |= {"imitation": imitation, "goal": goal}
+        final_obs = self.observe()
+        obs = final_obs
+        done = terminated | truncated
+        if done.any():
+            self.reset(torch.nonzero(done).flatten(), schedule)
+            obs = final_obs.clone()
+            obs[done] = self.observe()[done]
+        stored = executed if cfg.shadow.stored_action == "executed" else policy
+        return StepResult(obs, reward, terminated, truncated, success, final_obs, stored, terms, pe, oe, diverged)
+
+    def _failed(self, pe: Tensor, oe: Tensor, schedule: Schedule) -> Tensor:
+        if not schedule.training:
+            return T.evaluation_failure(pe, oe)
+        cfg, sim, f = self.cfg.termination, self.backend.tensors, self.frame
+        failed = T.object_deviation(pe, oe, schedule.scale, cfg)
+        n_contact = torch.zeros(self.n, dtype=torch.long)
+        n_expert = torch.zeros(self.n, dtype=torch.long)
+        for side, h in sim.hands.items():
+            eh = self.e.hands[side]
+            touching = h.fingertip_contacts > 0
+            n_contact += touching.sum(-1)
+            n_expert += eh.contacts[f].sum(-1)
+            if schedule.strict:
+                tip_err = (h.fingertip_pos - eh.fingertips[f]).norm(dim=-1)
+                failed |= T.fingertip_deviation(tip_err, self.roles[side], schedule.scale, cfg)
+                expert_touch = eh.contacts[f] | (eh.tip_distance[f] < cfg.expert_touch)
+                failed |= T.unintended_contact(touching, expert_touch)
+        if not schedule.strict:
+            failed |= T.too_few_contacts(n_contact, n_expert, self.n_min)
+        failed &= self.steps >= cfg.t_min
+        return failed | self._runaway(sim)
+
+    def _runaway(self, sim) -> Tensor:
+        c = self.cfg.termination
+        bad = (sim.obj_linvel.norm(dim=-1) > c.max_obj_speed) | (sim.obj_angvel.norm(dim=-1) > c.max_obj_ang_speed)
+        for h in sim.hands.values():
+            bad |= h.wrist_linvel.norm(dim=-1) > c.max_wrist_speed
+            bad |= h.wrist_angvel.norm(dim=-1) > c.max_wrist_ang_speed
+            if h.joint_vel.shape[1]:
+                bad |= h.joint_vel.abs().mean(-1) > c.max_joint_speed
+        return bad
+
+
+class TaskVecEnv:
+    """N envs over `tasks` (`num_envs[i]` envs of task i, or the same number each); see the module
+    docstring. The schedule (`beta`, reward weights, `S`, failure phase) is set by the trainer each
+    epoch (`schedule = curriculum.schedule()`), `Schedule.evaluation()` for evaluation."""
+
+    def __init__(
+        self,
+        tasks: Sequence[Task],
+        num_envs: int | Sequence[int],
+        cfg: EnvConfig = EnvConfig(),
+        sim: SimName = "cpu",
+        nthread: int | None = None,
+    ) -> None:
+        if not tasks:
+            raise ValueError("a vector env needs at least one task")
+        counts = [num_envs] * len(tasks) if isinstance(num_envs, int) else list(num_envs)
+        if len(counts) != len(tasks) or min(counts) < 1:
+            raise ValueError(f"num_envs must be >= 1 per task; got {counts} for {len(tasks)} task(s)")
+        self.cfg = cfg
+        self.gen = torch.Generator().manual_seed(cfg.seed)
+        self.groups = [_Group(t, n, cfg, sim, nthread, self.gen) for t, n in zip(tasks, counts, strict=True)]
+        self.num_envs = sum(counts)
+        self.layout: ObsLayout = self.groups[0].obs.layout
+        self.obs_size = self.layout.size
+        self.action_size = self.groups[0].actions.size
+        self.schedule: Schedule = Curriculum().schedule()
+        self.task_index = torch.cat([torch.full((g.n,), i) for i, g in enumerate(self.groups)])
+
+    @property
+    def action_mask(self) -> Tensor:
+        """(N, A) bool: the action dimensions that drive a real actuator in each env."""
+        return torch.cat([g.actions.mask.expand(g.n, -1) for g in self.groups])
+
+    @property
+    def frame(self) -> Tensor:
+        """(N,) the trajectory frame each env is at."""
+        return torch.cat([g.frame for g in self.groups])
+
+    @property
+    def diverged_count(self) -> int:
+        """Simulation divergences (env resets by the backend) since construction."""
+        return sum(g.backend.diverged_count for g in self.groups)
+
+    def reset(self) -> Tensor:
+        """Start new episodes in every env; (N, O) observations."""
+        for g in self.groups:
+            g.reset(torch.arange(g.n), self.schedule)
+        return torch.cat([g.observe() for g in self.groups])
+
+    def reset_at(self, frames: Tensor) -> Tensor:
+        """Start every env at the given trajectory frames (N,) (clamped to each task's last start)."""
+        out, i = [], 0
+        for g in self.groups:
+            fr = frames[i : i + g.n].long().clamp(0, g.t_max - 2)
+            g.backend.reset(torch.arange(g.n), g.e.states[fr])
+            g.frame, g.steps = fr.clone(), torch.zeros(g.n, dtype=torch.long)
+            out.append(g.observe())
+            i += g.n
+        return torch.cat(out)
+
+    def expert_action(self) -> Tensor:
+        """`Δa^E` (N, A) at the envs' current frames."""
+        return torch.cat([g.expert_action() for g in self.groups])
+
+    def step(self, action: Tensor) -> StepResult:
+        """Advance every env by one control step with actions (N, A)."""
+        if action.shape != (self.num_envs, self.action_size):
+            raise ValueError(f"actions must be ({self.num_envs}, {self.action_size}), got {tuple(action.shape)}")
+        if not torch.isfinite(action).all():
+            raise ValueError("the actions contain NaN or infinite values")
+        action = action.detach().to(torch.float32).cpu()
+        parts, i = [], 0
+        for g in self.groups:
+            parts.append(g.step(action[i : i + g.n], self.schedule))
+            i += g.n
+        if len(parts) == 1:
+            return parts[0]
+        keys = set().union(*(p.terms for p in parts))
+        terms = {
+            k: torch.cat([p.terms.get(k, torch.zeros(g.n)) for p, g in zip(parts, self.groups, strict=True)])
+            for k in sorted(keys)
+        }
+        cat = {
+            f.name: torch.cat([getattr(p, f.name) for p in parts])
+            for f in dataclasses.fields(StepResult)
+            if f.name != "terms"
+        }
+        return StepResult(**cat, terms=terms)
+
+    def close(self) -> None:
+        for g in self.groups:
+            close = getattr(g.backend, "close", None)
+            if close is not None:
+                close()

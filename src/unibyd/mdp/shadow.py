@@ -1,0 +1,41 @@
+"""The shadow engine's settings (paper, "Hybrid Markov-based Shadow Engine"): the executed action
+`Δa_exec = (1 - beta) Δa^π + beta Δa^E` (`actions.blend`) and the object support with gains
+`K^start beta` (`sim.support`), both with `beta = max(0, 1 - e / T_decay)` (`curriculum.shadow_beta`),
+so both vanish together at `e >= T_decay`.
+
+**Which action PPO stores** (`stored_action`). The paper's algorithm stores the executed action
+(the default, `"executed"`); its text says the reward at `beta = 1` is computed from the policy's
+predicted action while the simulator follows the expert. The two do not agree, and the choice
+matters for the gradient: PPO's surrogate moves the policy's mean along `A (a_stored - mu) / sigma^2`.
+
+- `"executed"`: `a_stored - mu = (1 - beta) sigma eps + beta (a^E - mu)`. The second part does not
+  depend on the sampled noise `eps`, so against advantages that average zero it carries no signal;
+  the signal about the policy's own action is the first part, scaled by `(1 - beta)`: none at
+  `beta = 1` (epoch 0), growing linearly as the shadow engine fades (measured in
+  `tests/mdp/test_shadow.py`).
+- `"policy"`: the policy's own sample, `a_stored - mu = sigma eps`, with the reward's action-imitation
+  term (`rewards.action_reward`) depending on it: full signal at every `beta` (a contextual bandit at
+  `beta = 1`, the paper's "discrete pointwise learning"), but the stored action is not the one that
+  moved the simulator, so the state-based terms credit it for the expert's share of the motion.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Literal
+
+from unibyd.sim.support import SupportConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class ShadowConfig:
+    """The shadow engine of a training run."""
+
+    enabled: bool = True
+    """Blend the expert's action and support the object while beta > 0 (off: the paper's `base`)."""
+    support: bool = True
+    """The object support part (off: action blending only)."""
+    stored_action: Literal["executed", "policy"] = "executed"
+    """The action PPO stores and updates on (see the module docstring)."""
+    gains: SupportConfig = SupportConfig()
+    """Object support gains (mass-normalised PD, `sim.support`)."""

@@ -1,0 +1,105 @@
+"""Success and failure of an episode (appendix "Success and Failure Criteria").
+
+Training, at trajectory frame `t` (the frame the env's state corresponds to), after `t_min` steps of
+the episode:
+
+- imitation phase (`Schedule.strict`): failed if the object is off by more than `delta_pos S^3` or
+  `delta_rot S^3`, a key fingertip (thumb, index, middle) by more than its `delta_finger S`, or a
+  fingertip touches the object where the expert's does not (unintended contact);
+- afterwards: the object deviations, and fewer than `N_min` fingertips touching the object (2 for
+  one hand, 3 for two) at a frame where the expert holds it with at least `N_min`;
+- always: the sanity speed limits (a run-away simulation) and a diverged simulation.
+- `C_suc = (t + 1 + T_stable >= T_max) and not failed`: the episode ends successfully `T_stable`
+  frames before the trajectory's end.
+
+Thresholds the paper leaves open are ManipTrans's (`../shared/NOTES-peers.md`): `delta_pos = 0.02 /
+0.343` m and `delta_rot = 30 deg / 0.343` (2 cm and 30 deg once `S = 0.7`), fingertips `d / 0.7`
+with d = 4 / 4.5 / 5 cm for thumb / index / middle, `t_min = 8`, the speed limits. One departure:
+ManipTrans's unintended contact is a fingertip *within 5 mm* of the object; here it is a fingertip
+*touching* it (the contact sensor; `epsilon_coll = 0`), which needs no distance query per fingertip
+and step. The sensor sees the whole fingertip *link*, which reaches 2-3 cm behind the fingertip
+point, so the expert "has contact" where the human finger touches *or* the retargeted fingertip point
+is within `expert_touch` = 3 cm of the object: measured on the synthetic handover, a gripper that
+follows the expert within 2 mm brushes the object with its jaw while the expert's fingertip point is
+2.5 cm away and the human's finger has not touched yet. `N_contact` counts fingertips in contact (a
+finger pressing with several contact points counts once).
+
+Evaluation uses only the fixed test: PE <= 3 cm and OE <= 30 deg at every step (`bench.metrics`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import torch
+from torch import Tensor
+
+from unibyd.bench.metrics import POS_TOL_M, ROT_TOL_RAD
+
+KEY_ROLES = ("thumb", "index", "middle")
+
+
+@dataclasses.dataclass(frozen=True)
+class TerminationConfig:
+    """Failure thresholds and the success window."""
+
+    t_min: int = 8
+    """Steps of an episode before any failure counts."""
+    obj_pos: float = 0.02 / 0.343
+    """`delta_pos` [m]."""
+    obj_rot: float = math.radians(30.0) / 0.343
+    """`delta_rot` [rad]."""
+    tip_thumb: float = 0.04 / 0.7
+    """`delta_finger` of the thumb [m]; the index and middle below."""
+    tip_index: float = 0.045 / 0.7
+    tip_middle: float = 0.05 / 0.7
+    expert_touch: float = 0.03
+    """An expert fingertip this close to the object [m] counts as the expert being at the object,
+    besides the human's contact flag (see the module docstring)."""
+    n_min_one_hand: int = 2
+    n_min_two_hands: int = 3
+    t_stable: int = 3
+    """`T_stable` [frames]."""
+    max_wrist_speed: float = 100.0
+    """Sanity limits (SI units, ManipTrans's), always on."""
+    max_wrist_ang_speed: float = 200.0
+    max_joint_speed: float = 100.0
+    max_obj_speed: float = 100.0
+    max_obj_ang_speed: float = 200.0
+
+
+def object_deviation(pe: Tensor, oe: Tensor, scale: float, cfg: TerminationConfig) -> Tensor:
+    """`|p - p^E| > delta_pos S^3 or theta > delta_rot S^3`, from errors (N,) [m], [rad]."""
+    s3 = scale**3
+    return (pe > cfg.obj_pos * s3) | (oe > cfg.obj_rot * s3)
+
+
+def fingertip_deviation(tip_err: Tensor, roles: list[str], scale: float, cfg: TerminationConfig) -> Tensor:
+    """A key fingertip (thumb / index / middle) farther than `delta_finger S` from the expert's; `tip_err`
+    (N, F) [m] in `roles` order."""
+    out = torch.zeros(tip_err.shape[0], dtype=torch.bool)
+    for f, role in enumerate(roles):
+        if role in KEY_ROLES:
+            out |= tip_err[:, f] > getattr(cfg, f"tip_{role}") * scale
+    return out
+
+
+def unintended_contact(touching: Tensor, expert_contact: Tensor) -> Tensor:
+    """A fingertip touches the object where the expert's does not; both (N, F) bool."""
+    return (touching & ~expert_contact).any(-1)
+
+
+def too_few_contacts(n_contact: Tensor, n_expert: Tensor, n_min: int) -> Tensor:
+    """`N_contact < N_min` at frames where the expert holds the object with `>= N_min` fingertips; (N,) counts."""
+    return (n_expert >= n_min) & (n_contact < n_min)
+
+
+def episode_succeeds(frame: Tensor, t_max: Tensor | int, failed: Tensor, t_stable: int) -> Tensor:
+    """`C_suc = (t + 1 + T_stable >= T_max) and not failed`, frames (N,)."""
+    return (frame + 1 + t_stable >= t_max) & ~failed
+
+
+def evaluation_failure(pe: Tensor, oe: Tensor) -> Tensor:
+    """The fixed test violated: `PE > 3 cm or OE > 30 deg` (N,)."""
+    return (pe > POS_TOL_M) | (oe > ROT_TOL_RAD)

@@ -1,0 +1,120 @@
+"""The task MDP in physics: the shadow engine at beta = 1 carries every start frame to success, the
+policy alone with zero actions drops the object, time-outs are kept apart from terminations."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import torch
+
+from unibyd.mdp.curriculum import Curriculum, Schedule
+from unibyd.mdp.env import EnvConfig, TaskVecEnv
+from unibyd.mdp.task import Task
+from unibyd.sim.replay import replay
+
+START = Curriculum().schedule()  # epoch 0: beta = 1, imitation phase
+
+
+def _first_episodes(env: TaskVecEnv, steps: int, action=None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Run until every env's first episode ended; (success, ended) masks of those first episodes."""
+    n = env.num_envs
+    alive, success = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
+    for _ in range(steps):
+        out = env.step(torch.zeros(n, env.action_size) if action is None else action(env))
+        success |= out.success & alive
+        alive &= ~out.done
+        if not alive.any():
+            break
+    return success, ~alive
+
+
+def test_beta_one_executes_the_expert_action(lift_gripper: Task) -> None:
+    env = TaskVecEnv([lift_gripper], 8, nthread=1)
+    env.reset()
+    expert = env.expert_action()
+    out = env.step(torch.rand(8, env.action_size) * 2 - 1)  # whatever the policy proposes
+    assert torch.allclose(out.stored_action, expert)
+    cfg = EnvConfig(shadow=dataclasses.replace(EnvConfig().shadow, stored_action="policy"))
+    policy_env = TaskVecEnv([lift_gripper], 8, cfg, nthread=1)
+    policy_env.reset()
+    a = torch.rand(8, env.action_size) * 2 - 1
+    assert torch.allclose(policy_env.step(a).stored_action, a)
+
+
+def test_beta_one_with_support_succeeds_from_every_start_frame(lift_gripper: Task) -> None:
+    starts = torch.arange(lift_gripper.num_frames - 2 - 3)
+    env = TaskVecEnv([lift_gripper], len(starts))
+    env.reset_at(starts)
+    success, ended = _first_episodes(env, lift_gripper.num_frames)
+    assert ended.all() and success.all(), f"failed from frames {starts[~success].tolist()}"
+
+
+def test_beta_one_reproduces_the_physics_replay(lift_gripper: Task) -> None:
+    env = TaskVecEnv([lift_gripper], 1, nthread=1)
+    env.reset_at(torch.zeros(1))
+    ref = replay(lift_gripper.scene, lift_gripper.expert, 1.0, shape=lift_gripper.shape)
+    pos = []
+    for _ in range(40):
+        env.step(torch.zeros(1, env.action_size))
+        pos.append(env.groups[0].backend.tensors.obj_pos[0].numpy().copy())
+    # float32 actions (targets rebuilt from float32 wrist joint readings): measured 0.24 mm after 40 steps
+    assert np.abs(np.array(pos) - ref.obj_pos[:40]).max() < 1e-3
+
+
+def test_policy_alone_with_zero_actions_drops_the_object(lift_gripper: Task) -> None:
+    lifted = torch.nonzero(lift_gripper.targets.obj_pos[:, 2] > lift_gripper.targets.obj_pos[0, 2] + 0.05).flatten()
+    starts = lifted[lifted < lift_gripper.num_frames - 20]
+    assert len(starts) > 10
+    env = TaskVecEnv([lift_gripper], len(starts))
+    env.schedule = dataclasses.replace(START, beta=0.0)
+    env.reset_at(starts)
+    z0 = env.groups[0].backend.tensors.obj_pos[:, 2].clone()
+    success, ended = _first_episodes(env, lift_gripper.num_frames)
+    assert ended.all() and not success.any()
+    assert (env.groups[0].backend.tensors.obj_pos[:, 2] < z0).float().mean() > 0.5  # mostly still falling / fallen
+
+
+def test_evaluation_starts_at_frame_zero_without_help(lift_gripper: Task) -> None:
+    env = TaskVecEnv([lift_gripper], 3, nthread=1)
+    env.schedule = Schedule.evaluation()
+    env.reset()
+    assert env.frame.tolist() == [0, 0, 0]
+    success, ended = _first_episodes(env, lift_gripper.num_frames)
+    assert ended.all() and not success.any()  # zero actions: the object stays on the table
+
+
+def test_random_starts_in_training_and_time_outs_apart_from_terminations(lift_gripper: Task) -> None:
+    env = TaskVecEnv([lift_gripper], 16, EnvConfig(max_episode_steps=5, seed=3), nthread=1)
+    env.reset()
+    assert len(set(env.frame.tolist())) > 4
+    for _ in range(4):
+        out = env.step(env.expert_action())
+        assert not out.done.any()
+    out = env.step(env.expert_action())
+    assert out.truncated.all() and not out.terminated.any()
+    assert not torch.equal(out.obs, out.final_obs)  # obs: the next episode; final_obs: for bootstrapping
+    assert set(out.terms) >= {"obj_pos", "tip_thumb", "tip_index", "power", "action", "imitation", "goal"}
+    total = torch.stack([v for k, v in out.terms.items() if k not in ("imitation", "goal")]).sum(0)
+    assert torch.allclose(total, out.terms["imitation"], atol=1e-5)
+    assert torch.allclose(out.reward, out.terms["imitation"])  # w_imi = 1, w_goal = 0 at epoch 0
+
+
+def test_three_finger_pour_and_two_hand_handover_at_beta_one(pour_three: Task, handover_gripper: Task) -> None:
+    for task in (pour_three, handover_gripper):
+        starts = torch.arange(0, task.num_frames - 5, 9)
+        env = TaskVecEnv([task], len(starts))
+        env.reset_at(starts)
+        success, _ = _first_episodes(env, task.num_frames)
+        assert success.all(), f"{task.name}: failed from frames {starts[~success].tolist()}"
+
+
+def test_bad_actions_are_refused(lift_gripper: Task) -> None:
+    import pytest
+
+    env = TaskVecEnv([lift_gripper], 2, nthread=1)
+    env.reset()
+    with pytest.raises(ValueError, match=r"actions must be \(2, 56\)"):
+        env.step(torch.zeros(2, 3))
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(torch.full((2, 56), float("nan")))

@@ -1,0 +1,45 @@
+"""Failure and success criteria against hand-computed thresholds."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from unibyd.mdp import terminations as T
+
+CFG = T.TerminationConfig()
+
+
+def test_object_deviation_is_2cm_and_30deg_at_the_final_scale() -> None:
+    pe = torch.tensor([0.0199, 0.0201, 0.0])
+    oe = torch.tensor([0.0, 0.0, math.radians(30.1)])
+    assert T.object_deviation(pe, oe, 0.7, CFG).tolist() == [False, True, True]
+    # at S = 1 the thresholds are 1/0.343 wider: 5.83 cm
+    assert T.object_deviation(torch.tensor([0.058, 0.059]), torch.zeros(2), 1.0, CFG).tolist() == [False, True]
+
+
+def test_fingertip_deviation_checks_key_fingers_only() -> None:
+    # thresholds at S = 0.7: thumb 4 cm, index 4.5 cm; ring is not a key finger
+    err = torch.tensor([[0.039, 0.044, 0.5], [0.041, 0.0, 0.0], [0.0, 0.046, 0.0]])
+    assert T.fingertip_deviation(err, ["thumb", "index", "ring"], 0.7, CFG).tolist() == [False, True, True]
+
+
+def test_unintended_contact_and_contact_count() -> None:
+    touching = torch.tensor([[True, False], [True, True]])
+    expert = torch.tensor([[True, False], [True, False]])
+    assert T.unintended_contact(touching, expert).tolist() == [False, True]
+    n, n_expert = torch.tensor([1, 1, 2]), torch.tensor([2, 1, 2])
+    assert T.too_few_contacts(n, n_expert, 2).tolist() == [True, False, False]
+
+
+def test_success_at_the_end_of_the_trajectory_only_if_not_failed() -> None:
+    frame = torch.tensor([95, 96, 99, 96])
+    failed = torch.tensor([False, False, False, True])
+    assert T.episode_succeeds(frame, 100, failed, 3).tolist() == [False, True, True, False]
+
+
+def test_evaluation_failure_is_the_fixed_test() -> None:
+    pe = torch.tensor([0.03, 0.0301, 0.0])
+    oe = torch.tensor([0.0, 0.0, math.radians(30.01)])
+    assert T.evaluation_failure(pe, oe).tolist() == [False, True, True]
