@@ -45,8 +45,11 @@ class ActionConfig:
 
     wrist_speed: float = 2.0
     """Wrist translation speed [m/s] of a full action (|a| = 1)."""
-    wrist_ang_speed: float = 12.0
-    """Wrist rotation speed [rad/s] (per wrist joint) of a full action."""
+    wrist_ang_speed: float = 30.0
+    """Wrist rotation speed [rad/s] (per wrist joint) of a full action. Near the Euler chain's gimbal
+    configuration the wrist joints of a GRAB demo turn at up to 14 rad/s while the hand turns slowly
+    (Shadow, cubesmall_lift, frames 1000-1004); at 12 rad/s the clipped expert action fell behind and
+    only 16 of 67 start frames succeeded at beta = 1, at 30 rad/s all 67 do."""
     d_max: int = D_MAX
     """Finger action slots per hand."""
 
@@ -97,6 +100,11 @@ class ActionSpace:
             self.finger_lo[side] = torch.as_tensor((hi + lo) / 2, dtype=torch.float32)
             self.finger_half[side] = torch.as_tensor((hi - lo) / 2, dtype=torch.float32)
             self.mask[start : start + WRIST + len(fingers)] = True
+
+    def clipped_steps(self, wrist_qpos: dict[str, Tensor]) -> int:
+        """Steps of an expert's wrist trajectories (side -> (T, 6)) that move farther than a full action."""
+        over = [((q[1:] - q[:-1]).abs() > self.wrist_step * (1 + 1e-6)).any(-1) for q in wrist_qpos.values()]
+        return int(torch.stack(over).any(0).sum()) if over else 0
 
     def decode(self, action: Tensor, wrist_qpos: dict[str, Tensor]) -> Tensor:
         """Actuator targets (N, nu) from actions (N, A) (clipped to [-1, 1]) and each hand's current

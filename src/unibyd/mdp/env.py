@@ -22,6 +22,7 @@ Training episodes start at a uniformly random frame (paper's appendix); evaluati
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Sequence
 
 import torch
@@ -91,6 +92,15 @@ class _Group:
         self.backend = make_backend(task.scene, n, sim, nthread=nthread, support=cfg.shadow.gains)
         self.actions = ActionSpace(task.scene, cfg.action, self.e.dt)
         self.obs = ObsBuilder(task.scene, self.e, cfg.obs)
+        clipped = self.actions.clipped_steps({s: h.wrist_qpos for s, h in self.e.hands.items()})
+        if clipped:
+            warnings.warn(
+                f"task {task.name!r}: in {clipped} of {self.e.num_frames - 1} steps the expert's wrist moves "
+                f"farther than a full action (wrist_speed {cfg.action.wrist_speed} m/s, wrist_ang_speed "
+                f"{cfg.action.wrist_ang_speed} rad/s); its clipped actions lag the expert there: raise "
+                "--env.action.wrist-speed / --env.action.wrist-ang-speed",
+                stacklevel=3,
+            )
         self.roles = {side: hand.fingertip_roles for side, hand in task.scene.hands.items()}
         self.n_min = cfg.termination.n_min_one_hand if len(self.roles) == 1 else cfg.termination.n_min_two_hands
         self.t_max = self.e.num_frames
