@@ -43,6 +43,7 @@ bench: venv  ## speed figures, printed (not asserted)
 	$(BIN)/python benchmarks/sim_throughput.py --hand shadow --envs 256
 	$(BIN)/python benchmarks/grasp_hold.py
 	$(BIN)/python benchmarks/support_tracking.py
+	$(BIN)/python benchmarks/task_env.py --hand shadow
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache

@@ -93,7 +93,9 @@ def main() -> None:
     env = TaskVecEnv([task], len(starts))
     for label, beta in (("beta = 1 (expert + support)", 1.0), ("beta = 0, zero actions", 0.0)):
         ok, length = _first_episodes(env, starts, beta)
-        print(f"  {label:28s}: {int(ok.sum())}/{len(starts)} start frames succeed, mean episode {length.mean():.0f} steps")
+        print(
+            f"  {label:28s}: {int(ok.sum())}/{len(starts)} start frames succeed, mean episode {length.mean():.0f} steps"
+        )
     ok, length = _first_episodes(TaskVecEnv([task], 2), None, None, evaluation=True)
     print(f"  {'evaluation, zero actions':28s}: {int(ok.sum())}/2 succeed, episodes of {length.tolist()} steps")
     env.close()

@@ -5,10 +5,13 @@ every built-in hand, left and right, is built, its morphology derived, held stil
 1 s as a physics check, and rendered with its fingertips marked; then a one-hand and a two-hand
 synthetic demonstration are made, validated, analysed and rendered (a GIF, a picture strip and the
 contact plot); then each is retargeted to a 2-, 3- and 5-finger built-in hand (the two-hand one to a
-pair), with the human and the robot rendered side by side and the errors printed; finally each expert
+pair), with the human and the robot rendered side by side and the errors printed; then each expert
 is replayed in physics, without support (the paper's Retarget baseline) and with the shadow engine's
-full object support, scored with SR / PE / OE, and the supported replay rendered beside the expert.
-Training extends this job later.
+full object support, scored with SR / PE / OE, and the supported replay rendered beside the expert;
+finally each becomes a task of the training MDP, whose episodes are run from start frames across the
+trajectory at the start of training (beta = 1: the shadow engine executes the expert's actions and
+supports the object) and by an untrained policy alone (zero actions, beta = 0). Training extends
+this job later.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ def run_demo(out: Path) -> dict[str, dict[str, object]]:
     _demonstrations(out / "human")
     _retargeting(out / "human", out / "retarget")
     _replays(out / "human", out / "retarget", out / "replay")
+    _task_episodes(out / "human", out / "retarget")
     return summary
 
 
@@ -165,3 +169,44 @@ def _hands(out: Path) -> dict[str, dict[str, object]]:
         print(f"{name:36s} {info['descriptor']!s:15s} {info['mass_kg']:8.3f}  {info['hold_drift_mm']:.4f}")
     print(f"\nall hands: {sheet}; one picture per hand and hands.json in {out}/")
     return summary
+
+
+def _task_episodes(demos: Path, experts: Path) -> None:
+    import dataclasses
+
+    import torch
+
+    from unibyd.human.demo import load_demo
+    from unibyd.human.prepare import prepare_demo
+    from unibyd.mdp.curriculum import Curriculum
+    from unibyd.mdp.env import TaskVecEnv
+    from unibyd.mdp.task import Task
+    from unibyd.retarget.expert import load_expert
+    from unibyd.sim.table import table_of
+
+    rows = []
+    jobs = [(task, name) for task in DEMO_TASKS for name in RETARGET_HANDS]
+    for task, name in tqdm(jobs, desc="task MDP episodes", unit="task"):
+        demo = load_demo(demos / f"{task}.npz")
+        expert = load_expert(experts / f"{task}_{name}.npz")
+        hands = {side: load_hand(name if side == "right" else f"{name}_left") for side in demo.sides}
+        prepared = prepare_demo(demo, fps=expert.fps, side=demo.sides[0] if len(demo.sides) == 1 else None)
+        shape = prepared.shape()
+        t = Task.build(f"{task}/{name}", hands, expert, shape, table_of(prepared, shape))
+        starts = torch.arange(0, t.num_frames - 20, 6)
+        env = TaskVecEnv([t], len(starts))
+        result = [t.name, len(starts)]
+        for beta in (1.0, 0.0):
+            env.schedule = dataclasses.replace(Curriculum().schedule(), beta=beta)
+            env.reset_at(starts)
+            alive, ok = torch.ones(len(starts), dtype=torch.bool), torch.zeros(len(starts), dtype=torch.bool)
+            while alive.any():
+                out = env.step(torch.zeros(len(starts), env.action_size))
+                ok |= out.success & alive
+                alive &= ~out.done
+            result.append(int(ok.sum()))
+        env.close()
+        rows.append(result)
+    print(f"\n{'task':36s} {'starts':>6s} {'beta = 1 (shadow engine)':>25s} {'policy alone, zero actions':>27s}")
+    for name, n, full, alone in rows:
+        print(f"{name:36s} {n:6d} {full:>15d} succeed {alone:>17d} succeed")

@@ -85,3 +85,17 @@ def parked_task(hands: dict[str, HandModel]) -> Task:
 
 from tests.human.conftest import grab, grab_dir, object_dirs  # noqa: E402,F401
 from tests.retarget.conftest import hand_sources, shared_hand  # noqa: E402,F401
+
+
+@pytest.fixture(scope="session")
+def grab_shadow_lift(grab, shared_hand, object_dirs) -> Task:
+    """GRAB `cubesmall_lift` retargeted to the Shadow hand (needs ../shared)."""
+    from unibyd.human.prepare import prepare_demo
+    from unibyd.retarget.pipeline import RetargetConfig, retarget_demo
+    from unibyd.sim.table import table_of
+
+    demo, hand = grab("cubesmall_lift"), shared_hand("shadow")
+    expert, _ = retarget_demo(demo, {"right": hand}, RetargetConfig(), object_dirs)
+    prepared = prepare_demo(demo, fps=60.0, side="right", object_dirs=object_dirs)
+    shape = prepared.shape(object_dirs)
+    return Task.build("cubesmall_lift/shadow", {"right": hand}, expert, shape, table_of(prepared, shape))

@@ -118,3 +118,16 @@ def test_bad_actions_are_refused(lift_gripper: Task) -> None:
         env.step(torch.zeros(2, 3))
     with pytest.raises(ValueError, match="NaN"):
         env.step(torch.full((2, 56), float("nan")))
+
+
+def test_grab_shadow_lift_succeeds_at_beta_one_and_fails_alone(grab_shadow_lift: Task) -> None:
+    task = grab_shadow_lift
+    starts = torch.arange(0, task.num_frames - 5, 100)
+    env = TaskVecEnv([task], len(starts))
+    env.reset_at(starts)
+    success, _ = _first_episodes(env, task.num_frames)
+    assert success.all(), f"failed from frames {starts[~success].tolist()}"  # measured: every 10th frame too
+    env.schedule = dataclasses.replace(START, beta=0.0)
+    env.reset_at(starts)
+    success, ended = _first_episodes(env, task.num_frames)
+    assert ended.all() and not success[:-1].any()  # (the last start is within t_min of the end)
