@@ -103,13 +103,17 @@ def main() -> None:
     n = args.envs
     env = TaskVecEnv([task], n)
     g = env.groups[0]
-    print(f"\nsteps/s with {n} envs, {g.backend.nthread} threads (env steps = control steps x envs):")
+    print(f"\nsteps/s with {n} envs, {getattr(g.backend, 'nthread', '?')} threads (env steps = control steps x envs):")
     for label, beta in (("no support (beta = 0)", 0.0), ("support (beta = 1)", 1.0)):
         env.schedule = dataclasses.replace(Curriculum().schedule(), beta=beta)
         env.reset()
         expert = env.expert_action()
-        ended = []
-        full = _rate(lambda: ended.append(int(env.step(expert).done.sum())), n, args.steps)
+        ended: list[int] = []
+
+        def step(expert=expert, ended=ended) -> None:
+            ended.append(int(env.step(expert).done.sum()))
+
+        full = _rate(step, n, args.steps)
         raw = _rate(g.backend.step, n, args.steps)
         print(
             f"  {label:22s}: TaskVecEnv.step {full:8.0f}   backend.step {raw:8.0f}   ratio {full / raw:.2f}"

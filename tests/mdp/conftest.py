@@ -88,7 +88,7 @@ from tests.retarget.conftest import hand_sources, shared_hand  # noqa: E402,F401
 
 
 @pytest.fixture(scope="session")
-def grab_shadow_lift(grab, shared_hand, object_dirs) -> Task:
+def grab_shadow_lift(grab, shared_hand, object_dirs) -> Task:  # noqa: F811  (fixtures)
     """GRAB `cubesmall_lift` retargeted to the Shadow hand (needs ../shared)."""
     from unibyd.human.prepare import prepare_demo
     from unibyd.retarget.pipeline import RetargetConfig, retarget_demo
