@@ -7,10 +7,11 @@ synthetic `lift` with the built-in parallel gripper.
     every `--every`-th start frame;
   - beta = 0, zero actions, no support (the policy alone, untrained): the same start frames;
   - evaluation protocol (frame 0, policy alone, fixed PE/OE test), zero actions;
-  - env steps/s of `TaskVecEnv.step` (observation, actions, rewards, terminations, auto-reset) beside
-    the backend's own `step()` on the same envs, with and without support; the ratio is within one run.
-    Each auto-reset runs one extra physics step for the reset envs' sensors; the resets per step are
-    printed (without support the expert's actions drop the object, so episodes end often).
+  - env steps/s of `TaskVecEnv.step` (observation, expert and executed actions, rewards, terminations,
+    auto-reset) with the expert's actions, with and without support, and the share of its time spent
+    in the backend's `step()` (the physics, timed inside the same run) versus the MDP's own code.
+    Each auto-reset also runs one physics step for the reset envs' sensors (counted as MDP time); the
+    resets per step are printed (without support the expert's actions drop the object).
 
 usage: python benchmarks/task_env.py [--hand shadow] [--envs 64] [--steps 40] [--every 10]
 """
@@ -69,14 +70,6 @@ def _first_episodes(env, starts, beta: float | None, evaluation: bool = False):
     return success, length
 
 
-def _rate(step, n: int, steps: int) -> float:
-    step()
-    t = time.perf_counter()
-    for _ in range(steps):
-        step()
-    return n * steps / (time.perf_counter() - t)
-
-
 def main() -> None:
     from unibyd.mdp.curriculum import Curriculum
     from unibyd.mdp.env import TaskVecEnv
@@ -103,21 +96,35 @@ def main() -> None:
     n = args.envs
     env = TaskVecEnv([task], n)
     g = env.groups[0]
+    physics = [0.0]
+    backend_step = g.backend.step
+
+    def timed_step():
+        t = time.perf_counter()
+        out = backend_step()
+        physics[0] += time.perf_counter() - t
+        return out
+
+    g.backend.step = timed_step  # type: ignore[method-assign]
     print(f"\nsteps/s with {n} envs, {getattr(g.backend, 'nthread', '?')} threads (env steps = control steps x envs):")
     for label, beta in (("no support (beta = 0)", 0.0), ("support (beta = 1)", 1.0)):
         env.schedule = dataclasses.replace(Curriculum().schedule(), beta=beta)
         env.reset()
-        expert = env.expert_action()
         ended: list[int] = []
 
-        def step(expert=expert, ended=ended) -> None:
-            ended.append(int(env.step(expert).done.sum()))
+        def step(ended=ended) -> None:
+            ended.append(int(env.step(env.expert_action()).done.sum()))
 
-        full = _rate(step, n, args.steps)
-        raw = _rate(g.backend.step, n, args.steps)
+        step()
+        physics[0] = 0.0
+        t = time.perf_counter()
+        for _ in range(args.steps):
+            step()
+        total = time.perf_counter() - t
         print(
-            f"  {label:22s}: TaskVecEnv.step {full:8.0f}   backend.step {raw:8.0f}   ratio {full / raw:.2f}"
-            f"   ({sum(ended[1:]) / args.steps:.1f} episode resets per step)"
+            f"  {label:22s}: TaskVecEnv.step {n * args.steps / total:7.0f}   of its time in backend.step "
+            f"{physics[0] / total:4.0%}, in the MDP {1 - physics[0] / total:4.0%}   "
+            f"({sum(ended[1:]) / args.steps:.1f} episode resets per step)"
         )
     env.close()
 
