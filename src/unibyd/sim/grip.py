@@ -85,7 +85,8 @@ def grip_qpos(
     tips = kin.points(pose, body, torch.as_tensor(m.site_pos[hand.fingertip_sites]))  # (T, F, 3)
     jac = kin.jacobian(pose, q, body, tips)[..., 6:]  # (T, F, 3, V)
     local = to_local(tips.numpy(), obj_pos, obj_quat)
-    dist, normal_local = _normals(shape, local)
+    dist, normal_local = np.zeros(touching.shape), np.zeros((*touching.shape, 3))
+    dist[touching], normal_local[touching] = _normals(shape, local[touching])  # only where it is used
     normal = np.einsum("tij,tfj->tfi", matrices(obj_quat), normal_local)
     dx = -normal * (np.maximum(dist, 0.0) + cfg.depth)[..., None] * touching[..., None]  # (T, F, 3)
     # one least-squares step for all touching tips together (fingers coupled by a mimic joint or a
@@ -112,4 +113,7 @@ def grip_ctrl(
     if (cfg.depth <= 0 and cfg.force <= 0) or not np.asarray(expert.contacts).any():
         return expert.ctrl.copy()
     qpos = grip_qpos(hand, expert, shape, obj_pos, obj_quat, cfg)
-    return np.stack([hand.ctrl_for(x) for x in qpos])
+    ctrl = expert.ctrl.copy()
+    for t in np.flatnonzero(np.any(qpos != expert.qpos, axis=1)):  # the frames the grip changed
+        ctrl[t] = hand.ctrl_for(qpos[t])
+    return ctrl
