@@ -85,25 +85,31 @@ def _retargeting(demos: Path, out: Path) -> None:
     print(f"\nexpert trajectories and side-by-side GIFs (human left, robot right): {out}/")
 
 
-def _replays(demos: Path, experts: Path, out: Path) -> None:
+def _expert_job(demos: Path, experts: Path, task: str, name: str):
+    """The expert `task` x hand `name` written by `_retargeting`, its hands, object shape and table."""
     from unibyd.human.demo import load_demo
     from unibyd.human.prepare import prepare_demo
     from unibyd.retarget.expert import load_expert
+    from unibyd.sim.table import table_of
+
+    demo = load_demo(demos / f"{task}.npz")
+    expert = load_expert(experts / f"{task}_{name}.npz")
+    hands = {side: load_hand(name if side == "right" else f"{name}_left") for side in demo.sides}
+    prepared = prepare_demo(demo, fps=expert.fps, side=demo.sides[0] if len(demo.sides) == 1 else None)
+    shape = prepared.shape()
+    return expert, hands, shape, table_of(prepared, shape)
+
+
+def _replays(demos: Path, experts: Path, out: Path) -> None:
     from unibyd.sim.physics import PhysicsConfig
     from unibyd.sim.replay import replay
     from unibyd.sim.scene import build_scene
-    from unibyd.sim.table import table_of
     from unibyd.viz.replay_video import save_replay_media
 
     rows = []
     jobs = [(task, name) for task in DEMO_TASKS for name in RETARGET_HANDS]
     for task, name in tqdm(jobs, desc="physics replays", unit="run"):
-        demo = load_demo(demos / f"{task}.npz")
-        expert = load_expert(experts / f"{task}_{name}.npz")
-        hands = {side: load_hand(name if side == "right" else f"{name}_left") for side in demo.sides}
-        side = demo.sides[0] if len(demo.sides) == 1 else None
-        prepared = prepare_demo(demo, fps=expert.fps, side=side)
-        shape, table = prepared.shape(), table_of(prepared, prepared.shape())
+        expert, hands, shape, table = _expert_job(demos, experts, task, name)
         scene = build_scene(hands, shape, table, expert.obj_pos[0], physics=PhysicsConfig().at_rate(expert.fps))
         baseline = replay(scene, expert, 0.0, shape=shape)
         supported = replay(scene, expert, 1.0, shape=shape)
@@ -176,23 +182,15 @@ def _task_episodes(demos: Path, experts: Path) -> None:
 
     import torch
 
-    from unibyd.human.demo import load_demo
-    from unibyd.human.prepare import prepare_demo
     from unibyd.mdp.curriculum import Curriculum
     from unibyd.mdp.env import TaskVecEnv
     from unibyd.mdp.task import Task
-    from unibyd.retarget.expert import load_expert
-    from unibyd.sim.table import table_of
 
     rows = []
     jobs = [(task, name) for task in DEMO_TASKS for name in RETARGET_HANDS]
     for task, name in tqdm(jobs, desc="task MDP episodes", unit="task"):
-        demo = load_demo(demos / f"{task}.npz")
-        expert = load_expert(experts / f"{task}_{name}.npz")
-        hands = {side: load_hand(name if side == "right" else f"{name}_left") for side in demo.sides}
-        prepared = prepare_demo(demo, fps=expert.fps, side=demo.sides[0] if len(demo.sides) == 1 else None)
-        shape = prepared.shape()
-        t = Task.build(f"{task}/{name}", hands, expert, shape, table_of(prepared, shape))
+        expert, hands, shape, table = _expert_job(demos, experts, task, name)
+        t = Task.build(f"{task}/{name}", hands, expert, shape, table)
         starts = torch.arange(0, t.num_frames - 20, 6)
         env = TaskVecEnv([t], len(starts))
         result = [t.name, len(starts)]

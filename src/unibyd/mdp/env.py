@@ -106,6 +106,7 @@ class _Group:
         self.t_max = self.e.num_frames
         self.frame = torch.zeros(n, dtype=torch.long)
         self.steps = torch.zeros(n, dtype=torch.long)
+        self.supporting = False  # the backend's support is switched on
 
     def start_frames(self, k: int, schedule: Schedule) -> Tensor:
         if not (schedule.training and self.cfg.random_start):
@@ -124,10 +125,11 @@ class _Group:
     def wrist_qpos(self) -> dict[str, Tensor]:
         return {side: h.wrist_qpos.clone() for side, h in self.backend.tensors.hands.items()}
 
-    def expert_action(self) -> Tensor:
-        """`Δa^E` (n, A) of the envs' current frames (towards frame t + 1)."""
+    def expert_action(self, wq: dict[str, Tensor] | None = None) -> Tensor:
+        """`Δa^E` (n, A) of the envs' current frames (towards frame t + 1), from the wrist joints `wq`
+        (default: the envs' current ones)."""
         nxt = (self.frame + 1).clamp(max=self.t_max - 1)
-        wq = self.wrist_qpos()
+        wq = self.wrist_qpos() if wq is None else wq
         return self.actions.encode(
             {s: h.wrist_qpos[nxt] for s, h in self.e.hands.items()},
             {s: h.finger_ctrl[nxt] for s, h in self.e.hands.items()},
@@ -139,13 +141,16 @@ class _Group:
         policy = action.clamp(-1.0, 1.0)
         shadow = cfg.shadow.enabled and schedule.training
         beta = schedule.beta if shadow else 0.0
-        expert = self.expert_action()
+        wq = self.wrist_qpos()
+        expert = self.expert_action(wq)
         executed = blend(policy, expert, beta) if beta > 0 else policy
-        self.backend.set_ctrl(self.actions.decode(executed, self.wrist_qpos()))
+        self.backend.set_ctrl(self.actions.decode(executed, wq))
         nxt = (self.frame + 1).clamp(max=self.t_max - 1)
-        if self.backend.support is not None:
+        support = beta if cfg.shadow.support else 0.0
+        if self.backend.support is not None and (support > 0 or self.supporting):
             target = ObjectTarget(e.obj_pos[nxt], e.obj_quat[nxt], e.obj_linvel[nxt], e.obj_angvel[nxt])
-            self.backend.set_object_support(target, beta if shadow and cfg.shadow.support else 0.0)
+            self.backend.set_object_support(target, support)
+            self.supporting = support > 0
         diverged = self.backend.step()
         self.frame, self.steps = nxt, self.steps + 1
         sim, f = self.backend.tensors, self.frame
