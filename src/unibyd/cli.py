@@ -1,6 +1,7 @@
 """`unibyd` command line: `unibyd demo`, `unibyd hands [list|show HAND]`, `unibyd human [inspect|synth|show|convert]`,
 `unibyd retarget --demo FILE --hand HAND`, `unibyd retarget show --demo FILE --hand HAND --out FILE.gif`,
-`unibyd replay --demo FILE --hand HAND [--support] [--json] [--video FILE]`.
+`unibyd replay --demo FILE --hand HAND [--support] [--json] [--video FILE]`,
+`unibyd train --demo FILE --hand HAND [--method unibyd|base] [--run DIR] [--resume]`.
 
 Every command is a config dataclass; tyro turns its fields (and their docstrings) into options.
 """
@@ -18,6 +19,7 @@ import tyro
 from unibyd.errors import UniBYDError
 from unibyd.human.cli import Human
 from unibyd.retarget.cli import Retarget
+from unibyd.rl.cli import Eval, Train
 from unibyd.sim.cli import Replay
 
 
@@ -116,7 +118,15 @@ def main(argv: list[str] | None = None) -> None:
         _run(tyro.cli(RetargetShow, args=args[2:], prog="unibyd retarget show"))
         return
     cmd = tyro.extras.subcommand_cli_from_dict(
-        {"demo": Demo, "hands": Hands, "human": Human, "retarget": Retarget, "replay": Replay},
+        {
+            "demo": Demo,
+            "hands": Hands,
+            "human": Human,
+            "retarget": Retarget,
+            "replay": Replay,
+            "train": Train,
+            "eval": Eval,
+        },
         args=args,
         prog="unibyd",
         config=(tyro.conf.OmitSubcommandPrefixes,),

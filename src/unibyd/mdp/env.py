@@ -271,12 +271,13 @@ class TaskVecEnv:
             g.reset(torch.arange(g.n), self.schedule)
         return torch.cat([g.observe() for g in self.groups])
 
-    def reset_at(self, frames: Tensor) -> Tensor:
-        """Start every env at the given trajectory frames (N,) (clamped to each task's last start)."""
+    def reset_at(self, frames: Tensor, states: Tensor | None = None) -> Tensor:
+        """Start every env at the given trajectory frames (N,) (clamped to each task's last start),
+        in the expert's state there or in the given full-physics `states` (N, nstate)."""
         out, i = [], 0
         for g in self.groups:
             fr = frames[i : i + g.n].long().clamp(0, g.t_max - 2)
-            g.backend.reset(torch.arange(g.n), g.e.states[fr])
+            g.backend.reset(torch.arange(g.n), g.e.states[fr] if states is None else states[i : i + g.n])
             g.frame, g.steps = fr.clone(), torch.zeros(g.n, dtype=torch.long)
             out.append(g.observe())
             i += g.n

@@ -1,0 +1,110 @@
+"""Evaluation as the paper defines it: the policy alone (`beta = 0`, no support, deterministic
+actions), episodes from frame 0, the object within 3 cm and 30 deg of the expert at every step;
+SR, PE, OE (`bench.metrics`: PE 3 cm and OE 30 deg when nothing succeeds) and SR at ManipTrans's
+stricter 2 cm gate.
+
+Trials differ by a seeded perturbation of the start state (a deterministic policy in a deterministic
+simulator would otherwise give one episode 1,000 times): the object is shifted by up to
+`object_shift` in x and y and turned by up to `object_yaw` about the vertical, and every hand joint
+(wrist included) moves by a normal `joint_noise`; the object is not moved into the hand. Trial 0 is
+unperturbed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import torch
+
+from unibyd.bench.metrics import Metrics, episode_success, summarise
+from unibyd.mdp.curriculum import Schedule
+from unibyd.mdp.env import TaskVecEnv
+from unibyd.rl.networks import ActorCritic
+from unibyd.sim.quat import quat_mul
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalConfig:
+    trials: int = 100
+    seed: int = 0
+    object_shift: float = 0.005
+    """Maximum object offset in x and y [m]."""
+    object_yaw: float = math.radians(5.0)
+    """Maximum object turn about the vertical [rad]."""
+    joint_noise: float = 0.01
+    """Standard deviation of the hand joints' offsets [rad] or [m]."""
+    batch: int = 256
+    """Trials run side by side."""
+
+
+@dataclasses.dataclass
+class EvalResult:
+    metrics: Metrics
+    sr_2cm: float
+    successes: np.ndarray  # (trials,) bool
+    lengths: np.ndarray  # (trials,) steps until the episode ended
+
+    def as_dict(self) -> dict[str, float]:
+        return self.metrics.as_dict() | {"SR_2cm": self.sr_2cm, "trials": float(len(self.successes))}
+
+
+def perturbed_states(env: TaskVecEnv, cfg: EvalConfig, first: int, n: int) -> torch.Tensor:
+    """Start states (n, nstate) at frame 0 of the env's (single) task, trials `first .. first+n-1`."""
+    g = env.groups[0]
+    base = g.e.states[0].clone()
+    lay = g.backend.state_layout
+    out = base.expand(n, -1).clone()
+    for k in range(n):
+        trial = first + k
+        if trial == 0:
+            continue
+        gen = torch.Generator().manual_seed(cfg.seed * 100_003 + trial)
+        s = out[k]
+        q = s[lay.qpos]
+        a = g.task.scene.object_qpos
+        if a >= 0:
+            q[a : a + 2] += (torch.rand(2, generator=gen, dtype=torch.float64) * 2 - 1) * cfg.object_shift
+            yaw = float((torch.rand(1, generator=gen) * 2 - 1) * cfg.object_yaw)
+            turn = torch.tensor([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)], dtype=torch.float64)
+            q[a + 3 : a + 7] = quat_mul(turn, q[a + 3 : a + 7])
+        for adr in g.task.scene.hand_qpos.values():
+            idx = torch.as_tensor(adr)
+            q[idx] += torch.randn(len(idx), generator=gen, dtype=torch.float64) * cfg.joint_noise
+        s[lay.qpos] = q
+    return out
+
+
+def evaluate(model: ActorCritic, env_factory, cfg: EvalConfig = EvalConfig()) -> EvalResult:
+    """Run `cfg.trials` evaluation episodes of `model` in envs from `env_factory(n)` (one task)."""
+    errors, successes, lengths, strict = [], [], [], []
+    for first in range(0, cfg.trials, cfg.batch):
+        n = min(cfg.batch, cfg.trials - first)
+        env: TaskVecEnv = env_factory(n)
+        env.schedule = Schedule.evaluation()
+        obs = env.reset_at(torch.zeros(n, dtype=torch.long), perturbed_states(env, cfg, first, n))
+        alive = torch.ones(n, dtype=torch.bool)
+        pe, oe = [[] for _ in range(n)], [[] for _ in range(n)]
+        ok = torch.zeros(n, dtype=torch.bool)
+        length = torch.zeros(n, dtype=torch.long)
+        while alive.any():
+            action, _, _ = model.act(obs, deterministic=True)
+            out = env.step(action)
+            for i in torch.nonzero(alive).flatten().tolist():
+                pe[i].append(float(out.pe[i]))
+                oe[i].append(float(out.oe[i]))
+            ok |= out.success & alive
+            length += alive.long()
+            alive &= ~out.done
+            obs = out.obs
+        env.close()
+        for i in range(n):
+            errors.append((np.array(pe[i]), np.array(oe[i])))
+            strict.append(bool(ok[i]) and episode_success(np.array(pe[i]), np.array(oe[i]), pos_tol=0.02))
+        successes += ok.tolist()
+        lengths += length.tolist()
+    # failed episodes enter the metrics as failures whatever their errors so far
+    failed = (np.array([np.inf]), np.array([np.inf]))
+    metrics = summarise([e if s else failed for e, s in zip(errors, successes, strict=True)])
+    return EvalResult(metrics, float(np.mean(strict)), np.array(successes), np.array(lengths))

@@ -1,0 +1,70 @@
+"""Gaussian MLP actor and MLP critic, with the observation normaliser in front of both.
+
+The actor outputs the action mean `mu(o)`; its standard deviation is a learned state-independent
+parameter (`log_std`, initialised at -1 as in ManipTrans's rl_games config), so the entropy bonus
+acts on it directly. Sizes: observation (N, O), actions (N, A).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+
+import torch
+from torch import Tensor, nn
+from torch.distributions import Normal
+
+from unibyd.mdp.normalise import ObsNormaliser
+
+
+@dataclasses.dataclass(frozen=True)
+class NetworkConfig:
+    """Network sizes and initialisation."""
+
+    actor: tuple[int, ...] = (512, 256, 128)
+    """Hidden layer widths of the actor (ELU)."""
+    critic: tuple[int, ...] = (512, 256, 128)
+    """Hidden layer widths of the critic (ELU)."""
+    init_log_std: float = -1.0
+    """Initial log standard deviation of every action dimension."""
+
+
+def mlp(sizes: tuple[int, ...], out: int, gain: float) -> nn.Sequential:
+    """An ELU MLP `sizes[0] -> ... -> out`, orthogonal weights, last layer scaled by `gain`."""
+    layers: list[nn.Module] = []
+    for a, b in itertools.pairwise(sizes):
+        lin = nn.Linear(a, b)
+        nn.init.orthogonal_(lin.weight, gain=2**0.5)
+        nn.init.zeros_(lin.bias)
+        layers += [lin, nn.ELU()]
+    last = nn.Linear(sizes[-1], out)
+    nn.init.orthogonal_(last.weight, gain=gain)
+    nn.init.zeros_(last.bias)
+    return nn.Sequential(*layers, last)
+
+
+class ActorCritic(nn.Module):
+    """`pi(a | o) = N(mu(o), diag(exp(log_std))^2)` and `V(o)`, on normalised observations."""
+
+    def __init__(self, obs_size: int, action_size: int, norm_mask: Tensor, cfg: NetworkConfig = NetworkConfig()):
+        super().__init__()
+        self.normaliser = ObsNormaliser(norm_mask)
+        self.actor = mlp((obs_size, *cfg.actor), action_size, gain=0.01)
+        self.critic = mlp((obs_size, *cfg.critic), 1, gain=1.0)
+        self.log_std = nn.Parameter(torch.full((action_size,), cfg.init_log_std))
+
+    def distribution(self, obs: Tensor) -> tuple[Normal, Tensor]:
+        """The action distribution and its mean `mu` (N, A) at raw observations (N, O)."""
+        mu = self.actor(self.normaliser(obs))
+        return Normal(mu, self.log_std.exp().expand_as(mu)), mu
+
+    def value(self, obs: Tensor) -> Tensor:
+        """`V(o)` (N,)."""
+        return self.critic(self.normaliser(obs)).squeeze(-1)
+
+    @torch.no_grad()
+    def act(self, obs: Tensor, deterministic: bool = False) -> tuple[Tensor, Tensor, Tensor]:
+        """(action, log-probability, value) at observations (N, O); the mean when `deterministic`."""
+        dist, mu = self.distribution(obs)
+        action = mu if deterministic else dist.sample()
+        return action, dist.log_prob(action).sum(-1), self.value(obs)

@@ -1,0 +1,239 @@
+"""The training loop: collect an epoch (horizon x envs) with the curriculum's schedule, update with
+dynamic PPO, advance the curriculum, log, checkpoint.
+
+The trainer owns the epoch counter that drives the curriculum (`beta`, support gains, reward weights,
+`S(t)`, entropy coefficient), and logs them all with every reward term (`metrics.jsonl` in the run
+folder, one JSON object per epoch).
+
+Checkpoints (`checkpoint.pt`, written atomically) hold the model (normaliser included), optimiser,
+curriculum, epoch, reward history and random-generator states; `Trainer.load` continues the same
+curriculum. The envs are not in the checkpoint: a resumed run starts fresh episodes.
+
+Data-parallel training can wrap this unchanged: one `Trainer` per process on its own envs, a
+`reduce_grads` hook that all-reduces gradients (`ppo_update`), and `is_writer` False on all but one
+process, which alone writes logs and checkpoints.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from unibyd.fileio import atomic_write
+from unibyd.mdp.curriculum import Curriculum, CurriculumConfig
+from unibyd.mdp.env import EnvConfig, TaskVecEnv
+from unibyd.mdp.task import Task
+from unibyd.rl.early_stop import EarlyStopConfig, should_stop
+from unibyd.rl.networks import ActorCritic, NetworkConfig
+from unibyd.rl.ppo import PPOConfig, ppo_update
+from unibyd.rl.storage import Rollout, gae
+
+CHECKPOINT = "checkpoint.pt"
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """Everything about a training run."""
+
+    env: EnvConfig = EnvConfig()
+    ppo: PPOConfig = PPOConfig()
+    network: NetworkConfig = NetworkConfig()
+    curriculum: CurriculumConfig = CurriculumConfig()
+    early_stop: EarlyStopConfig = EarlyStopConfig()
+    num_envs: int = 64
+    """Envs per task."""
+    max_epochs: int = 500
+    seed: int = 0
+    checkpoint_every: int = 10
+    """Epochs between checkpoints (and at the end)."""
+    nthread: int | None = None
+    """Simulation threads (default: all cores)."""
+
+
+class Trainer:
+    """A training run over `tasks` (one policy across all of them)."""
+
+    def __init__(
+        self,
+        tasks: Sequence[Task],
+        cfg: TrainConfig = TrainConfig(),
+        run_dir: Path | None = None,
+        is_writer: bool = True,
+        reduce_grads: Callable[[nn.Module], None] | None = None,
+    ) -> None:
+        torch.manual_seed(cfg.seed)
+        self.cfg = cfg
+        self.run_dir = run_dir
+        self.is_writer = is_writer and run_dir is not None
+        self.reduce_grads = reduce_grads
+        env_cfg = dataclasses.replace(cfg.env, seed=cfg.seed)
+        self.env = TaskVecEnv(tasks, cfg.num_envs, env_cfg, nthread=cfg.nthread)
+        self.model = ActorCritic(self.env.obs_size, self.env.action_size, self.env.layout.norm_mask, cfg.network)
+        self.optimiser = torch.optim.Adam(self.model.parameters(), lr=cfg.ppo.lr)
+        self.curriculum = Curriculum(dataclasses.replace(cfg.curriculum, horizon=cfg.ppo.horizon))
+        self.generator = torch.Generator().manual_seed(cfg.seed)
+        self.epoch = 0
+        self.history: list[float] = []  # mean reward per step, per epoch
+        self.obs = self.env.reset()
+        n = self.env.num_envs
+        self._return, self._length = torch.zeros(n), torch.zeros(n)
+
+    # ------------------------------------------------------------------------------- one epoch
+
+    def collect(self) -> tuple[Rollout, dict[str, float]]:
+        """One horizon of experience in every env under the current schedule."""
+        cfg, env, n = self.cfg.ppo, self.env, self.env.num_envs
+        schedule = self.curriculum.schedule()
+        env.schedule = schedule
+        roll = Rollout.empty(cfg.horizon, n, env.obs_size, env.action_size)
+        terms: dict[str, float] = {}
+        ended_returns, ended_lengths, successes = [], [], []
+        for t in range(cfg.horizon):
+            obs = self.obs
+            with torch.no_grad():
+                dist, _ = self.model.distribution(obs)
+                action = dist.sample()
+                value = self.model.value(obs)
+            out = env.step(action)
+            with torch.no_grad():
+                log_prob = dist.log_prob(out.stored_action).sum(-1)
+                reward = out.reward.clone()
+                if out.truncated.any():  # time-out: bootstrap from the observation before the reset
+                    reward[out.truncated] += cfg.gamma * self.model.value(out.final_obs[out.truncated])
+            roll.obs[t], roll.actions[t], roll.log_probs[t], roll.values[t] = obs, out.stored_action, log_prob, value
+            roll.rewards[t], roll.terminated[t], roll.done[t] = reward, out.terminated, out.done
+            for k, v in out.terms.items():
+                terms[k] = terms.get(k, 0.0) + float(v.mean()) / cfg.horizon
+            self._return += out.reward
+            self._length += 1
+            done = out.done
+            if done.any():
+                ended_returns += self._return[done].tolist()
+                ended_lengths += self._length[done].tolist()
+                successes += out.success[done].tolist()
+                self._return[done], self._length[done] = 0.0, 0.0
+            self.obs = out.obs
+        self.curriculum.record(successes)
+        stats = {f"reward/{k}": v for k, v in terms.items()}
+        stats["reward/total"] = float(roll.rewards.mean())
+        stats["episodes"] = float(len(successes))
+        if successes:
+            stats["episode/success"] = sum(successes) / len(successes)
+            stats["episode/return"] = sum(ended_returns) / len(ended_returns)
+            stats["episode/length"] = sum(ended_lengths) / len(ended_lengths)
+        for k, v in dataclasses.asdict(schedule).items():
+            stats[f"schedule/{k}"] = float(v)
+        return roll, stats
+
+    def update(self, roll: Rollout) -> dict[str, float]:
+        """Dynamic PPO on one rollout. The normaliser takes in the rollout's observations afterwards,
+        so the update sees the statistics the actions were sampled under (ratio 1 at its start)."""
+        cfg = self.cfg.ppo
+        with torch.no_grad():
+            last_value = self.model.value(self.obs)
+        adv, returns = gae(roll.rewards, roll.values, roll.terminated, roll.done, last_value, cfg.gamma, cfg.lam)
+        batch = {
+            "obs": roll.obs.flatten(0, 1), "actions": roll.actions.flatten(0, 1),
+            "log_probs": roll.log_probs.flatten(0, 1), "values": roll.values.flatten(0, 1),
+            "advantages": adv.flatten(0, 1), "returns": returns.flatten(0, 1),
+        }  # fmt: skip
+        entropy = self.curriculum.schedule().entropy
+        stats = ppo_update(self.model, self.optimiser, batch, cfg, entropy, self.generator, self.reduce_grads)
+        self.model.normaliser.update(roll.obs.flatten(0, 1))
+        return {f"loss/{k}": v for k, v in stats.items()} | {"policy/std": float(self.model.log_std.detach().exp().mean())}
+
+    def train_epoch(self) -> dict[str, Any]:
+        t0 = time.perf_counter()
+        roll, stats = self.collect()
+        t1 = time.perf_counter()
+        stats |= self.update(roll)
+        samples = roll.rewards.numel()
+        self.curriculum.end_epoch(samples)
+        self.epoch += 1
+        self.history.append(stats["reward/total"])
+        dt = time.perf_counter() - t0
+        stats |= {
+            "epoch": self.epoch, "samples": self.curriculum.samples, "sr_window": self.curriculum.success_rate,
+            "fps": samples / dt, "time/collect": t1 - t0, "time/update": dt - (t1 - t0),
+            "sim/diverged": self.env.diverged_count,
+        }  # fmt: skip
+        return stats
+
+    # ------------------------------------------------------------------------------ the run
+
+    def run(self, epochs: int | None = None, progress: bool = True) -> list[dict[str, Any]]:
+        """Train until `epochs` more (default: up to `max_epochs`) or the early stop; checkpoints and
+        logs into the run folder."""
+        from tqdm import tqdm
+
+        last = self.cfg.max_epochs if epochs is None else self.epoch + epochs
+        logs = []
+        bar = tqdm(total=last - self.epoch, desc="train", unit="epoch", disable=not progress)
+        while self.epoch < last:
+            stats = self.train_epoch()
+            logs.append(stats)
+            self._log(stats)
+            s = self.curriculum.schedule()
+            phase = "imitation" if s.strict else ("annealing" if s.w_imi > self.cfg.curriculum.w_imi_min else "goal")
+            bar.set_postfix(SR=f"{stats['sr_window']:.2f}", R=f"{stats['reward/total']:.2f}", beta=f"{s.beta:.2f}",
+                            phase=phase, fps=f"{stats['fps']:.0f}")  # fmt: skip
+            bar.update()
+            if self.epoch % self.cfg.checkpoint_every == 0:
+                self.save()
+            if should_stop(self.history, self.epoch, self.cfg.early_stop):
+                break
+        bar.close()
+        self.save()
+        return logs
+
+    def _log(self, stats: dict[str, Any]) -> None:
+        if not self.is_writer or self.run_dir is None:
+            return
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        with open(self.run_dir / "metrics.jsonl", "a") as fh:
+            fh.write(json.dumps(stats) + "\n")
+
+    # ------------------------------------------------------------------------ checkpoints
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "model": self.model.state_dict(), "optimiser": self.optimiser.state_dict(),
+            "curriculum": self.curriculum.state_dict(), "epoch": self.epoch, "history": list(self.history),
+            "rng": torch.get_rng_state(), "generator": self.generator.get_state(),
+            "env_generator": self.env.gen.get_state(), "config": dataclasses.asdict(self.cfg),
+        }  # fmt: skip
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.model.load_state_dict(state["model"])
+        self.optimiser.load_state_dict(state["optimiser"])
+        self.curriculum.load_state_dict(state["curriculum"])
+        self.epoch, self.history = int(state["epoch"]), list(state["history"])
+        torch.set_rng_state(state["rng"])
+        self.generator.set_state(state["generator"])
+        self.env.gen.set_state(state["env_generator"])
+        self.obs = self.env.reset()
+
+    def save(self, path: Path | None = None) -> Path | None:
+        """Write the checkpoint atomically (`run_dir/checkpoint.pt` by default); only the writer writes."""
+        if path is None:
+            if not self.is_writer or self.run_dir is None:
+                return None
+            path = self.run_dir / CHECKPOINT
+        buf = io.BytesIO()
+        torch.save(self.state_dict(), buf)
+        return atomic_write(path, buf.getvalue())
+
+    def load(self, path: Path | None = None) -> None:
+        """Continue from a checkpoint (`run_dir/checkpoint.pt` by default)."""
+        path = path or (self.run_dir / CHECKPOINT if self.run_dir else None)
+        if path is None or not Path(path).exists():
+            raise FileNotFoundError(f"no checkpoint at {path}")
+        self.load_state_dict(torch.load(path, weights_only=False))
