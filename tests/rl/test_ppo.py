@@ -52,6 +52,15 @@ def test_value_loss_clipped_and_plain() -> None:
     assert float(value_loss(v, old, ret, 0.2)) == pytest.approx(max(1.0, (0.2 - 2.0) ** 2))
 
 
+def test_gaussian_kl_by_hand() -> None:
+    from unibyd.rl.ppo import gaussian_kl
+
+    mu0, mu1 = torch.zeros(1, 2), torch.tensor([[1.0, 0.0]])
+    ls0, ls1 = torch.zeros(1, 2), torch.tensor([[0.0, math.log(2.0)]])
+    # dim 0: (1 + 1) / 2 - 0.5 = 0.5; dim 1: log 2 + 1 / 8 - 0.5
+    assert float(gaussian_kl(mu0, ls0, mu1, ls1)) == pytest.approx(0.5 + math.log(2) + 0.125 - 0.5)
+
+
 def test_bound_loss_only_beyond_the_bound() -> None:
     mu = torch.tensor([[0.5, 1.3, -1.6], [1.0, 0.0, -1.1]])
     assert float(bound_loss(mu, 1.1)) == pytest.approx(((0.2**2 + 0.5**2) + 0.0) / 2)

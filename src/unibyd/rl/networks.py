@@ -1,4 +1,6 @@
-"""Gaussian MLP actor and MLP critic, with the observation normaliser in front of both.
+"""Gaussian MLP actor and MLP critic, with the observation normaliser in front of both, and the
+critic predicting values in units of running return statistics (value normalisation, as rl_games:
+returns of a 60 Hz task with rewards near 10 reach several hundred).
 
 The actor outputs the action mean `mu(o)`; its standard deviation is a learned state-independent
 parameter (`log_std`, initialised at -1 as in ManipTrans's rl_games config), so the entropy bonus
@@ -52,15 +54,27 @@ class ActorCritic(nn.Module):
         self.actor = mlp((obs_size, *cfg.actor), action_size, gain=0.01)
         self.critic = mlp((obs_size, *cfg.critic), 1, gain=1.0)
         self.log_std = nn.Parameter(torch.full((action_size,), cfg.init_log_std))
+        self.value_normaliser = ObsNormaliser(torch.ones(1, dtype=torch.bool), clip=1e9)
 
     def distribution(self, obs: Tensor) -> tuple[Normal, Tensor]:
         """The action distribution and its mean `mu` (N, A) at raw observations (N, O)."""
         mu = self.actor(self.normaliser(obs))
         return Normal(mu, self.log_std.exp().expand_as(mu)), mu
 
-    def value(self, obs: Tensor) -> Tensor:
-        """`V(o)` (N,)."""
+    def normalised_value(self, obs: Tensor) -> Tensor:
+        """The critic's output (N,): `V(o)` in units of the running return statistics."""
         return self.critic(self.normaliser(obs)).squeeze(-1)
+
+    def value(self, obs: Tensor) -> Tensor:
+        """`V(o)` (N,) in reward units."""
+        return self.denormalise_value(self.normalised_value(obs))
+
+    def normalise_value(self, v: Tensor) -> Tensor:
+        return self.value_normaliser(v[:, None])[:, 0]
+
+    def denormalise_value(self, v: Tensor) -> Tensor:
+        vn = self.value_normaliser
+        return v * torch.sqrt(vn.var[0].to(v.dtype) + vn.eps) + vn.mean[0].to(v.dtype)
 
     @torch.no_grad()
     def act(self, obs: Tensor, deterministic: bool = False) -> tuple[Tensor, Tensor, Tensor]:

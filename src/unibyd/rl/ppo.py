@@ -7,7 +7,9 @@
     L_bound = mean_t sum_j max(0, mu_j - mu_bound)^2 + max(0, -mu_j - mu_bound)^2
 
 `c_entropy` comes from the curriculum each epoch. `mu_bound` is not in the paper: 1.1, rl_games's
-soft bound (ManipTrans). Advantages are normalised per minibatch (a documented setting).
+soft bound (ManipTrans). Documented additions: advantages normalised per minibatch, values
+normalised by running return statistics (`L_vf` in those units), the KL-adaptive learning rate, and a
+minibatch whose loss is not finite is skipped and counted (`nonfinite`) instead of poisoning the model.
 """
 
 from __future__ import annotations
@@ -41,6 +43,20 @@ class PPOConfig:
     normalise_advantages: bool = True
     clip_value: bool = True
     """Clip the value update around the old values (rl_games; off: plain MSE)."""
+    kl_target: float | None = 0.008
+    """Adaptive learning rate (rl_games, ManipTrans): after each minibatch, lr / 1.5 when the KL to the
+    rollout's policy exceeds 2x this, x 1.5 when below half of it; None: the fixed `lr`."""
+    lr_min: float = 1e-6
+    lr_max: float = 1e-2
+
+
+def gaussian_kl(mu0: Tensor, log_std0: Tensor, mu1: Tensor, log_std1: Tensor) -> Tensor:
+    """Mean over the batch of `KL(N(mu0, s0) || N(mu1, s1))` summed over action dimensions (N, A):
+    the policy's change itself, not its value at the stored actions (which, for executed actions in
+    the tail of the policy, swings with tiny changes of the mean)."""
+    var0, var1 = torch.exp(2 * log_std0), torch.exp(2 * log_std1)
+    kl = log_std1 - log_std0 + (var0 + (mu0 - mu1) ** 2) / (2 * var1) - 0.5
+    return kl.sum(-1).mean()
 
 
 def bound_loss(mu: Tensor, mu_bound: float) -> Tensor:
@@ -73,10 +89,12 @@ def ppo_update(
 ) -> dict[str, float]:
     """`cfg.epochs` passes of minibatch updates over `batch` (flat (B, ...) tensors: obs, actions,
     log_probs, values, advantages, returns); returns mean losses and statistics. `reduce_grads`
-    (data-parallel training) averages the gradients across processes before each step."""
+    (data-parallel training) averages the gradients across processes before each step. `batch` also
+    holds the rollout policy's `mu` and `log_std` (B, A) for the KL of the adaptive learning rate."""
     n = batch["obs"].shape[0]
     mb = min(cfg.minibatch, n)
-    stats: dict[str, list[float]] = {k: [] for k in ("surrogate", "value", "entropy", "bound", "kl", "clip_frac")}
+    keys = ("surrogate", "value", "entropy", "bound", "kl", "clip_frac", "nonfinite")
+    stats: dict[str, list[float]] = {k: [] for k in keys}
     for _ in range(cfg.epochs):
         order = torch.randperm(n, generator=generator)
         for start in range(0, n - mb + 1, mb):
@@ -87,12 +105,17 @@ def ppo_update(
             dist, mu = model.distribution(batch["obs"][idx])
             log_prob = dist.log_prob(batch["actions"][idx]).sum(-1)
             surrogate = clipped_surrogate(log_prob, batch["log_probs"][idx], adv, cfg.clip)
-            v = model.value(batch["obs"][idx])
-            vf = value_loss(v, batch["values"][idx], batch["returns"][idx], cfg.clip if cfg.clip_value else None)
+            v = model.normalised_value(batch["obs"][idx])
+            old_v = model.normalise_value(batch["values"][idx])
+            target = model.normalise_value(batch["returns"][idx])
+            vf = value_loss(v, old_v, target, cfg.clip if cfg.clip_value else None)
             entropy = dist.entropy().sum(-1).mean()
             bound = bound_loss(mu, cfg.mu_bound)
             loss = -surrogate + cfg.c_vf * vf - entropy_coef * entropy + cfg.c_bound * bound
             optimiser.zero_grad(set_to_none=True)
+            if not torch.isfinite(loss):
+                stats["nonfinite"].append(1.0)
+                continue
             loss.backward()
             if reduce_grads is not None:
                 reduce_grads(model)
@@ -100,8 +123,14 @@ def ppo_update(
             optimiser.step()
             with torch.no_grad():
                 log_ratio = log_prob - batch["log_probs"][idx]
-                stats["kl"].append(float(((log_ratio.exp() - 1) - log_ratio).mean()))
+                kl = gaussian_kl(batch["mu"][idx], batch["log_std"][idx], mu, model.log_std.expand_as(mu))
+                stats["kl"].append(float(kl))
                 stats["clip_frac"].append(float(((log_ratio.exp() - 1).abs() > cfg.clip).float().mean()))
+                if cfg.kl_target is not None:
+                    scale = 1 / 1.5 if kl > 2 * cfg.kl_target else 1.5 if kl < cfg.kl_target / 2 else 1.0
+                    for group in optimiser.param_groups:
+                        group["lr"] = min(cfg.lr_max, max(cfg.lr_min, group["lr"] * scale))
             for k, x in (("surrogate", surrogate), ("value", vf), ("entropy", entropy), ("bound", bound)):
                 stats[k].append(x.detach().item())
-    return {k: sum(v) / len(v) for k, v in stats.items() if v}
+    out = {k: sum(v) / len(v) for k, v in stats.items() if v and k != "nonfinite"}
+    return out | {"nonfinite": float(len(stats["nonfinite"])), "lr": float(optimiser.param_groups[0]["lr"])}

@@ -99,7 +99,7 @@ class Trainer:
         for t in range(cfg.horizon):
             obs = self.obs
             with torch.no_grad():
-                dist, _ = self.model.distribution(obs)
+                dist, mu = self.model.distribution(obs)
                 action = dist.sample()
                 value = self.model.value(obs)
             out = env.step(action)
@@ -108,7 +108,8 @@ class Trainer:
                 reward = out.reward.clone()
                 if out.truncated.any():  # time-out: bootstrap from the observation before the reset
                     reward[out.truncated] += cfg.gamma * self.model.value(out.final_obs[out.truncated])
-            roll.obs[t], roll.actions[t], roll.log_probs[t], roll.values[t] = obs, out.stored_action, log_prob, value
+            roll.obs[t], roll.actions[t], roll.mu[t] = obs, out.stored_action, mu
+            roll.log_probs[t], roll.values[t] = log_prob, value
             roll.rewards[t], roll.terminated[t], roll.done[t] = reward, out.terminated, out.done
             for k, v in out.terms.items():
                 terms[k] = terms.get(k, 0.0) + float(v.mean()) / cfg.horizon
@@ -140,15 +141,19 @@ class Trainer:
         with torch.no_grad():
             last_value = self.model.value(self.obs)
         adv, returns = gae(roll.rewards, roll.values, roll.terminated, roll.done, last_value, cfg.gamma, cfg.lam)
+        self.model.value_normaliser.update(returns.reshape(-1, 1))
         batch = {
-            "obs": roll.obs.flatten(0, 1), "actions": roll.actions.flatten(0, 1),
+            "log_std": self.model.log_std.detach().expand_as(roll.mu.flatten(0, 1)).clone(),
+            "obs": roll.obs.flatten(0, 1), "actions": roll.actions.flatten(0, 1), "mu": roll.mu.flatten(0, 1),
             "log_probs": roll.log_probs.flatten(0, 1), "values": roll.values.flatten(0, 1),
             "advantages": adv.flatten(0, 1), "returns": returns.flatten(0, 1),
         }  # fmt: skip
         entropy = self.curriculum.schedule().entropy
         stats = ppo_update(self.model, self.optimiser, batch, cfg, entropy, self.generator, self.reduce_grads)
         self.model.normaliser.update(roll.obs.flatten(0, 1))
-        return {f"loss/{k}": v for k, v in stats.items()} | {"policy/std": float(self.model.log_std.detach().exp().mean())}
+        return {f"loss/{k}": v for k, v in stats.items()} | {
+            "policy/std": float(self.model.log_std.detach().exp().mean())
+        }
 
     def train_epoch(self) -> dict[str, Any]:
         t0 = time.perf_counter()

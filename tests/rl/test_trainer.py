@@ -1,0 +1,116 @@
+"""The trainer: an epoch runs and logs every term, a checkpoint restores exactly, a killed run
+resumes the same curriculum, `base` switches the paper's mechanisms off, configs round-trip."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from tests.rl.conftest import TINY, TINY_ARGS
+from unibyd.config_io import from_dict, to_json_dict
+from unibyd.mdp.task import Task
+from unibyd.rl.cli import Train, method_config
+from unibyd.rl.networks import ActorCritic
+from unibyd.rl.ppo import PPOConfig, ppo_update
+from unibyd.rl.runner import TrainConfig, Trainer
+
+
+def test_epochs_log_every_term_and_the_schedule(lift_gripper: Task, tmp_path) -> None:
+    trainer = Trainer([lift_gripper], TINY, tmp_path)
+    logs = trainer.run(epochs=2, progress=False)
+    assert trainer.epoch == 2 and trainer.curriculum.samples == 2 * 8 * 8
+    keys = set(logs[-1])
+    assert {"reward/obj_pos", "reward/tip_thumb", "reward/action", "reward/goal", "schedule/beta", "schedule/w_imi",
+            "schedule/w_goal", "schedule/entropy", "schedule/scale", "sr_window", "fps", "loss/bound"} <= keys  # fmt: skip
+    lines = (tmp_path / "metrics.jsonl").read_text().splitlines()
+    assert [json.loads(x)["epoch"] for x in lines] == [1, 2]
+    assert logs[-1]["schedule/beta"] == pytest.approx(1 - 1 / 150)  # beta of the epoch just collected
+
+
+def test_checkpoint_restores_model_optimiser_and_curriculum(lift_gripper: Task, tmp_path) -> None:
+    a = Trainer([lift_gripper], TINY, tmp_path)
+    a.run(epochs=2, progress=False)
+    b = Trainer([lift_gripper], dataclasses.replace(TINY, seed=7), tmp_path / "other")
+    b.load(tmp_path / "checkpoint.pt")
+    for pa, pb in zip(a.model.state_dict().values(), b.model.state_dict().values(), strict=True):
+        assert torch.equal(pa, pb)
+    assert b.curriculum.state_dict() == a.curriculum.state_dict() and b.epoch == 2
+    assert b.optimiser.state_dict()["state"].keys() == a.optimiser.state_dict()["state"].keys()
+
+
+def test_a_killed_run_resumes_its_curriculum(lift_file, tmp_path) -> None:
+    run = tmp_path / "run"
+    base = ["train", "--demo", str(lift_file), "--hand", "parallel_gripper", "--fps", "30", "--run", str(run),
+            "--quiet", "--no-cache", *TINY_ARGS, "--train.checkpoint-every", "1"]  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-m", "unibyd.cli", *base, "--train.max-epochs", "1000"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        metrics = run / "metrics.jsonl"
+        if metrics.exists() and len(metrics.read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.2)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    saved = torch.load(run / "checkpoint.pt", weights_only=False)
+    e = saved["epoch"]
+    assert e >= 2
+    from unibyd.cli import main
+
+    main([*base, "--resume", "--train.max-epochs", str(e + 2)])
+    final = torch.load(run / "checkpoint.pt", weights_only=False)
+    assert final["epoch"] == e + 2
+    assert final["curriculum"]["samples"] == (e + 2) * 8 * 8
+    epochs = [json.loads(x)["epoch"] for x in (run / "metrics.jsonl").read_text().splitlines()]
+    assert epochs[-2:] == [e + 1, e + 2]
+
+
+def test_a_run_folder_is_not_overwritten(lift_file, tmp_path) -> None:
+    (tmp_path / "checkpoint.pt").write_bytes(b"x")
+    from unibyd.cli import main
+
+    with pytest.raises(SystemExit, match="already holds a run"):
+        main(["train", "--demo", str(lift_file), "--hand", "parallel_gripper", "--fps", "30", "--run", str(tmp_path),
+              "--quiet", *TINY_ARGS])  # fmt: skip
+
+
+def test_base_switches_the_paper_mechanisms_off() -> None:
+    cfg = method_config(TrainConfig(), "base")
+    assert not cfg.env.shadow.enabled and cfg.ppo.c_bound == 0.0
+    c = cfg.curriculum
+    assert (c.w_goal_max, c.w_goal_min, c.entropy_start) == (0.0, 0.0, 0.0) and c.w_imi_min == c.w_imi_max
+    assert method_config(TrainConfig(), "unibyd") == TrainConfig()
+
+
+def test_configs_round_trip_through_json(lift_file) -> None:
+    t = Train(demo=lift_file, hand="parallel_gripper", train=TINY)
+    back = from_dict(Train, json.loads(json.dumps(to_json_dict(t))))
+    assert back == t
+
+
+def test_ppo_update_moves_the_mean_towards_advantaged_actions() -> None:
+    torch.manual_seed(0)
+    model = ActorCritic(4, 2, torch.ones(4, dtype=torch.bool))
+    obs = torch.randn(256, 4)
+    with torch.no_grad():
+        dist, mu0 = model.distribution(obs)
+        actions = dist.sample()
+        log_probs = dist.log_prob(actions).sum(-1)
+    adv = actions[:, 0] - actions[:, 0].mean()  # larger first action component is better
+    batch = {"obs": obs, "actions": actions, "log_probs": log_probs, "values": torch.zeros(256),
+             "advantages": adv, "returns": torch.zeros(256), "mu": mu0,
+             "log_std": model.log_std.detach().expand_as(mu0).clone()}  # fmt: skip
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    stats = ppo_update(model, opt, batch, PPOConfig(minibatch=64, epochs=3), 0.0, torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        _, mu1 = model.distribution(obs)
+    assert float((mu1 - mu0)[:, 0].mean()) > 0.01 and abs(float((mu1 - mu0)[:, 1].mean())) < 0.01
+    assert 0.0 <= stats["clip_frac"] <= 1.0
