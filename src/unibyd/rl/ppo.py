@@ -6,8 +6,10 @@
     L_vf    = mean (V(o) - R)^2  (optionally clipped around the old values, as rl_games does)
     L_bound = mean_t sum_j max(0, mu_j - mu_bound)^2 + max(0, -mu_j - mu_bound)^2
 
-`c_entropy` comes from the curriculum each epoch. `mu_bound` is not in the paper: 1.1, rl_games's
-soft bound (ManipTrans). Documented additions: advantages normalised per minibatch, values
+`c_entropy` comes from the curriculum each epoch. Log-probabilities, entropy and KL count only the
+action dimensions that drive an actuator (`mask`): the padding of the unified action space would
+otherwise move the ratio and the KL without changing anything in the simulation. `mu_bound` is not
+in the paper: 1.1, rl_games's soft bound (ManipTrans). Documented additions: advantages normalised per minibatch, values
 normalised by running return statistics (`L_vf` in those units), the KL-adaptive learning rate, and a
 minibatch whose loss is not finite is skipped and counted (`nonfinite`) instead of poisoning the model.
 """
@@ -43,20 +45,24 @@ class PPOConfig:
     normalise_advantages: bool = True
     clip_value: bool = True
     """Clip the value update around the old values (rl_games; off: plain MSE)."""
-    kl_target: float | None = 0.008
-    """Adaptive learning rate (rl_games, ManipTrans): after each minibatch, lr / 1.5 when the KL to the
-    rollout's policy exceeds 2x this, x 1.5 when below half of it; None: the fixed `lr`."""
+    kl_target: float | None = None
+    """Adaptive learning rate (rl_games, ManipTrans use 0.008): after each minibatch, lr / 1.5 when the
+    KL to the rollout's policy exceeds 2x this, x 1.5 when below half of it; None (default): the
+    paper's fixed `lr`. Measured (synthetic gripper lift, 64 envs, minibatch 256): at lr 5e-4 the KL
+    reaches 0.15 within six minibatch steps of an epoch and stays there, so a 0.008 target drives
+    the rate to `lr_min` in the first epoch."""
     lr_min: float = 1e-6
     lr_max: float = 1e-2
 
 
-def gaussian_kl(mu0: Tensor, log_std0: Tensor, mu1: Tensor, log_std1: Tensor) -> Tensor:
-    """Mean over the batch of `KL(N(mu0, s0) || N(mu1, s1))` summed over action dimensions (N, A):
+def gaussian_kl(mu0: Tensor, log_std0: Tensor, mu1: Tensor, log_std1: Tensor, mask: Tensor | None = None) -> Tensor:
+    """Mean over the batch of `KL(N(mu0, s0) || N(mu1, s1))` summed over the (`mask`ed) action
+    dimensions (N, A):
     the policy's change itself, not its value at the stored actions (which, for executed actions in
     the tail of the policy, swings with tiny changes of the mean)."""
     var0, var1 = torch.exp(2 * log_std0), torch.exp(2 * log_std1)
     kl = log_std1 - log_std0 + (var0 + (mu0 - mu1) ** 2) / (2 * var1) - 0.5
-    return kl.sum(-1).mean()
+    return (kl if mask is None else kl * mask).sum(-1).mean()
 
 
 def bound_loss(mu: Tensor, mu_bound: float) -> Tensor:
@@ -90,7 +96,8 @@ def ppo_update(
     """`cfg.epochs` passes of minibatch updates over `batch` (flat (B, ...) tensors: obs, actions,
     log_probs, values, advantages, returns); returns mean losses and statistics. `reduce_grads`
     (data-parallel training) averages the gradients across processes before each step. `batch` also
-    holds the rollout policy's `mu` and `log_std` (B, A) for the KL of the adaptive learning rate."""
+    holds the rollout policy's `mu` and `log_std` (B, A) for the KL of the adaptive learning rate, and
+    optionally `mask` (B, A), the real action dimensions."""
     n = batch["obs"].shape[0]
     mb = min(cfg.minibatch, n)
     keys = ("surrogate", "value", "entropy", "bound", "kl", "clip_frac", "nonfinite")
@@ -103,13 +110,14 @@ def ppo_update(
             if cfg.normalise_advantages:
                 adv = (adv - adv.mean()) / (adv.std() + 1e-8)
             dist, mu = model.distribution(batch["obs"][idx])
-            log_prob = dist.log_prob(batch["actions"][idx]).sum(-1)
+            mask = batch["mask"][idx] if "mask" in batch else torch.ones_like(mu)
+            log_prob = (dist.log_prob(batch["actions"][idx]) * mask).sum(-1)
             surrogate = clipped_surrogate(log_prob, batch["log_probs"][idx], adv, cfg.clip)
             v = model.normalised_value(batch["obs"][idx])
             old_v = model.normalise_value(batch["values"][idx])
             target = model.normalise_value(batch["returns"][idx])
             vf = value_loss(v, old_v, target, cfg.clip if cfg.clip_value else None)
-            entropy = dist.entropy().sum(-1).mean()
+            entropy = (dist.entropy() * mask).sum(-1).mean()
             bound = bound_loss(mu, cfg.mu_bound)
             loss = -surrogate + cfg.c_vf * vf - entropy_coef * entropy + cfg.c_bound * bound
             optimiser.zero_grad(set_to_none=True)
@@ -123,7 +131,7 @@ def ppo_update(
             optimiser.step()
             with torch.no_grad():
                 log_ratio = log_prob - batch["log_probs"][idx]
-                kl = gaussian_kl(batch["mu"][idx], batch["log_std"][idx], mu, model.log_std.expand_as(mu))
+                kl = gaussian_kl(batch["mu"][idx], batch["log_std"][idx], mu, model.log_std.expand_as(mu), mask)
                 stats["kl"].append(float(kl))
                 stats["clip_frac"].append(float(((log_ratio.exp() - 1).abs() > cfg.clip).float().mean()))
                 if cfg.kl_target is not None:

@@ -56,6 +56,8 @@ class TrainConfig:
     """Epochs between checkpoints (and at the end)."""
     nthread: int | None = None
     """Simulation threads (default: all cores)."""
+    torch_threads: int | None = None
+    """Torch intra-op threads (default: torch's choice); 1 when several runs share a machine."""
 
 
 class Trainer:
@@ -70,6 +72,8 @@ class Trainer:
         reduce_grads: Callable[[nn.Module], None] | None = None,
     ) -> None:
         torch.manual_seed(cfg.seed)
+        if cfg.torch_threads is not None:
+            torch.set_num_threads(cfg.torch_threads)
         self.cfg = cfg
         self.run_dir = run_dir
         self.is_writer = is_writer and run_dir is not None
@@ -94,6 +98,7 @@ class Trainer:
         schedule = self.curriculum.schedule()
         env.schedule = schedule
         roll = Rollout.empty(cfg.horizon, n, env.obs_size, env.action_size)
+        mask = env.action_mask.float()
         terms: dict[str, float] = {}
         ended_returns, ended_lengths, successes = [], [], []
         for t in range(cfg.horizon):
@@ -104,11 +109,11 @@ class Trainer:
                 value = self.model.value(obs)
             out = env.step(action)
             with torch.no_grad():
-                log_prob = dist.log_prob(out.stored_action).sum(-1)
+                log_prob = (dist.log_prob(out.stored_action) * mask).sum(-1)
                 reward = out.reward.clone()
                 if out.truncated.any():  # time-out: bootstrap from the observation before the reset
                     reward[out.truncated] += cfg.gamma * self.model.value(out.final_obs[out.truncated])
-            roll.obs[t], roll.actions[t], roll.mu[t] = obs, out.stored_action, mu
+            roll.obs[t], roll.actions[t], roll.mu[t], roll.mask[t] = obs, out.stored_action, mu, mask
             roll.log_probs[t], roll.values[t] = log_prob, value
             roll.rewards[t], roll.terminated[t], roll.done[t] = reward, out.terminated, out.done
             for k, v in out.terms.items():
@@ -145,6 +150,7 @@ class Trainer:
         batch = {
             "log_std": self.model.log_std.detach().expand_as(roll.mu.flatten(0, 1)).clone(),
             "obs": roll.obs.flatten(0, 1), "actions": roll.actions.flatten(0, 1), "mu": roll.mu.flatten(0, 1),
+            "mask": roll.mask.flatten(0, 1),
             "log_probs": roll.log_probs.flatten(0, 1), "values": roll.values.flatten(0, 1),
             "advantages": adv.flatten(0, 1), "returns": returns.flatten(0, 1),
         }  # fmt: skip

@@ -44,6 +44,7 @@ class Rollout:
     obs: Tensor
     actions: Tensor
     mu: Tensor  # the policy's action mean when the action was taken
+    mask: Tensor  # (T, N, A) float: 1 on the action dimensions that drive an actuator
     log_probs: Tensor
     values: Tensor
     rewards: Tensor
@@ -54,4 +55,4 @@ class Rollout:
     def empty(cls, steps: int, n: int, obs_size: int, action_size: int) -> Rollout:
         z = lambda *s: torch.zeros((steps, n, *s))
         b = lambda: torch.zeros((steps, n), dtype=torch.bool)
-        return cls(z(obs_size), z(action_size), z(action_size), z(), z(), z(), b(), b())
+        return cls(z(obs_size), z(action_size), z(action_size), z(action_size), z(), z(), z(), b(), b())
