@@ -46,6 +46,14 @@ def test_clipped_surrogate_by_hand() -> None:
     assert float(clipped_surrogate(new, old, adv, 0.2)) == pytest.approx((1.2 - 0.8 + 2.2) / 3)
 
 
+def test_a_huge_ratio_keeps_the_gradient_finite() -> None:
+    log_prob = torch.tensor([500.0, 0.0], requires_grad=True)
+    loss = clipped_surrogate(log_prob, torch.zeros(2), torch.tensor([1.0, 1.0]), 0.2)
+    loss.backward()
+    assert log_prob.grad is not None
+    assert torch.isfinite(loss) and torch.isfinite(log_prob.grad).all()
+
+
 def test_value_loss_clipped_and_plain() -> None:
     v, old, ret = torch.tensor([1.0]), torch.tensor([0.0]), torch.tensor([2.0])
     assert float(value_loss(v, old, ret, None)) == 1.0

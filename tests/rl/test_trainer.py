@@ -70,7 +70,7 @@ def test_a_killed_run_resumes_its_curriculum(lift_file, tmp_path) -> None:
     assert final["epoch"] == e + 2
     assert final["curriculum"]["samples"] == (e + 2) * 8 * 8
     epochs = [json.loads(x)["epoch"] for x in (run / "metrics.jsonl").read_text().splitlines()]
-    assert epochs[-2:] == [e + 1, e + 2]
+    assert epochs == list(range(1, e + 3))  # lines logged after the checkpoint by the killed run are dropped
 
 
 def test_a_run_folder_is_not_overwritten(lift_file, tmp_path) -> None:

@@ -11,7 +11,7 @@ action dimensions that drive an actuator (`mask`): the padding of the unified ac
 otherwise move the ratio and the KL without changing anything in the simulation. `mu_bound` is not
 in the paper: 1.1, rl_games's soft bound (ManipTrans). Documented additions: advantages normalised per minibatch, values
 normalised by running return statistics (`L_vf` in those units), the KL-adaptive learning rate, and a
-minibatch whose loss is not finite is skipped and counted (`nonfinite`) instead of poisoning the model.
+minibatch whose loss or gradient is not finite is skipped and counted (`nonfinite`) instead of poisoning the model.
 """
 
 from __future__ import annotations
@@ -71,8 +71,10 @@ def bound_loss(mu: Tensor, mu_bound: float) -> Tensor:
 
 
 def clipped_surrogate(log_prob: Tensor, old_log_prob: Tensor, adv: Tensor, clip: float) -> Tensor:
-    """`mean min(rho A, clip(rho, 1-eps, 1+eps) A)` (to be maximised)."""
-    ratio = torch.exp(log_prob - old_log_prob)
+    """`mean min(rho A, clip(rho, 1-eps, 1+eps) A)` (to be maximised). The log-ratio is capped at 20
+    before `exp`: measured with a narrow policy (sigma 0.135), ratios overflowed to inf and the unused
+    branch of `min` turned the gradient into NaN in up to 38 of 40 minibatches of an epoch."""
+    ratio = torch.exp((log_prob - old_log_prob).clamp(max=20.0))  # exp overflow -> NaN gradients
     return torch.min(ratio * adv, ratio.clamp(1 - clip, 1 + clip) * adv).mean()
 
 
@@ -127,7 +129,11 @@ def ppo_update(
             loss.backward()
             if reduce_grads is not None:
                 reduce_grads(model)
-            nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
+            norm = nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
+            if not torch.isfinite(norm):  # a finite loss can still overflow its gradient
+                optimiser.zero_grad(set_to_none=True)
+                stats["nonfinite"].append(1.0)
+                continue
             optimiser.step()
             with torch.no_grad():
                 log_ratio = log_prob - batch["log_probs"][idx]

@@ -248,3 +248,19 @@ class Trainer:
         if path is None or not Path(path).exists():
             raise FileNotFoundError(f"no checkpoint at {path}")
         self.load_state_dict(torch.load(path, weights_only=False))
+        self._truncate_log()
+
+    def _truncate_log(self) -> None:
+        """Drop the log lines of epochs after the checkpoint (a killed run may have logged them)."""
+        log = self.run_dir / "metrics.jsonl" if self.run_dir is not None else None
+        if not self.is_writer or log is None or not log.exists():
+            return
+        keep = [x for x in log.read_text().splitlines() if x.strip() and _epoch_of(x) <= self.epoch]
+        atomic_write(log, ("\n".join(keep) + "\n" if keep else "").encode())
+
+
+def _epoch_of(line: str) -> int:
+    try:
+        return int(json.loads(line)["epoch"])
+    except (ValueError, KeyError, TypeError):
+        return 1 << 62  # a torn line: dropped
