@@ -114,3 +114,25 @@ def test_ppo_update_moves_the_mean_towards_advantaged_actions() -> None:
         _, mu1 = model.distribution(obs)
     assert float((mu1 - mu0)[:, 0].mean()) > 0.01 and abs(float((mu1 - mu0)[:, 1].mean())) < 0.01
     assert 0.0 <= stats["clip_frac"] <= 1.0
+
+
+def test_behaviour_cloning_term_pulls_the_mean_to_the_expert() -> None:
+    torch.manual_seed(0)
+    model = ActorCritic(4, 2, torch.ones(4, dtype=torch.bool))
+    obs = torch.randn(128, 4)
+    with torch.no_grad():
+        dist, mu0 = model.distribution(obs)
+        actions = dist.sample()
+    expert = torch.full((128, 2), 0.5)
+    batch = {"obs": obs, "actions": actions, "log_probs": dist.log_prob(actions).sum(-1), "values": torch.zeros(128),
+             "advantages": torch.zeros(128), "returns": torch.zeros(128), "mu": mu0, "expert": expert,
+             "mask": torch.tensor([[1.0, 0.0]]).expand(128, 2),
+             "log_std": model.log_std.detach().expand_as(mu0).clone()}  # fmt: skip
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    ppo_update(model, opt, batch, PPOConfig(minibatch=64, epochs=10, normalise_advantages=False), 0.0,
+               torch.Generator().manual_seed(0), bc_coef=1.0)  # fmt: skip
+    with torch.no_grad():
+        _, mu1 = model.distribution(obs)
+    before, after = (mu0 - expert)[:, 0].abs().mean(), (mu1 - expert)[:, 0].abs().mean()
+    assert after < 0.5 * before  # the masked-out dimension is not cloned
+    assert (mu1 - expert)[:, 1].abs().mean() > 0.8 * (mu0 - expert)[:, 1].abs().mean()

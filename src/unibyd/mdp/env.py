@@ -69,6 +69,7 @@ class StepResult:
     success: Tensor  # (N,) bool: the episode ended successfully at this step
     final_obs: Tensor  # (N, O) observation before the reset (meaningful where an episode ended)
     stored_action: Tensor  # (N, A) the action PPO should store (`ShadowConfig.stored_action`)
+    expert_action: Tensor  # (N, A) `Δa^E` of this step
     terms: dict[str, Tensor]  # name -> (N,) each weighted imitation term, `goal`, `imitation`
     pe: Tensor  # (N,) object position error [m] against the expert at this step
     oe: Tensor  # (N,) [rad]
@@ -187,7 +188,9 @@ class _Group:
             obs = final_obs.clone()
             obs[done] = self.observe()[done]
         stored = executed if cfg.shadow.stored_action == "executed" else policy
-        return StepResult(obs, reward, terminated, truncated, success, final_obs, stored, terms, pe, oe, diverged)
+        return StepResult(
+            obs, reward, terminated, truncated, success, final_obs, stored, expert, terms, pe, oe, diverged
+        )
 
     def _failed(self, pe: Tensor, oe: Tensor, schedule: Schedule) -> Tensor:
         if not schedule.training:

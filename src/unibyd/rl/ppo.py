@@ -45,6 +45,9 @@ class PPOConfig:
     normalise_advantages: bool = True
     clip_value: bool = True
     """Clip the value update around the old values (rl_games; off: plain MSE)."""
+    c_bc: float = 0.0
+    """Behaviour-cloning auxiliary `c_bc beta mean |mu - a^E|^2` over the real action dimensions while
+    the shadow engine acts (not in the paper, which has 0; DexMachina has such a term, off by default)."""
     kl_target: float | None = None
     """Adaptive learning rate (rl_games, ManipTrans use 0.008): after each minibatch, lr / 1.5 when the
     KL to the rollout's policy exceeds 2x this, x 1.5 when below half of it; None (default): the
@@ -94,6 +97,7 @@ def ppo_update(
     entropy_coef: float,
     generator: torch.Generator,
     reduce_grads: Callable[[nn.Module], None] | None = None,
+    bc_coef: float = 0.0,
 ) -> dict[str, float]:
     """`cfg.epochs` passes of minibatch updates over `batch` (flat (B, ...) tensors: obs, actions,
     log_probs, values, advantages, returns); returns mean losses and statistics. `reduce_grads`
@@ -102,7 +106,7 @@ def ppo_update(
     optionally `mask` (B, A), the real action dimensions."""
     n = batch["obs"].shape[0]
     mb = min(cfg.minibatch, n)
-    keys = ("surrogate", "value", "entropy", "bound", "kl", "clip_frac", "nonfinite")
+    keys = ("surrogate", "value", "entropy", "bound", "kl", "clip_frac", "nonfinite", "bc")
     stats: dict[str, list[float]] = {k: [] for k in keys}
     for _ in range(cfg.epochs):
         order = torch.randperm(n, generator=generator)
@@ -122,6 +126,10 @@ def ppo_update(
             entropy = (dist.entropy() * mask).sum(-1).mean()
             bound = bound_loss(mu, cfg.mu_bound)
             loss = -surrogate + cfg.c_vf * vf - entropy_coef * entropy + cfg.c_bound * bound
+            if bc_coef > 0:
+                bc = (((mu - batch["expert"][idx]) ** 2) * mask).sum(-1).mean()
+                loss = loss + bc_coef * bc
+                stats["bc"].append(bc.detach().item())
             optimiser.zero_grad(set_to_none=True)
             if not torch.isfinite(loss):
                 stats["nonfinite"].append(1.0)

@@ -114,6 +114,7 @@ class Trainer:
                 if out.truncated.any():  # time-out: bootstrap from the observation before the reset
                     reward[out.truncated] += cfg.gamma * self.model.value(out.final_obs[out.truncated])
             roll.obs[t], roll.actions[t], roll.mu[t], roll.mask[t] = obs, out.stored_action, mu, mask
+            roll.expert[t] = out.expert_action
             roll.log_probs[t], roll.values[t] = log_prob, value
             roll.rewards[t], roll.terminated[t], roll.done[t] = reward, out.terminated, out.done
             for k, v in out.terms.items():
@@ -150,12 +151,15 @@ class Trainer:
         batch = {
             "log_std": self.model.log_std.detach().expand_as(roll.mu.flatten(0, 1)).clone(),
             "obs": roll.obs.flatten(0, 1), "actions": roll.actions.flatten(0, 1), "mu": roll.mu.flatten(0, 1),
-            "mask": roll.mask.flatten(0, 1),
+            "mask": roll.mask.flatten(0, 1), "expert": roll.expert.flatten(0, 1),
             "log_probs": roll.log_probs.flatten(0, 1), "values": roll.values.flatten(0, 1),
             "advantages": adv.flatten(0, 1), "returns": returns.flatten(0, 1),
         }  # fmt: skip
-        entropy = self.curriculum.schedule().entropy
-        stats = ppo_update(self.model, self.optimiser, batch, cfg, entropy, self.generator, self.reduce_grads)
+        schedule = self.curriculum.schedule()
+        bc = cfg.c_bc * schedule.beta if self.cfg.env.shadow.enabled else 0.0
+        stats = ppo_update(
+            self.model, self.optimiser, batch, cfg, schedule.entropy, self.generator, self.reduce_grads, bc
+        )
         self.model.normaliser.update(roll.obs.flatten(0, 1))
         return {f"loss/{k}": v for k, v in stats.items()} | {
             "policy/std": float(self.model.log_std.detach().exp().mean())

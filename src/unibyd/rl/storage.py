@@ -45,6 +45,7 @@ class Rollout:
     actions: Tensor
     mu: Tensor  # the policy's action mean when the action was taken
     mask: Tensor  # (T, N, A) float: 1 on the action dimensions that drive an actuator
+    expert: Tensor  # (T, N, A) the expert's action of the step
     log_probs: Tensor
     values: Tensor
     rewards: Tensor
@@ -55,4 +56,5 @@ class Rollout:
     def empty(cls, steps: int, n: int, obs_size: int, action_size: int) -> Rollout:
         z = lambda *s: torch.zeros((steps, n, *s))
         b = lambda: torch.zeros((steps, n), dtype=torch.bool)
-        return cls(z(obs_size), z(action_size), z(action_size), z(action_size), z(), z(), z(), b(), b())
+        a = lambda: z(action_size)
+        return cls(z(obs_size), a(), a(), a(), a(), z(), z(), z(), b(), b())
