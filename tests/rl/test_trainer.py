@@ -35,6 +35,14 @@ def test_epochs_log_every_term_and_the_schedule(lift_gripper: Task, tmp_path) ->
     assert logs[-1]["schedule/beta"] == pytest.approx(1 - 1 / 150)  # beta of the epoch just collected
 
 
+def test_periodic_evaluation_keeps_the_best_policy(lift_gripper: Task, tmp_path) -> None:
+    trainer = Trainer([lift_gripper], dataclasses.replace(TINY, eval_every=1, eval_trials=2), tmp_path)
+    logs = trainer.run(epochs=2, progress=False)
+    assert {"eval/SR", "eval/SR_2cm", "eval/PE_cm", "eval/OE_deg"} <= set(logs[0])
+    assert (tmp_path / "best.pt").exists()
+    assert torch.load(tmp_path / "best.pt", weights_only=False)["best_sr"] == logs[-1]["eval/best_SR"]
+
+
 def test_checkpoint_restores_model_optimiser_and_curriculum(lift_gripper: Task, tmp_path) -> None:
     a = Trainer([lift_gripper], TINY, tmp_path)
     a.run(epochs=2, progress=False)

@@ -18,7 +18,7 @@ import tyro
 from unibyd.config_io import from_dict, to_json_dict
 from unibyd.retarget.cli import _Inputs
 from unibyd.rl.evaluate import EvalConfig
-from unibyd.rl.runner import CHECKPOINT, TrainConfig
+from unibyd.rl.runner import BEST, CHECKPOINT, TrainConfig
 from unibyd.sim.grip import GripConfig
 from unibyd.sim.physics import PhysicsConfig
 
@@ -97,6 +97,8 @@ class Eval:
 
     run_dir: Annotated[Path, tyro.conf.arg(name="run")]
     """The run folder written by `unibyd train`."""
+    checkpoint: Literal["best", "last"] = "best"
+    """`best` (the highest periodic evaluation SR during training, when one was kept) or `last`."""
     eval: EvalConfig = dataclasses.field(default_factory=EvalConfig)
     json: bool = False
     """Print the result as JSON."""
@@ -120,7 +122,8 @@ class Eval:
         probe = TaskVecEnv([task], 1, cfg.env, nthread=1)
         model = ActorCritic(probe.obs_size, probe.action_size, probe.layout.norm_mask, cfg.network)
         probe.close()
-        state = torch.load(self.run_dir / CHECKPOINT, weights_only=False)
+        path = self.run_dir / BEST if self.checkpoint == "best" and (self.run_dir / BEST).exists() else None
+        state = torch.load(path or self.run_dir / CHECKPOINT, weights_only=False)
         model.load_state_dict(state["model"])
         result = evaluate(model, lambda n: TaskVecEnv([task], n, cfg.env, nthread=cfg.nthread), self.eval)
         summary = {"run": str(self.run_dir), "task": task.name, "epoch": state["epoch"], **result.as_dict()}

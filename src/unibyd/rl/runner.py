@@ -37,6 +37,7 @@ from unibyd.rl.ppo import PPOConfig, ppo_update
 from unibyd.rl.storage import Rollout, gae
 
 CHECKPOINT = "checkpoint.pt"
+BEST = "best.pt"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,6 +59,11 @@ class TrainConfig:
     """Simulation threads (default: all cores)."""
     torch_threads: int | None = None
     """Torch intra-op threads (default: torch's choice); 1 when several runs share a machine."""
+    eval_every: int = 25
+    """Epochs between evaluations (the paper's protocol, `rl.evaluate`); 0: never. The best
+    evaluation SR's model is kept as `best.pt` (training SR is inflated while beta > 0)."""
+    eval_trials: int = 16
+    """Perturbed trials per task and evaluation."""
 
 
 class Trainer:
@@ -86,6 +92,7 @@ class Trainer:
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.epoch = 0
         self.history: list[float] = []  # mean reward per step, per epoch
+        self.best_sr = -1.0  # best evaluation SR so far (-1: none yet)
         self.obs = self.env.reset()
         n = self.env.num_envs
         self._return, self._length = torch.zeros(n), torch.zeros(n)
@@ -194,6 +201,8 @@ class Trainer:
         bar = tqdm(total=last - self.epoch, desc="train", unit="epoch", disable=not progress)
         while self.epoch < last:
             stats = self.train_epoch()
+            if self.cfg.eval_every and self.epoch % self.cfg.eval_every == 0:
+                stats |= self.evaluate_and_keep_best()
             logs.append(stats)
             self._log(stats)
             s = self.curriculum.schedule()
@@ -216,6 +225,23 @@ class Trainer:
         with open(self.run_dir / "metrics.jsonl", "a") as fh:
             fh.write(json.dumps(stats) + "\n")
 
+    def evaluate_and_keep_best(self) -> dict[str, float]:
+        """Evaluation SR / PE / OE of the current policy on every task (mean over tasks); writes
+        `best.pt` when the SR beats the best so far."""
+        from unibyd.rl.evaluate import EvalConfig, evaluate
+
+        cfg = EvalConfig(trials=self.cfg.eval_trials, seed=self.epoch)
+        results = []
+        for g in self.env.groups:
+            factory = lambda n, task=g.task: TaskVecEnv([task], n, self.env.cfg, nthread=self.cfg.nthread)
+            results.append(evaluate(self.model, factory, cfg).as_dict())
+        out = {f"eval/{k}": sum(r[k] for r in results) / len(results) for k in ("SR", "SR_2cm", "PE_cm", "OE_deg")}
+        if out["eval/SR"] > self.best_sr or self.best_sr < 0:
+            self.best_sr = out["eval/SR"]
+            if self.is_writer and self.run_dir is not None:
+                self.save(self.run_dir / BEST)
+        return out | {"eval/best_SR": self.best_sr}
+
     # ------------------------------------------------------------------------ checkpoints
 
     def state_dict(self) -> dict[str, Any]:
@@ -223,7 +249,7 @@ class Trainer:
             "model": self.model.state_dict(), "optimiser": self.optimiser.state_dict(),
             "curriculum": self.curriculum.state_dict(), "epoch": self.epoch, "history": list(self.history),
             "rng": torch.get_rng_state(), "generator": self.generator.get_state(),
-            "env_generator": self.env.gen.get_state(), "config": dataclasses.asdict(self.cfg),
+            "env_generator": self.env.gen.get_state(), "config": dataclasses.asdict(self.cfg), "best_sr": self.best_sr,
         }  # fmt: skip
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -231,6 +257,7 @@ class Trainer:
         self.optimiser.load_state_dict(state["optimiser"])
         self.curriculum.load_state_dict(state["curriculum"])
         self.epoch, self.history = int(state["epoch"]), list(state["history"])
+        self.best_sr = float(state.get("best_sr", -1.0))
         torch.set_rng_state(state["rng"])
         self.generator.set_state(state["generator"])
         self.env.gen.set_state(state["env_generator"])
