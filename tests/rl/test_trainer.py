@@ -144,3 +144,13 @@ def test_behaviour_cloning_term_pulls_the_mean_to_the_expert() -> None:
     before, after = (mu0 - expert)[:, 0].abs().mean(), (mu1 - expert)[:, 0].abs().mean()
     assert after < 0.5 * before  # the masked-out dimension is not cloned
     assert (mu1 - expert)[:, 1].abs().mean() > 0.8 * (mu0 - expert)[:, 1].abs().mean()
+
+
+def test_a_checkpoint_of_another_model_is_refused_clearly(lift_gripper: Task, tmp_path) -> None:
+    from unibyd.rl.networks import CheckpointError
+
+    a = Trainer([lift_gripper], TINY, tmp_path)
+    a.save()
+    wider = dataclasses.replace(TINY, network=dataclasses.replace(TINY.network, actor=(64, 64)))
+    with pytest.raises(CheckpointError, match="does not fit this model"):
+        Trainer([lift_gripper], wider, tmp_path).load()

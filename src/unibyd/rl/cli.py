@@ -109,7 +109,7 @@ class Eval:
         from unibyd.fileio import atomic_write
         from unibyd.mdp.env import TaskVecEnv
         from unibyd.rl.evaluate import evaluate
-        from unibyd.rl.networks import ActorCritic
+        from unibyd.rl.networks import ActorCritic, load_model
 
         config = self.run_dir / "config.json"
         if not config.exists():
@@ -124,7 +124,7 @@ class Eval:
         probe.close()
         path = self.run_dir / BEST if self.checkpoint == "best" and (self.run_dir / BEST).exists() else None
         state = torch.load(path or self.run_dir / CHECKPOINT, weights_only=False)
-        model.load_state_dict(state["model"])
+        load_model(model, state["model"], path or self.run_dir / CHECKPOINT)
         result = evaluate(model, lambda n: TaskVecEnv([task], n, cfg.env, nthread=cfg.nthread), self.eval)
         summary = {"run": str(self.run_dir), "task": task.name, "epoch": state["epoch"], **result.as_dict()}
         atomic_write(self.run_dir / "eval.json", json.dumps(summary, indent=1).encode())

@@ -16,7 +16,21 @@ import torch
 from torch import Tensor, nn
 from torch.distributions import Normal
 
+from unibyd.errors import UniBYDError
 from unibyd.mdp.normalise import ObsNormaliser
+
+
+class CheckpointError(UniBYDError, ValueError):
+    """A checkpoint does not fit this version's model or this run's spaces."""
+
+
+def load_model(model: nn.Module, state: dict, source: object) -> None:
+    """`model.load_state_dict(state)` with a clear error naming `source` when they do not fit."""
+    try:
+        model.load_state_dict(state)
+    except RuntimeError as e:
+        first = str(e).strip().splitlines()[1:2] or [str(e)]
+        raise CheckpointError(f"{source}: the checkpoint does not fit this model ({first[0].strip()})") from None
 
 
 @dataclasses.dataclass(frozen=True)

@@ -32,7 +32,7 @@ from unibyd.mdp.curriculum import Curriculum, CurriculumConfig
 from unibyd.mdp.env import EnvConfig, TaskVecEnv
 from unibyd.mdp.task import Task
 from unibyd.rl.early_stop import EarlyStopConfig, should_stop
-from unibyd.rl.networks import ActorCritic, NetworkConfig
+from unibyd.rl.networks import ActorCritic, NetworkConfig, load_model
 from unibyd.rl.ppo import PPOConfig, ppo_update
 from unibyd.rl.storage import Rollout, gae
 
@@ -253,7 +253,7 @@ class Trainer:
         }  # fmt: skip
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.model.load_state_dict(state["model"])
+        load_model(self.model, state["model"], "checkpoint")
         self.optimiser.load_state_dict(state["optimiser"])
         self.curriculum.load_state_dict(state["curriculum"])
         self.epoch, self.history = int(state["epoch"]), list(state["history"])
