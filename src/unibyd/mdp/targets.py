@@ -3,7 +3,8 @@ observations, expert actions, episode starts), computed once per task.
 
 Rates the expert does not store are finite differences of its poses (central inside, one-sided at
 the ends): wrist linear velocity from positions, wrist angular velocity (world frame) from
-consecutive orientations, joint velocities from joint positions.
+consecutive orientations (`human.kinematics.angular_velocity` without smoothing: a 3-frame window
+fits its quadratic exactly), joint velocities from joint positions.
 """
 
 from __future__ import annotations
@@ -14,10 +15,10 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from unibyd.human.kinematics import angular_velocity
 from unibyd.human.objects import ObjectShape
 from unibyd.retarget.expert import ExpertTrajectory
 from unibyd.sim.grip import GripConfig
-from unibyd.sim.quat import quat_conj, quat_mul, quat_to_rotvec
 from unibyd.sim.replay import expert_ctrl
 from unibyd.sim.scene import Scene
 from unibyd.sim.state import expert_state, hand_actuators
@@ -26,18 +27,6 @@ from unibyd.sim.state import expert_state, hand_actuators
 def _rate(x: np.ndarray, dt: float) -> np.ndarray:
     """d/dt of (T, ...) samples `dt` apart (zeros for a single frame)."""
     return np.gradient(x, dt, axis=0) if len(x) > 1 else np.zeros_like(x)
-
-
-def angular_velocity(quat: np.ndarray, dt: float) -> np.ndarray:
-    """World-frame angular velocity (T, 3) [rad/s] of orientations (T, 4) sampled `dt` [s] apart."""
-    q = torch.as_tensor(quat, dtype=torch.float64)
-    t = len(q)
-    if t < 2:
-        return np.zeros((t, 3))
-    idx = torch.arange(t)
-    hi, lo = (idx + 1).clamp(max=t - 1), (idx - 1).clamp(min=0)
-    rv = quat_to_rotvec(quat_mul(q[hi], quat_conj(q[lo])))
-    return (rv / ((hi - lo).to(torch.float64)[:, None] * dt)).numpy()
 
 
 @dataclasses.dataclass
@@ -88,7 +77,8 @@ class ExpertTargets:
             fingers = ctrl[:, ids][:, hm.finger_actuators]
             hands[side] = HandTargets(
                 f32(eh.wrist_pos), f32(eh.wrist_quat), f32(_rate(eh.wrist_pos, dt)),
-                f32(angular_velocity(eh.wrist_quat, dt)), f32(eh.qpos[:, :6]), f32(eh.qpos[:, 6:]),
+                f32(angular_velocity(eh.wrist_quat, expert.fps, window_s=0.0)), f32(eh.qpos[:, :6]),
+                f32(eh.qpos[:, 6:]),
                 f32(_rate(eh.qpos[:, 6:], dt)), f32(eh.fingertips), torch.as_tensor(eh.contacts.astype(bool)),
                 f32(eh.tip_distance), f32(fingers),
             )  # fmt: skip
