@@ -104,18 +104,25 @@ def test_configs_round_trip_through_json(lift_file) -> None:
     assert back == t
 
 
-def test_ppo_update_moves_the_mean_towards_advantaged_actions() -> None:
+def _sampled_batch(n: int) -> tuple[ActorCritic, torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
+    """A 4-in / 2-out policy, n observations, its means there and a PPO batch of its own samples
+    with zero advantages, values and returns (tests set what they need)."""
     torch.manual_seed(0)
     model = ActorCritic(4, 2, torch.ones(4, dtype=torch.bool))
-    obs = torch.randn(256, 4)
+    obs = torch.randn(n, 4)
     with torch.no_grad():
         dist, mu0 = model.distribution(obs)
         actions = dist.sample()
-        log_probs = dist.log_prob(actions).sum(-1)
-    adv = actions[:, 0] - actions[:, 0].mean()  # larger first action component is better
-    batch = {"obs": obs, "actions": actions, "log_probs": log_probs, "values": torch.zeros(256),
-             "advantages": adv, "returns": torch.zeros(256), "mu": mu0,
+    batch = {"obs": obs, "actions": actions, "log_probs": dist.log_prob(actions).sum(-1), "values": torch.zeros(n),
+             "advantages": torch.zeros(n), "returns": torch.zeros(n), "mu": mu0,
              "log_std": model.log_std.detach().expand_as(mu0).clone()}  # fmt: skip
+    return model, obs, mu0, batch
+
+
+def test_ppo_update_moves_the_mean_towards_advantaged_actions() -> None:
+    model, obs, mu0, batch = _sampled_batch(256)
+    actions = batch["actions"]
+    batch["advantages"] = actions[:, 0] - actions[:, 0].mean()  # larger first action component is better
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     stats = ppo_update(model, opt, batch, PPOConfig(minibatch=64, epochs=3), 0.0, torch.Generator().manual_seed(0))
     with torch.no_grad():
@@ -125,17 +132,9 @@ def test_ppo_update_moves_the_mean_towards_advantaged_actions() -> None:
 
 
 def test_behaviour_cloning_term_pulls_the_mean_to_the_expert() -> None:
-    torch.manual_seed(0)
-    model = ActorCritic(4, 2, torch.ones(4, dtype=torch.bool))
-    obs = torch.randn(128, 4)
-    with torch.no_grad():
-        dist, mu0 = model.distribution(obs)
-        actions = dist.sample()
+    model, obs, mu0, batch = _sampled_batch(128)
     expert = torch.full((128, 2), 0.5)
-    batch = {"obs": obs, "actions": actions, "log_probs": dist.log_prob(actions).sum(-1), "values": torch.zeros(128),
-             "advantages": torch.zeros(128), "returns": torch.zeros(128), "mu": mu0, "expert": expert,
-             "mask": torch.tensor([[1.0, 0.0]]).expand(128, 2),
-             "log_std": model.log_std.detach().expand_as(mu0).clone()}  # fmt: skip
+    batch |= {"expert": expert, "mask": torch.tensor([[1.0, 0.0]]).expand(128, 2)}
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     ppo_update(model, opt, batch, PPOConfig(minibatch=64, epochs=10, normalise_advantages=False), 0.0,
                torch.Generator().manual_seed(0), bc_coef=1.0)  # fmt: skip
