@@ -184,9 +184,10 @@ class _Group:
         obs = final_obs
         done = terminated | truncated
         if done.any():
-            self.reset(torch.nonzero(done).flatten(), schedule)
+            ids = torch.nonzero(done).flatten()
+            self.reset(ids, schedule)
             obs = final_obs.clone()
-            obs[done] = self.observe()[done]
+            obs[ids] = self.obs(self.backend.tensors.rows(ids), self.frame[ids])  # the new episodes only
         stored = executed if cfg.shadow.stored_action == "executed" else policy
         return StepResult(
             obs, reward, terminated, truncated, success, final_obs, stored, expert, terms, pe, oe, diverged

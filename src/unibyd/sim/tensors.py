@@ -36,6 +36,10 @@ class HandTensors:
     fingertip_contacts: torch.Tensor  # (N, F) number of fingertip-object contacts
     object_contacts: torch.Tensor  # (N,) number of hand-object contacts
 
+    def rows(self, idx: torch.Tensor) -> HandTensors:
+        """The envs `idx` (K,) only (copies)."""
+        return HandTensors(self.side, *(getattr(self, f.name)[idx] for f in dataclasses.fields(self)[1:]))
+
 
 @dataclasses.dataclass
 class SimTensors:
@@ -47,6 +51,13 @@ class SimTensors:
     obj_quat: torch.Tensor  # (N, 4)
     obj_linvel: torch.Tensor  # (N, 3)
     obj_angvel: torch.Tensor  # (N, 3)
+
+    def rows(self, idx: torch.Tensor) -> SimTensors:
+        """The envs `idx` (K,) only (copies)."""
+        return SimTensors(
+            self.time[idx], {s: h.rows(idx) for s, h in self.hands.items()},
+            self.obj_pos[idx], self.obj_quat[idx], self.obj_linvel[idx], self.obj_angvel[idx],
+        )  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
