@@ -56,18 +56,12 @@ def _task(hand_name: str):
 
 def _first_episodes(env, starts, beta: float | None, evaluation: bool = False):
     from unibyd.mdp.curriculum import Curriculum, Schedule
+    from unibyd.mdp.env import first_episodes
 
     env.schedule = Schedule.evaluation() if evaluation else dataclasses.replace(Curriculum().schedule(), beta=beta)
-    n = env.num_envs
     env.reset() if evaluation else env.reset_at(starts)
-    alive, success = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
-    length = torch.zeros(n)
-    while alive.any():
-        out = env.step(torch.zeros(n, env.action_size))
-        success |= out.success & alive
-        length += alive.float()
-        alive &= ~out.done
-    return success, length
+    success, _, length = first_episodes(env)
+    return success, length.float()
 
 
 def main() -> None:

@@ -183,7 +183,7 @@ def _task_episodes(demos: Path, experts: Path) -> None:
     import torch
 
     from unibyd.mdp.curriculum import Curriculum
-    from unibyd.mdp.env import TaskVecEnv
+    from unibyd.mdp.env import TaskVecEnv, first_episodes
     from unibyd.mdp.task import Task
 
     rows = []
@@ -197,12 +197,7 @@ def _task_episodes(demos: Path, experts: Path) -> None:
         for beta in (1.0, 0.0):
             env.schedule = dataclasses.replace(Curriculum().schedule(), beta=beta)
             env.reset_at(starts)
-            alive, ok = torch.ones(len(starts), dtype=torch.bool), torch.zeros(len(starts), dtype=torch.bool)
-            while alive.any():
-                out = env.step(torch.zeros(len(starts), env.action_size))
-                ok |= out.success & alive
-                alive &= ~out.done
-            result.append(int(ok.sum()))
+            result.append(int(first_episodes(env)[0].sum()))
         env.close()
         rows.append(result)
     print(f"\n{'task':36s} {'starts':>6s} {'beta = 1 (shadow engine)':>25s} {'policy alone, zero actions':>27s}")

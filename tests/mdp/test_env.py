@@ -9,24 +9,11 @@ import numpy as np
 import torch
 
 from unibyd.mdp.curriculum import Curriculum, Schedule
-from unibyd.mdp.env import EnvConfig, TaskVecEnv
+from unibyd.mdp.env import EnvConfig, TaskVecEnv, first_episodes
 from unibyd.mdp.task import Task
 from unibyd.sim.replay import replay
 
 START = Curriculum().schedule()  # epoch 0: beta = 1, imitation phase
-
-
-def _first_episodes(env: TaskVecEnv, steps: int, action=None) -> tuple[torch.Tensor, torch.Tensor]:
-    """Run until every env's first episode ended; (success, ended) masks of those first episodes."""
-    n = env.num_envs
-    alive, success = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
-    for _ in range(steps):
-        out = env.step(torch.zeros(n, env.action_size) if action is None else action(env))
-        success |= out.success & alive
-        alive &= ~out.done
-        if not alive.any():
-            break
-    return success, ~alive
 
 
 def test_beta_one_executes_the_expert_action(lift_gripper: Task) -> None:
@@ -46,7 +33,7 @@ def test_beta_one_with_support_succeeds_from_every_start_frame(lift_gripper: Tas
     starts = torch.arange(lift_gripper.num_frames - 2 - 3)
     env = TaskVecEnv([lift_gripper], len(starts))
     env.reset_at(starts)
-    success, ended = _first_episodes(env, lift_gripper.num_frames)
+    success, ended = first_episodes(env, max_steps=lift_gripper.num_frames)[:2]
     assert ended.all() and success.all(), f"failed from frames {starts[~success].tolist()}"
 
 
@@ -70,7 +57,7 @@ def test_policy_alone_with_zero_actions_drops_the_object(lift_gripper: Task) -> 
     env.schedule = dataclasses.replace(START, beta=0.0)
     env.reset_at(starts)
     z0 = env.groups[0].backend.tensors.obj_pos[:, 2].clone()
-    success, ended = _first_episodes(env, lift_gripper.num_frames)
+    success, ended = first_episodes(env, max_steps=lift_gripper.num_frames)[:2]
     assert ended.all() and not success.any()
     assert (env.groups[0].backend.tensors.obj_pos[:, 2] < z0).float().mean() > 0.5  # mostly still falling / fallen
 
@@ -80,7 +67,7 @@ def test_evaluation_starts_at_frame_zero_without_help(lift_gripper: Task) -> Non
     env.schedule = Schedule.evaluation()
     env.reset()
     assert env.frame.tolist() == [0, 0, 0]
-    success, ended = _first_episodes(env, lift_gripper.num_frames)
+    success, ended = first_episodes(env, max_steps=lift_gripper.num_frames)[:2]
     assert ended.all() and not success.any()  # zero actions: the object stays on the table
 
 
@@ -105,7 +92,7 @@ def test_three_finger_pour_and_two_hand_handover_at_beta_one(pour_three: Task, h
         starts = torch.arange(0, task.num_frames - 5, 9)
         env = TaskVecEnv([task], len(starts))
         env.reset_at(starts)
-        success, _ = _first_episodes(env, task.num_frames)
+        success, _ = first_episodes(env, max_steps=task.num_frames)[:2]
         assert success.all(), f"{task.name}: failed from frames {starts[~success].tolist()}"
 
 
@@ -125,9 +112,9 @@ def test_grab_shadow_lift_succeeds_at_beta_one_and_fails_alone(grab_shadow_lift:
     starts = torch.arange(0, task.num_frames - 5, 100)
     env = TaskVecEnv([task], len(starts))
     env.reset_at(starts)
-    success, _ = _first_episodes(env, task.num_frames)
+    success, _ = first_episodes(env, max_steps=task.num_frames)[:2]
     assert success.all(), f"failed from frames {starts[~success].tolist()}"  # measured: every 10th frame too
     env.schedule = dataclasses.replace(START, beta=0.0)
     env.reset_at(starts)
-    success, ended = _first_episodes(env, task.num_frames)
+    success, ended = first_episodes(env, max_steps=task.num_frames)[:2]
     assert ended.all() and not success[:-1].any()  # (the last start is within t_min of the end)

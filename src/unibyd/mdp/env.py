@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import torch
 from torch import Tensor
@@ -224,6 +224,25 @@ class _Group:
             if h.joint_vel.shape[1]:
                 bad |= h.joint_vel.abs().mean(-1) > c.max_joint_speed
         return bad
+
+
+def first_episodes(
+    env: TaskVecEnv, act: Callable[[TaskVecEnv], Tensor] | None = None, max_steps: int | None = None
+) -> tuple[Tensor, Tensor, Tensor]:
+    """Step until every env's current episode has ended (or `max_steps`), with actions `act(env)`
+    (N, A) (default: zero actions); the (N,) success and ended masks and lengths [steps] of those
+    episodes (later episodes of an env are ignored)."""
+    n = env.num_envs
+    alive, success = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
+    length = torch.zeros(n, dtype=torch.long)
+    steps = 0
+    while alive.any() and (max_steps is None or steps < max_steps):
+        out = env.step(torch.zeros(n, env.action_size) if act is None else act(env))
+        success |= out.success & alive
+        length += alive.long()
+        alive &= ~out.done
+        steps += 1
+    return success, ~alive, length
 
 
 class TaskVecEnv:
