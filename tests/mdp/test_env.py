@@ -17,13 +17,13 @@ START = Curriculum().schedule()  # epoch 0: beta = 1, imitation phase
 
 
 def test_beta_one_executes_the_expert_action(lift_gripper: Task) -> None:
-    env = TaskVecEnv([lift_gripper], 8, nthread=1)
+    cfg = EnvConfig(shadow=dataclasses.replace(EnvConfig().shadow, stored_action="executed"))
+    env = TaskVecEnv([lift_gripper], 8, cfg, nthread=1)
     env.reset()
     expert = env.expert_action()
     out = env.step(torch.rand(8, env.action_size) * 2 - 1)  # whatever the policy proposes
     assert torch.allclose(out.stored_action, expert)
-    cfg = EnvConfig(shadow=dataclasses.replace(EnvConfig().shadow, stored_action="policy"))
-    policy_env = TaskVecEnv([lift_gripper], 8, cfg, nthread=1)
+    policy_env = TaskVecEnv([lift_gripper], 8, nthread=1)  # default: the policy's own action is stored
     policy_env.reset()
     a = torch.rand(8, env.action_size) * 2 - 1
     assert torch.allclose(policy_env.step(a).stored_action, a)

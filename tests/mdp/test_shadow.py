@@ -60,13 +60,13 @@ def test_the_gradient_points_to_the_expert_action_while_blending(lift_gripper: T
 
 
 def test_at_beta_one_the_executed_action_carries_no_signal(lift_gripper: Task) -> None:
-    # the paper's default: the stored action is the expert's whatever the policy sampled
+    # the paper's algorithm: the stored action is the expert's whatever the policy sampled
     grad, to_expert = _gradient(lift_gripper, 1.0, "executed", _away_from_expert(lift_gripper))
     assert grad.abs().max() < 1e-4 * to_expert.abs().max() / SIGMA**2
 
 
 def test_the_policy_improves_during_the_blending_phase(lift_gripper: Task) -> None:
-    """Six normalised gradient steps of 0.15 at beta = 0.7, executed actions stored (the default)."""
+    """Six normalised gradient steps of 0.15 at beta = 0.7, executed actions stored (the paper's algorithm)."""
     mu = _away_from_expert(lift_gripper)
     errors = []
     for it in range(6):

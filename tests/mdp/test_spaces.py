@@ -9,7 +9,7 @@ import torch
 from tests.mdp.conftest import parked_task
 from tests.retarget.conftest import hand, hand_sources
 from unibyd.hands.load import load_hand
-from unibyd.mdp.actions import D_MAX, WRIST, ActionConfig, ActionSpace
+from unibyd.mdp.actions import D_MAX, WRIST, ActionConfig, ActionSpace, exploration_std
 from unibyd.mdp.env import TaskVecEnv
 from unibyd.mdp.normalise import ObsNormaliser
 from unibyd.mdp.observations import MORPH_SCALE, ObsBuilder, ObsConfig, ObsLayout
@@ -98,3 +98,16 @@ def test_a_hand_beyond_d_max_is_refused() -> None:
         ActionSpace(task.scene, ActionConfig(d_max=8), dt=1 / 60)
     with pytest.raises(SpaceError, match="D_h = 20 > D_max = 8"):
         ObsBuilder(task.scene, task.targets, ObsConfig(d_max=8))
+
+
+def test_exploration_noise_is_set_in_physical_units() -> None:
+    """sigma = noise / full-action speed: 0.1 m/s of 2 m/s, 0.9 rad/s of 30 rad/s, 0.1 of the fingers."""
+    std = exploration_std(ActionConfig())
+    width = WRIST + D_MAX
+    assert std.shape == (2 * width,)
+    for s in (0, width):
+        assert torch.allclose(std[s : s + 3], torch.tensor(0.05))
+        assert torch.allclose(std[s + 3 : s + 6], torch.tensor(0.03))
+        assert torch.allclose(std[s + 6 : s + width], torch.tensor(0.1))
+    slow = exploration_std(ActionConfig(wrist_speed=1.0))  # the same m/s is a larger share of a slower range
+    assert torch.allclose(slow[:3], torch.tensor(0.1))

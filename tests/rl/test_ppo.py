@@ -7,9 +7,10 @@ import math
 
 import pytest
 import torch
+from torch.distributions import Normal
 
 from unibyd.rl.early_stop import EarlyStopConfig, should_stop, slope
-from unibyd.rl.ppo import bound_loss, clipped_surrogate, value_loss
+from unibyd.rl.ppo import behaviour_cloning_loss, bound_loss, clipped_surrogate, value_loss
 from unibyd.rl.storage import gae
 
 
@@ -85,3 +86,18 @@ def test_slope_and_early_stop() -> None:
     assert not should_stop(late_rise, 200)  # the 8-epoch window still rises
     assert not should_stop(flat, 200, EarlyStopConfig(enabled=False))
     assert math.isclose(slope([2.0]), 0.0)
+
+
+def test_behaviour_cloning_losses_by_hand() -> None:
+    mu = torch.tensor([[0.0, 1.0], [0.5, 0.0]])
+    std = torch.tensor([0.1, 0.5])
+    expert = torch.tensor([[0.1, 0.0], [0.3, 9.0]])
+    mask = torch.tensor([[1.0, 1.0], [1.0, 0.0]])  # the second row's second dimension is padding
+    dist = Normal(mu, std.expand_as(mu))
+    half_log_2pi = 0.5 * math.log(2 * math.pi)
+    nll = [
+        (0.1**2 / (2 * 0.01) + math.log(0.1) + half_log_2pi) + (1.0 / (2 * 0.25) + math.log(0.5) + half_log_2pi),
+        0.2**2 / (2 * 0.01) + math.log(0.1) + half_log_2pi,
+    ]
+    assert float(behaviour_cloning_loss(dist, expert, mask, "nll")) == pytest.approx(sum(nll) / 2, rel=1e-6)
+    assert float(behaviour_cloning_loss(dist, expert, mask, "mse")) == pytest.approx((0.01 + 1.0 + 0.04) / 2, rel=1e-6)

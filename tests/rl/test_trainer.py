@@ -124,7 +124,8 @@ def test_ppo_update_moves_the_mean_towards_advantaged_actions() -> None:
     actions = batch["actions"]
     batch["advantages"] = actions[:, 0] - actions[:, 0].mean()  # larger first action component is better
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
-    stats = ppo_update(model, opt, batch, PPOConfig(minibatch=64, epochs=3), 0.0, torch.Generator().manual_seed(0))
+    stats = ppo_update(model, opt, batch, PPOConfig(minibatch=64, epochs=3, kl_target=None), 0.0,
+                       torch.Generator().manual_seed(0))  # fmt: skip
     with torch.no_grad():
         _, mu1 = model.distribution(obs)
     assert float((mu1 - mu0)[:, 0].mean()) > 0.01 and abs(float((mu1 - mu0)[:, 1].mean())) < 0.01

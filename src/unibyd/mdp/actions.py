@@ -52,6 +52,37 @@ class ActionConfig:
     only 16 of 67 start frames succeeded at beta = 1, at 30 rad/s all 67 do."""
     d_max: int = D_MAX
     """Finger action slots per hand."""
+    explore_wrist_speed: float = 0.1
+    """Initial exploration noise of the wrist translation [m/s]: the policy's initial standard
+    deviation is this over `wrist_speed` (0.05 by default, 3.3 mm per 30 Hz step). See
+    `exploration_std`."""
+    explore_wrist_ang_speed: float = 0.9
+    """Initial exploration noise of the wrist rotation [rad/s] (0.03 of `wrist_ang_speed`, 1.7 deg per
+    30 Hz step)."""
+    explore_fingers: float = 0.1
+    """Initial exploration noise of the finger targets, as a fraction of each control half-range."""
+
+
+def exploration_std(cfg: ActionConfig) -> Tensor:
+    """The policy's initial standard deviation per unified action (A,), from the exploration noise
+    in physical units (`cfg.explore_*`).
+
+    Why not one value for every dimension (ManipTrans: log-std -1, sigma 0.37): a full wrist action
+    is `wrist_speed` (2 m/s, 6.7 cm per 30 Hz step) so that the expert's fastest moves fit, while its
+    median action is 0.04-0.05 (synthetic gripper lift and GRAB cubesmall_lift / Panda). At sigma 0.37
+    the noise is 2.5 cm and 21 deg per step, 7-10x the signal: measured (synthetic gripper lift,
+    64 envs), no policy took over as the shadow engine faded (training SR 0.05-0.13 at beta = 0,
+    evaluation SR 0). With these defaults (sigma 0.05 / 0.03 / 0.1), the trainer's behaviour-cloning
+    term and the policy's own actions stored (`rl.ppo.PPOConfig.c_bc`, `shadow.ShadowConfig`), the
+    same run reaches evaluation SR 0.94-1.0 (docs/train.md). A CPU run makes ~10 gradient steps per epoch, too few for the learned
+    log-std to travel from 0.37 to 0.05 by itself (Adam moves it ~lr per step)."""
+    width = WRIST + cfg.d_max
+    std = torch.full((len(SLOTS) * width,), cfg.explore_fingers)
+    for slot in range(len(SLOTS)):
+        s = slot * width
+        std[s : s + 3] = cfg.explore_wrist_speed / cfg.wrist_speed
+        std[s + 3 : s + 6] = cfg.explore_wrist_ang_speed / cfg.wrist_ang_speed
+    return std
 
 
 def blend(policy: Tensor, expert: Tensor, beta: Tensor | float) -> Tensor:

@@ -4,7 +4,7 @@
 so both vanish together at `e >= T_decay`.
 
 **Which action PPO stores** (`stored_action`). The paper's algorithm stores the executed action
-(the default, `"executed"`); its text says the reward at `beta = 1` is computed from the policy's
+(`"executed"`); its text says the reward at `beta = 1` is computed from the policy's
 predicted action while the simulator follows the expert. The two do not agree, and the choice
 matters for the gradient: PPO's surrogate moves the policy's mean along `A (a_stored - mu) / sigma^2`.
 
@@ -17,6 +17,13 @@ matters for the gradient: PPO's surrogate moves the policy's mean along `A (a_st
   term (`rewards.action_reward`) depending on it: full signal at every `beta` (a contextual bandit at
   `beta = 1`, the paper's "discrete pointwise learning"), but the stored action is not the one that
   moved the simulator, so the state-based terms credit it for the expert's share of the motion.
+
+The default is `"policy"`. Measured (synthetic gripper lift, 64 envs, per-dimension sigma 0.03-0.1,
+fixed lr 5e-4): with `"executed"` the expert's actions lie several sigma into the policy's tail, the
+ratios swing, 90 % of them are clipped and the KL per epoch reaches 100-1,300 before the shadow
+engine has faded (training SR 0.08 at beta 0.77); with `"policy"` the same run keeps SR 1.0 down to
+beta 0.35 (KL 0.05-0.4). At sigma 0.37 the gap is the same in kind (SR 0.02 against 0.36-0.60 at
+beta 0.5).
 """
 
 from __future__ import annotations
@@ -35,7 +42,7 @@ class ShadowConfig:
     """Blend the expert's action and support the object while beta > 0 (off: the paper's `base`)."""
     support: bool = True
     """The object support part (off: action blending only)."""
-    stored_action: Literal["executed", "policy"] = "executed"
+    stored_action: Literal["executed", "policy"] = "policy"
     """The action PPO stores and updates on (see the module docstring)."""
     gains: SupportConfig = SupportConfig()
     """Object support gains (mass-normalised PD, `sim.support`)."""

@@ -3,8 +3,9 @@ critic predicting values in units of running return statistics (value normalisat
 returns of a 60 Hz task with rewards near 10 reach several hundred).
 
 The actor outputs the action mean `mu(o)`; its standard deviation is a learned state-independent
-parameter (`log_std`, initialised at -1 as in ManipTrans's rl_games config), so the entropy bonus
-acts on it directly. Sizes: observation (N, O), actions (N, A).
+parameter (`log_std`), so the entropy bonus acts on it directly; initialised per action dimension
+from the action space's exploration noise (`mdp.actions.exploration_std`), or at one value for all
+(`NetworkConfig.init_log_std`; ManipTrans's rl_games config: -1). Sizes: observation (N, O), actions (N, A).
 """
 
 from __future__ import annotations
@@ -41,8 +42,9 @@ class NetworkConfig:
     """Hidden layer widths of the actor (ELU)."""
     critic: tuple[int, ...] = (512, 256, 128)
     """Hidden layer widths of the critic (ELU)."""
-    init_log_std: float = -1.0
-    """Initial log standard deviation of every action dimension."""
+    init_log_std: float | None = None
+    """Initial log standard deviation of every action dimension (ManipTrans: -1); None (default): per
+    dimension from the action space's exploration noise in physical units (`mdp.actions.exploration_std`)."""
 
 
 def mlp(sizes: tuple[int, ...], out: int, gain: float) -> nn.Sequential:
@@ -62,12 +64,25 @@ def mlp(sizes: tuple[int, ...], out: int, gain: float) -> nn.Sequential:
 class ActorCritic(nn.Module):
     """`pi(a | o) = N(mu(o), diag(exp(log_std))^2)` and `V(o)`, on normalised observations."""
 
-    def __init__(self, obs_size: int, action_size: int, norm_mask: Tensor, cfg: NetworkConfig = NetworkConfig()):
+    def __init__(
+        self,
+        obs_size: int,
+        action_size: int,
+        norm_mask: Tensor,
+        cfg: NetworkConfig = NetworkConfig(),
+        init_std: Tensor | None = None,
+    ):
+        """`init_std` (action_size,): the initial standard deviation where `cfg.init_log_std` is None
+        (0.37, ManipTrans's, when both are None)."""
         super().__init__()
         self.normaliser = ObsNormaliser(norm_mask)
         self.actor = mlp((obs_size, *cfg.actor), action_size, gain=0.01)
         self.critic = mlp((obs_size, *cfg.critic), 1, gain=1.0)
-        self.log_std = nn.Parameter(torch.full((action_size,), cfg.init_log_std))
+        if cfg.init_log_std is not None or init_std is None:
+            log_std = torch.full((action_size,), -1.0 if cfg.init_log_std is None else cfg.init_log_std)
+        else:
+            log_std = torch.as_tensor(init_std, dtype=torch.float32).log()
+        self.log_std = nn.Parameter(log_std.clone())
         self.value_normaliser = ObsNormaliser(torch.ones(1, dtype=torch.bool), clip=1e9)
 
     def distribution(self, obs: Tensor) -> tuple[Normal, Tensor]:

@@ -9,18 +9,22 @@
 `c_entropy` comes from the curriculum each epoch. Log-probabilities, entropy and KL count only the
 action dimensions that drive an actuator (`mask`): the padding of the unified action space would
 otherwise move the ratio and the KL without changing anything in the simulation. `mu_bound` is not
-in the paper: 1.1, rl_games's soft bound (ManipTrans). Documented additions: advantages normalised per minibatch, values
-normalised by running return statistics (`L_vf` in those units), the KL-adaptive learning rate, and a
-minibatch whose loss or gradient is not finite is skipped and counted (`nonfinite`) instead of poisoning the model.
+in the paper: 1.1, rl_games's soft bound (ManipTrans). Documented additions: advantages normalised
+per minibatch, values normalised by running return statistics (`L_vf` in those units), the
+KL-adaptive learning rate, the behaviour-cloning term `c_bc beta L_bc` while the shadow engine acts
+(`PPOConfig.c_bc`), and a minibatch whose loss or gradient is not finite is skipped and counted
+(`nonfinite`) instead of poisoning the model.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from typing import Literal
 
 import torch
 from torch import Tensor, nn
+from torch.distributions import Normal
 
 from unibyd.rl.networks import ActorCritic
 
@@ -45,15 +49,24 @@ class PPOConfig:
     normalise_advantages: bool = True
     clip_value: bool = True
     """Clip the value update around the old values (rl_games; off: plain MSE)."""
-    c_bc: float = 0.0
-    """Behaviour-cloning auxiliary `c_bc beta mean |mu - a^E|^2` over the real action dimensions while
-    the shadow engine acts (not in the paper, which has 0; DexMachina has such a term, off by default)."""
-    kl_target: float | None = None
-    """Adaptive learning rate (rl_games, ManipTrans use 0.008): after each minibatch, lr / 1.5 when the
-    KL to the rollout's policy exceeds 2x this, x 1.5 when below half of it; None (default): the
-    paper's fixed `lr`. Measured (synthetic gripper lift, 64 envs, minibatch 256): at lr 5e-4 the KL
-    reaches 0.15 within six minibatch steps of an epoch and stays there, so a 0.008 target drives
-    the rate to `lr_min` in the first epoch."""
+    c_bc: float = 1.0
+    """Weight of the behaviour-cloning auxiliary, `c_bc beta L_bc`, while the shadow engine acts (not in
+    the paper; 0 switches it off). It is what lets the policy take over as `beta` fades: the expert's
+    action at every visited state is known (`Rollout.expert`), and with the executed action a
+    `beta`-mixture of policy and expert this is DAgger's mixing scheme (Ross et al. 2011) and
+    DAPG's decaying demonstration term (Rajeswaran et al. 2018). Measured (synthetic gripper lift,
+    64 envs, 10 gradient steps per epoch): without it the policy's mean never learned the expert's
+    action (mean |mu - a^E| 0.055 against |a^E| 0.056 after 20 epochs), and no run took over."""
+    bc_loss: Literal["nll", "mse"] = "nll"
+    """`nll`: `-log pi(a^E | o)` over the real action dimensions (its pull on the mean scales with
+    1 / sigma^2 and it also narrows sigma towards the imitation error); `mse`: `|mu - a^E|^2`, whose
+    gradient with actions near 0.05 is drowned by the surrogate's (measured: no learning)."""
+    kl_target: float | None = 0.016
+    """Adaptive learning rate (rl_games's legacy schedule; ManipTrans uses 0.008): after each
+    minibatch, lr / 1.5 when the KL to the rollout's policy exceeds 2x this, x 1.5 when below half of
+    it; None: the paper's fixed `lr`. Measured (synthetic gripper lift, 64 envs, sigma 0.03-0.1):
+    at the fixed lr 5e-4 the KL per epoch reached 0.05-0.4 with the shadow engine and 0.3-40 after it,
+    and the policy fell apart at `beta` = 0; with 0.016 the rate settles near 2e-5."""
     lr_min: float = 1e-6
     lr_max: float = 1e-2
 
@@ -71,6 +84,14 @@ def gaussian_kl(mu0: Tensor, log_std0: Tensor, mu1: Tensor, log_std1: Tensor, ma
 def bound_loss(mu: Tensor, mu_bound: float) -> Tensor:
     """`mean_t sum_j max(0, mu_j - b)^2 + max(0, -mu_j - b)^2` of action means (N, A)."""
     return ((mu - mu_bound).clamp(min=0) ** 2 + (-mu - mu_bound).clamp(min=0) ** 2).sum(-1).mean()
+
+
+def behaviour_cloning_loss(dist: Normal, expert: Tensor, mask: Tensor, kind: Literal["nll", "mse"]) -> Tensor:
+    """Mean over the batch of `-sum_j log pi(a^E_j | o)` (`nll`) or `sum_j (mu_j - a^E_j)^2` (`mse`),
+    over the `mask`ed action dimensions; `expert`, `mask` (N, A)."""
+    if kind == "nll":
+        return -(dist.log_prob(expert) * mask).sum(-1).mean()
+    return (((dist.mean - expert) ** 2) * mask).sum(-1).mean()
 
 
 def clipped_surrogate(log_prob: Tensor, old_log_prob: Tensor, adv: Tensor, clip: float) -> Tensor:
@@ -127,7 +148,7 @@ def ppo_update(
             bound = bound_loss(mu, cfg.mu_bound)
             loss = -surrogate + cfg.c_vf * vf - entropy_coef * entropy + cfg.c_bound * bound
             if bc_coef > 0:
-                bc = (((mu - batch["expert"][idx]) ** 2) * mask).sum(-1).mean()
+                bc = behaviour_cloning_loss(dist, batch["expert"][idx], mask, cfg.bc_loss)
                 loss = loss + bc_coef * bc
                 stats["bc"].append(bc.detach().item())
             optimiser.zero_grad(set_to_none=True)

@@ -28,6 +28,7 @@ import torch
 from torch import nn
 
 from unibyd.fileio import atomic_write
+from unibyd.mdp.actions import exploration_std
 from unibyd.mdp.curriculum import Curriculum, CurriculumConfig
 from unibyd.mdp.env import EnvConfig, TaskVecEnv
 from unibyd.mdp.task import Task
@@ -86,7 +87,10 @@ class Trainer:
         self.reduce_grads = reduce_grads
         env_cfg = dataclasses.replace(cfg.env, seed=cfg.seed)
         self.env = TaskVecEnv(tasks, cfg.num_envs, env_cfg, nthread=cfg.nthread)
-        self.model = ActorCritic(self.env.obs_size, self.env.action_size, self.env.layout.norm_mask, cfg.network)
+        self.model = ActorCritic(
+            self.env.obs_size, self.env.action_size, self.env.layout.norm_mask, cfg.network,
+            exploration_std(cfg.env.action),
+        )  # fmt: skip
         self.optimiser = torch.optim.Adam(self.model.parameters(), lr=cfg.ppo.lr)
         self.curriculum = Curriculum(dataclasses.replace(cfg.curriculum, horizon=cfg.ppo.horizon))
         self.generator = torch.Generator().manual_seed(cfg.seed)
@@ -145,6 +149,9 @@ class Trainer:
             stats["episode/length"] = sum(ended_lengths) / len(ended_lengths)
         for k, v in dataclasses.asdict(schedule).items():
             stats[f"schedule/{k}"] = float(v)
+        real = roll.mask.bool()
+        stats["policy/expert_gap"] = float((roll.mu - roll.expert).abs()[real].mean())
+        stats["policy/expert_abs"] = float(roll.expert.abs()[real].mean())
         return roll, stats
 
     def update(self, roll: Rollout) -> dict[str, float]:
@@ -168,8 +175,9 @@ class Trainer:
             self.model, self.optimiser, batch, cfg, schedule.entropy, self.generator, self.reduce_grads, bc
         )
         self.model.normaliser.update(roll.obs.flatten(0, 1))
+        real = self.env.action_mask.reshape(-1, self.env.action_size).any(0)
         return {f"loss/{k}": v for k, v in stats.items()} | {
-            "policy/std": float(self.model.log_std.detach().exp().mean())
+            "policy/std": float(self.model.log_std.detach().exp()[real].mean())
         }
 
     def train_epoch(self) -> dict[str, Any]:
