@@ -114,7 +114,7 @@ def _replays(demos: Path, experts: Path, out: Path) -> None:
         baseline = replay(scene, expert, 0.0, shape=shape)
         supported = replay(scene, expert, 1.0, shape=shape)
         save_replay_media(
-            scene, supported, expert, hands, shape, table, out / f"{task}_{name}.gif", fps=12, size=(320, 240)
+            scene, supported.qpos, expert, hands, shape, table, out / f"{task}_{name}.gif", fps=12, size=(320, 240)
         )
         rows.append((task, name, baseline, supported))
     print(

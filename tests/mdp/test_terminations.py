@@ -23,6 +23,9 @@ def test_fingertip_deviation_checks_key_fingers_only() -> None:
     # thresholds at S = 0.7: thumb 4 cm, index 4.5 cm; ring is not a key finger
     err = torch.tensor([[0.039, 0.044, 0.5], [0.041, 0.0, 0.0], [0.0, 0.046, 0.0]])
     assert T.fingertip_deviation(err, ["thumb", "index", "ring"], 0.7, CFG).tolist() == [False, True, True]
+    # fingertips not checked (the expert's are far from the object) do not fail
+    checked = torch.tensor([[True, True, True], [False, True, True], [True, True, True]])
+    assert T.fingertip_deviation(err, ["thumb", "index", "ring"], 0.7, CFG, checked).tolist() == [False, False, True]
 
 
 def test_unintended_contact_and_contact_count() -> None:

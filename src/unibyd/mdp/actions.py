@@ -74,8 +74,9 @@ def exploration_std(cfg: ActionConfig) -> Tensor:
     64 envs), no policy took over as the shadow engine faded (training SR 0.05-0.13 at beta = 0,
     evaluation SR 0). With these defaults (sigma 0.05 / 0.03 / 0.1), the trainer's behaviour-cloning
     term and the policy's own actions stored (`rl.ppo.PPOConfig.c_bc`, `shadow.ShadowConfig`), the
-    same run reaches evaluation SR 0.94-1.0 (docs/train.md). A CPU run makes ~10 gradient steps per epoch, too few for the learned
-    log-std to travel from 0.37 to 0.05 by itself (Adam moves it ~lr per step)."""
+    same run reaches evaluation SR 0.94-1.0 (docs/train.md). A CPU run makes ~10 gradient steps per
+    epoch, too few for the learned log-std to travel from 0.37 to 0.05 by itself (Adam moves it ~lr
+    per step)."""
     width = WRIST + cfg.d_max
     std = torch.full((len(SLOTS) * width,), cfg.explore_fingers)
     for slot in range(len(SLOTS)):

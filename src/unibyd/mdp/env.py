@@ -207,7 +207,8 @@ class _Group:
             n_expert += eh.contacts[f].sum(-1)
             if schedule.strict:
                 tip_err = (h.fingertip_pos - eh.fingertips[f]).norm(dim=-1)
-                failed |= T.fingertip_deviation(tip_err, self.roles[side], schedule.scale, cfg)
+                near = eh.tip_distance[f] < cfg.tip_check_near
+                failed |= T.fingertip_deviation(tip_err, self.roles[side], schedule.scale, cfg, near)
                 expert_touch = eh.contacts[f] | (eh.tip_distance[f] < cfg.expert_touch)
                 failed |= T.unintended_contact(touching, expert_touch)
         if not schedule.strict:

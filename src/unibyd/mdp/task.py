@@ -18,13 +18,15 @@ from unibyd.sim.table import Table
 
 @dataclasses.dataclass
 class Task:
-    """A named task: `scene` (built at the expert's control rate), the `expert`, its `targets`."""
+    """A named task: `scene` (built at the expert's control rate), the `expert`, its `targets`, and
+    the object `shape` and `table` the scene was built with (for rendering)."""
 
     name: str
     scene: Scene
     expert: ExpertTrajectory
     targets: ExpertTargets
     shape: ObjectShape | None = None
+    table: Table | None = None
 
     @classmethod
     def build(
@@ -41,7 +43,7 @@ class Task:
         if expert.num_steps < 2:
             raise ValueError(f"task {name!r}: the expert has {expert.num_steps} frame(s); a task needs at least 2")
         scene = build_scene(hands, shape, table, expert.obj_pos[0], physics=physics.at_rate(expert.fps))
-        return cls(name, scene, expert, ExpertTargets.build(scene, expert, shape, grip), shape)
+        return cls(name, scene, expert, ExpertTargets.build(scene, expert, shape, grip), shape, table)
 
     @property
     def num_frames(self) -> int:

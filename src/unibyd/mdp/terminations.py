@@ -54,6 +54,13 @@ class TerminationConfig:
     """`delta_finger` of the thumb [m]; the index and middle below."""
     tip_index: float = 0.045 / 0.7
     tip_middle: float = 0.05 / 0.7
+    tip_check_near: float = 0.10
+    """Fingertip deviation is checked only for expert fingertips this close to the object [m] (not in
+    ManipTrans, which checks always). Measured (GRAB cubesmall_lift, Panda): after the release the
+    human hand leaves at 1 m/s, the PD wrist lags 5.6 cm at the window's last frame, and every
+    training episode failed 3 frames before its success (expert actions at beta 0.3: 1 of 34 start
+    frames succeeded; the object was within 0.6 mm). A lagging hand far from the object changes
+    nothing about the task."""
     expert_touch: float = 0.03
     """An expert fingertip this close to the object [m] counts as the expert being at the object,
     besides the human's contact flag (see the module docstring)."""
@@ -75,13 +82,16 @@ def object_deviation(pe: Tensor, oe: Tensor, scale: float, cfg: TerminationConfi
     return (pe > cfg.obj_pos * s3) | (oe > cfg.obj_rot * s3)
 
 
-def fingertip_deviation(tip_err: Tensor, roles: list[str], scale: float, cfg: TerminationConfig) -> Tensor:
+def fingertip_deviation(
+    tip_err: Tensor, roles: list[str], scale: float, cfg: TerminationConfig, checked: Tensor | None = None
+) -> Tensor:
     """A key fingertip (thumb / index / middle) farther than `delta_finger S` from the expert's; `tip_err`
-    (N, F) [m] in `roles` order."""
+    (N, F) [m] in `roles` order; `checked` (N, F) bool: the fingertips to check (default all)."""
     out = torch.zeros(tip_err.shape[0], dtype=torch.bool)
     for f, role in enumerate(roles):
         if role in KEY_ROLES:
-            out |= tip_err[:, f] > getattr(cfg, f"tip_{role}") * scale
+            over = tip_err[:, f] > getattr(cfg, f"tip_{role}") * scale
+            out |= over if checked is None else over & checked[:, f]
     return out
 
 

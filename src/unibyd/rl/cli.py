@@ -18,6 +18,7 @@ import tyro
 from unibyd.config_io import from_dict, to_json_dict
 from unibyd.retarget.cli import _Inputs
 from unibyd.rl.evaluate import EvalConfig
+from unibyd.rl.report import eval_table, write_report
 from unibyd.rl.runner import BEST, CHECKPOINT, TrainConfig
 from unibyd.sim.grip import GripConfig
 from unibyd.sim.physics import PhysicsConfig
@@ -102,6 +103,8 @@ class Eval:
     eval: EvalConfig = dataclasses.field(default_factory=EvalConfig)
     json: bool = False
     """Print the result as JSON."""
+    video: Path | None = None
+    """Also render evaluation trial 0 (expert beside the policy in physics) as a GIF or MP4."""
 
     def run(self) -> None:
         import torch
@@ -127,14 +130,19 @@ class Eval:
         load_model(model, state["model"], path or self.run_dir / CHECKPOINT)
         result = evaluate(model, lambda n: TaskVecEnv([task], n, cfg.env, nthread=cfg.nthread), self.eval)
         summary = {"run": str(self.run_dir), "task": task.name, "epoch": state["epoch"], **result.as_dict()}
-        atomic_write(self.run_dir / "eval.json", json.dumps(summary, indent=1).encode())
-        md = (
-            f"# Evaluation of {task.name} (epoch {state['epoch']})\n\n"
-            f"| trials | SR | SR (2 cm) | PE [cm] | OE [deg] |\n|---|---|---|---|---|\n"
-            f"| {int(summary['trials'])} | {summary['SR']:.1%} | {summary['SR_2cm']:.1%} | "
-            f"{summary['PE_cm']:.2f} | {summary['OE_deg']:.1f} |\n"
-        )
+        md = f"# Evaluation of {task.name} (epoch {state['epoch']})\n\n{eval_table(summary)}"
         atomic_write(self.run_dir / "eval.md", md.encode())
+        video = None
+        if self.video is not None:
+            from unibyd.rl.evaluate import rollout_qpos
+            from unibyd.viz.replay_video import save_replay_media
+
+            qpos, ok = rollout_qpos(model, TaskVecEnv([task], 1, cfg.env, nthread=1))
+            scene = task.scene
+            video = save_replay_media(scene, qpos, task.expert, scene.hands, task.shape, task.table, self.video)
+            summary["video"], summary["video_success"] = str(video), ok
+        atomic_write(self.run_dir / "eval.json", json.dumps(summary, indent=1).encode())
+        write_report(self.run_dir, summary, video)
         if self.json:
             print(json.dumps(summary, indent=1))
         else:

@@ -108,3 +108,21 @@ def evaluate(model: ActorCritic, env_factory, cfg: EvalConfig = EvalConfig()) ->
     failed = (np.array([np.inf]), np.array([np.inf]))
     metrics = summarise([e if s else failed for e, s in zip(errors, successes, strict=True)])
     return EvalResult(metrics, float(np.mean(strict)), np.array(successes), np.array(lengths))
+
+
+def rollout_qpos(model: ActorCritic, env: TaskVecEnv) -> tuple[np.ndarray, bool]:
+    """Evaluation trial 0 (unperturbed, deterministic) in `env` (one env, one task): the scene's
+    qpos (K, nq) after each control step until the episode ends, and whether it succeeded. The last
+    step's state is not in it (the env resets at once)."""
+    env.schedule = Schedule.evaluation()
+    obs = env.reset_at(torch.zeros(1, dtype=torch.long))
+    g = env.groups[0]
+    qpos_slice = g.backend.state_layout.qpos
+    frames = []
+    while True:
+        action, _, _ = model.act(obs, deterministic=True)
+        out = env.step(action)
+        if bool(out.done[0]):
+            return np.stack(frames) if frames else np.zeros((0, g.task.scene.model.nq)), bool(out.success[0])
+        frames.append(g.backend.get_state()[0, qpos_slice].numpy().copy())
+        obs = out.obs

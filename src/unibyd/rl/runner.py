@@ -3,7 +3,10 @@ dynamic PPO, advance the curriculum, log, checkpoint.
 
 The trainer owns the epoch counter that drives the curriculum (`beta`, support gains, reward weights,
 `S(t)`, entropy coefficient), and logs them all with every reward term (`metrics.jsonl` in the run
-folder, one JSON object per epoch).
+folder, one JSON object per epoch), the policy mean's distance to the expert's action
+(`policy/expert_gap`, mean |mu - a^E| over the real action dimensions, beside `policy/expert_abs`,
+mean |a^E|: a policy that has learned nothing from the expert has a gap as large as the actions), the
+samples so far and the wall-clock seconds of training and evaluation (`time/elapsed`, over resumes).
 
 Checkpoints (`checkpoint.pt`, written atomically) hold the model (normaliser included), optimiser,
 curriculum, epoch, reward history and random-generator states; `Trainer.load` continues the same
@@ -97,6 +100,7 @@ class Trainer:
         self.epoch = 0
         self.history: list[float] = []  # mean reward per step, per epoch
         self.best_sr = -1.0  # best evaluation SR so far (-1: none yet)
+        self.elapsed = 0.0  # seconds of training and evaluation so far, over resumes
         self.obs = self.env.reset()
         n = self.env.num_envs
         self._return, self._length = torch.zeros(n), torch.zeros(n)
@@ -208,9 +212,12 @@ class Trainer:
         logs = []
         bar = tqdm(total=last - self.epoch, desc="train", unit="epoch", disable=not progress)
         while self.epoch < last:
+            t0 = time.perf_counter()
             stats = self.train_epoch()
             if self.cfg.eval_every and self.epoch % self.cfg.eval_every == 0:
                 stats |= self.evaluate_and_keep_best()
+            self.elapsed += time.perf_counter() - t0
+            stats["time/elapsed"] = self.elapsed
             logs.append(stats)
             self._log(stats)
             s = self.curriculum.schedule()
@@ -258,6 +265,7 @@ class Trainer:
             "curriculum": self.curriculum.state_dict(), "epoch": self.epoch, "history": list(self.history),
             "rng": torch.get_rng_state(), "generator": self.generator.get_state(),
             "env_generator": self.env.gen.get_state(), "config": dataclasses.asdict(self.cfg), "best_sr": self.best_sr,
+            "elapsed": self.elapsed,
         }  # fmt: skip
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -266,6 +274,7 @@ class Trainer:
         self.curriculum.load_state_dict(state["curriculum"])
         self.epoch, self.history = int(state["epoch"]), list(state["history"])
         self.best_sr = float(state.get("best_sr", -1.0))
+        self.elapsed = float(state.get("elapsed", 0.0))
         torch.set_rng_state(state["rng"])
         self.generator.set_state(state["generator"])
         self.env.gen.set_state(state["env_generator"])

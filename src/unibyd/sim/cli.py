@@ -61,7 +61,7 @@ class Replay(_Inputs):
         if self.video is not None:
             from unibyd.viz.replay_video import save_replay_media
 
-            info["video"] = str(save_replay_media(scene, result, expert, hands, shape, table, self.video))
+            info["video"] = str(save_replay_media(scene, result.qpos, expert, hands, shape, table, self.video))
         if self.json:
             print(json.dumps(info, indent=1))
             return

@@ -49,8 +49,15 @@ def plot_contacts(demo: HumanDemo, analysis: ContactAnalysis, path: Path | str, 
             ax.axvspan(a / demo.fps, b / demo.fps, color="tab:red", alpha=0.2)
     axes[-1].set_xlabel("time [s]")
     axes[0].set_title(title or (demo.path.name if demo.path else demo.source))
+    return save_figure(fig, path)
+
+
+def save_figure(fig, path: Path | str, dpi: int = 90) -> Path:
+    """Write a matplotlib figure as a PNG atomically and close it."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
+    fig.savefig(buf, format="png", dpi=dpi)
     plt.close(fig)
     return atomic_write(Path(path), buf.getvalue())

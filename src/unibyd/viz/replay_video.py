@@ -11,7 +11,6 @@ import numpy as np
 from unibyd.hands.spec import HandModel
 from unibyd.human.objects import ObjectShape
 from unibyd.retarget.expert import ExpertTrajectory
-from unibyd.sim.replay import ReplayResult
 from unibyd.sim.scene import Scene
 from unibyd.sim.table import Table
 from unibyd.viz.demo_video import offscreen_renderer, path_camera, write_media
@@ -20,7 +19,7 @@ from unibyd.viz.expert_video import render_expert_frames
 
 def save_replay_media(
     scene: Scene,
-    result: ReplayResult,
+    qpos: np.ndarray,
     expert: ExpertTrajectory,
     hands: dict[str, HandModel],
     shape: ObjectShape | None,
@@ -30,9 +29,11 @@ def save_replay_media(
     size: tuple[int, int] = (400, 300),
     max_frames: int = 300,
 ) -> Path:
-    """Write the replay as a GIF / MP4 sampled at `fps`: expert (left), physics (right)."""
+    """Write a simulated episode as a GIF / MP4 sampled at `fps`: expert (left), physics (right).
+    `qpos` (K, nq): the scene's qpos after each of K control steps from frame 0 (step k shows expert
+    frame k + 1), e.g. `ReplayResult.qpos` or `rl.evaluate.rollout_qpos`."""
     step = max(1, round(expert.fps / fps))
-    idx = np.arange(0, len(result.qpos), step)[:max_frames]
+    idx = np.arange(0, len(qpos), step)[:max_frames]
     left = render_expert_frames(expert, hands, shape, table, idx + 1, size)
     model = scene.model
     model.vis.global_.offwidth, model.vis.global_.offheight = max(size[0], 640), max(size[1], 480)
@@ -41,7 +42,7 @@ def save_replay_media(
     right = []
     with offscreen_renderer(model, size) as renderer:
         for t in idx:
-            data.qpos[:] = result.qpos[t]
+            data.qpos[:] = qpos[t]
             mujoco.mj_kinematics(model, data)
             renderer.update_scene(data, cam)
             right.append(renderer.render().copy())
