@@ -17,7 +17,7 @@ $(VENV)/.installed: pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[dev]'
 	touch $@
 
-demo: venv  ## describe, check and render every built-in hand into out/demo
+demo: venv  ## hands, synthetic demos, retargeting, replays, task episodes -> out/demo; a trained policy -> runs/demo/report.md
 	$(BIN)/unibyd demo
 
 test: venv  ## the test suite (uses ../shared or $$UNIBYD_SHARED when present, skips without)

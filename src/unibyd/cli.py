@@ -98,15 +98,20 @@ class Hands:
 
 @dataclasses.dataclass
 class Demo:
-    """The main job on built-in defaults: at this stage, describe and render every built-in hand."""
+    """The main job on built-in defaults: every built-in hand, synthetic demonstrations, retargeting,
+    physics replays, task episodes, then a policy trained and evaluated (runs/demo/report.md)."""
 
     out: Path = Path("out/demo")
     """Where pictures and the summary go."""
+    run_dir: Annotated[Path, tyro.conf.arg(name="run")] = Path("runs/demo")
+    """The training run's folder (started over each time)."""
+    train: bool = True
+    """Train and evaluate a policy at the end (`--no-train`: skip)."""
 
     def run(self) -> None:
         from unibyd.demo import run_demo
 
-        run_demo(self.out)
+        run_demo(self.out, self.run_dir, self.train)
 
 
 def main(argv: list[str] | None = None) -> None:

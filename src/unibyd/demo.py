@@ -10,8 +10,13 @@ is replayed in physics, without support (the paper's Retarget baseline) and with
 full object support, scored with SR / PE / OE, and the supported replay rendered beside the expert;
 finally each becomes a task of the training MDP, whose episodes are run from start frames across the
 trajectory at the start of training (beta = 1: the shadow engine executes the expert's actions and
-supports the object) and by an untrained policy alone (zero actions, beta = 0). Training extends
-this job later.
+supports the object) and by an untrained policy alone (zero actions, beta = 0).
+
+Finally a policy is trained end to end (`TRAIN_TASK` retargeted to `TRAIN_HAND`, `unibyd train`, ~2
+minutes on a 2-core CPU), evaluated on 100 perturbed trials from frame 0 (`unibyd eval`) and
+reported in `runs/demo/report.md` with the training curves and a rollout GIF. To fit those minutes
+the shadow engine fades over 60 epochs and the goal reward may start at 40 (the paper: 150 and 100
+of its much larger epochs); everything else is the default.
 """
 
 from __future__ import annotations
@@ -32,15 +37,42 @@ DEMO_TASKS = ("pour", "handover_r2l")
 """The synthetic demonstrations made by the demo: one hand and two hands."""
 
 
-def run_demo(out: Path) -> dict[str, dict[str, object]]:
+TRAIN_TASK, TRAIN_HAND = "lift", "parallel_gripper"
+"""The synthetic demonstration and built-in hand the demo trains a policy on."""
+
+
+def run_demo(out: Path, run: Path = Path("runs/demo"), train: bool = True) -> dict[str, dict[str, object]]:
     """Build, check and render every built-in hand into `out`, then make, check and render the
-    synthetic demonstrations `DEMO_TASKS` into `out/human`; returns the hands' summary it writes."""
+    synthetic demonstrations `DEMO_TASKS` into `out/human`, retarget, replay and run them as tasks;
+    then (`train`) train and evaluate a policy in the run folder `run` (started over each time).
+    Returns the hands' summary it writes."""
     summary = _hands(out)
     _demonstrations(out / "human")
     _retargeting(out / "human", out / "retarget")
     _replays(out / "human", out / "retarget", out / "replay")
     _task_episodes(out / "human", out / "retarget")
+    if train:
+        _training(out / "human", run)
     return summary
+
+
+def _training(demos: Path, run: Path) -> None:
+    import shutil
+
+    from unibyd.human.synth import synthesize
+    from unibyd.mdp.curriculum import CurriculumConfig
+    from unibyd.rl.cli import Eval, Train
+    from unibyd.rl.evaluate import EvalConfig
+    from unibyd.rl.runner import TrainConfig
+
+    demo = demos / f"{TRAIN_TASK}.npz"
+    synthesize(TRAIN_TASK, seed=0).save(demo)
+    shutil.rmtree(run, ignore_errors=True)
+    cfg = TrainConfig(curriculum=CurriculumConfig(t_decay=60.0, t_early=40.0), max_epochs=100, eval_every=10)
+    print(f"\ntraining a policy on the synthetic {TRAIN_TASK} with the {TRAIN_HAND} -> {run}/")
+    Train(demo=demo, hand=TRAIN_HAND, fps=30.0, run_dir=run, train=cfg).run()
+    Eval(run_dir=run, eval=EvalConfig(trials=100), video=run / "rollout.gif").run()
+    print(f"report (evaluation, training curves, rollout): {run / 'report.md'}")
 
 
 RETARGET_HANDS = ("parallel_gripper", "three_finger", "five_finger_dexterous")

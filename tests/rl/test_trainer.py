@@ -33,6 +33,15 @@ def test_epochs_log_every_term_and_the_schedule(lift_gripper: Task, tmp_path) ->
     lines = (tmp_path / "metrics.jsonl").read_text().splitlines()
     assert [json.loads(x)["epoch"] for x in lines] == [1, 2]
     assert logs[-1]["schedule/beta"] == pytest.approx(1 - 1 / 150)  # beta of the epoch just collected
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tb = EventAccumulator(str(tmp_path / "tb"))
+    tb.Reload()
+    for key in ("reward/obj_pos", "schedule/beta", "schedule/w_imi", "schedule/w_goal", "schedule/entropy",
+                "sr_window", "reward/total", "fps"):  # fmt: skip
+        points = tb.Scalars(key)
+        assert [p.step for p in points] == [64, 128]  # x axis: env steps
+        assert points[-1].value == pytest.approx(logs[-1][key], rel=1e-6)
 
 
 def test_periodic_evaluation_keeps_the_best_policy(lift_gripper: Task, tmp_path) -> None:

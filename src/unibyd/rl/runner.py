@@ -68,6 +68,9 @@ class TrainConfig:
     evaluation SR's model is kept as `best.pt` (training SR is inflated while beta > 0)."""
     eval_trials: int = 16
     """Perturbed trials per task and evaluation."""
+    tensorboard: bool = True
+    """Also log every metric to TensorBoard (`RUN/tb/`, x axis: env steps) when the `tensorboard`
+    package is installed (`pip install 'unibyd[tensorboard]'`); without it a note is printed once."""
 
 
 class Trainer:
@@ -101,6 +104,7 @@ class Trainer:
         self.history: list[float] = []  # mean reward per step, per epoch
         self.best_sr = -1.0  # best evaluation SR so far (-1: none yet)
         self.elapsed = 0.0  # seconds of training and evaluation so far, over resumes
+        self._tb: Any = None  # TensorBoard writer (False: unavailable)
         self.obs = self.env.reset()
         n = self.env.num_envs
         self._return, self._length = torch.zeros(n), torch.zeros(n)
@@ -211,6 +215,8 @@ class Trainer:
         last = self.cfg.max_epochs if epochs is None else self.epoch + epochs
         logs = []
         bar = tqdm(total=last - self.epoch, desc="train", unit="epoch", disable=not progress)
+        if self.is_writer:
+            self._tensorboard()  # now: a resumed run purges from its checkpoint's step on
         while self.epoch < last:
             t0 = time.perf_counter()
             stats = self.train_epoch()
@@ -231,6 +237,9 @@ class Trainer:
                 break
         bar.close()
         self.save()
+        if self._tb:
+            self._tb.close()
+            self._tb = None
         return logs
 
     def _log(self, stats: dict[str, Any]) -> None:
@@ -239,6 +248,26 @@ class Trainer:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         with open(self.run_dir / "metrics.jsonl", "a") as fh:
             fh.write(json.dumps(stats) + "\n")
+        tb = self._tensorboard()
+        if tb is not None:
+            for k, v in stats.items():
+                if k not in ("epoch", "samples") and isinstance(v, int | float):
+                    tb.add_scalar(k, v, global_step=int(stats["samples"]))
+            tb.flush()
+
+    def _tensorboard(self):
+        """The TensorBoard writer of the run (created on first use; None when off or not installed).
+        A resumed run purges the points a killed run logged after its checkpoint."""
+        if self._tb is not None or not self.cfg.tensorboard or self.run_dir is None:
+            return self._tb or None
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+        except ImportError:
+            print("note: TensorBoard logs need the tensorboard package (pip install 'unibyd[tensorboard]')")
+            self._tb = False
+            return None
+        self._tb = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.curriculum.samples or None)
+        return self._tb
 
     def evaluate_and_keep_best(self) -> dict[str, float]:
         """Evaluation SR / PE / OE of the current policy on every task (mean over tasks); writes

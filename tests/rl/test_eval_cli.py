@@ -1,0 +1,42 @@
+"""`unibyd eval` on a trained run: the JSON and markdown summaries, the report with its training
+curves, and a rollout video that shows the same episode the evaluation's trial 0 runs."""
+
+from __future__ import annotations
+
+import json
+
+import imageio.v3 as iio
+import torch
+
+from tests.rl.conftest import TINY, TINY_ARGS
+from unibyd.mdp.env import TaskVecEnv
+from unibyd.mdp.task import Task
+from unibyd.rl.evaluate import EvalConfig, evaluate, rollout_qpos
+from unibyd.rl.networks import ActorCritic
+
+
+def test_eval_writes_summaries_report_and_video(lift_file, tmp_path) -> None:
+    from unibyd.cli import main
+
+    run = tmp_path / "run"
+    main(["train", "--demo", str(lift_file), "--hand", "parallel_gripper", "--fps", "30", "--run", str(run),
+          "--quiet", *TINY_ARGS, "--train.max-epochs", "2", "--train.eval-every", "1", "--train.eval-trials", "2"])  # fmt: skip
+    video = tmp_path / "rollout.gif"
+    main(["eval", "--run", str(run), "--eval.trials", "3", "--video", str(video)])
+    summary = json.loads((run / "eval.json").read_text())
+    assert summary["trials"] == 3 and 0.0 <= summary["SR"] <= 1.0 and summary["video"] == str(video)
+    assert (run / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    report = (run / "report.md").read_text()
+    assert "Trained 2 epochs" in report and "curves.png" in report and "rollout.gif" in report
+    assert iio.imread(video).shape[0] >= 1
+
+
+def test_rollout_is_the_evaluation_trial_zero(lift_gripper: Task) -> None:
+    torch.manual_seed(0)
+    probe = TaskVecEnv([lift_gripper], 1, nthread=1)
+    model = ActorCritic(probe.obs_size, probe.action_size, probe.layout.norm_mask, TINY.network)
+    qpos, ok = rollout_qpos(model, probe)
+    result = evaluate(model, lambda n: TaskVecEnv([lift_gripper], n, nthread=1), EvalConfig(trials=1))
+    assert len(qpos) + 1 == result.lengths[0]  # every step but the last (the env resets at once)
+    assert ok == bool(result.successes[0])
+    assert qpos.shape[1] == lift_gripper.scene.model.nq and torch.isfinite(torch.as_tensor(qpos)).all()
