@@ -22,7 +22,7 @@ def test_eval_writes_summaries_report_and_video(lift_file, tmp_path) -> None:
     main(["train", "--demo", str(lift_file), "--hand", "parallel_gripper", "--fps", "30", "--run", str(run),
           "--quiet", *TINY_ARGS, "--train.max-epochs", "2", "--train.eval-every", "1", "--train.eval-trials", "2"])  # fmt: skip
     video = tmp_path / "rollout.gif"
-    main(["eval", "--run", str(run), "--eval.trials", "3", "--video", str(video)])
+    main(["eval", "--run", str(run), "--trials", "3", "--video", str(video)])
     summary = json.loads((run / "eval.json").read_text())
     assert summary["trials"] == 3 and 0.0 <= summary["SR"] <= 1.0 and summary["video"] == str(video)
     assert (run / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -100,7 +100,8 @@ class Eval:
     """The run folder written by `unibyd train`."""
     checkpoint: Literal["best", "last"] = "best"
     """`best` (the highest periodic evaluation SR during training, when one was kept) or `last`."""
-    eval: EvalConfig = dataclasses.field(default_factory=EvalConfig)
+    eval: Annotated[EvalConfig, tyro.conf.OmitArgPrefixes] = dataclasses.field(default_factory=EvalConfig)
+    """Trials and their perturbations (`--trials`, `--object-shift`, ...)."""
     json: bool = False
     """Print the result as JSON."""
     video: Path | None = None

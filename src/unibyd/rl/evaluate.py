@@ -28,7 +28,9 @@ from unibyd.sim.quat import quat_mul
 @dataclasses.dataclass(frozen=True)
 class EvalConfig:
     trials: int = 100
+    """Evaluation episodes; each but trial 0 starts from its own seeded perturbation."""
     seed: int = 0
+    """Seed of the perturbations (a trial's perturbation depends on the seed and its index only)."""
     object_shift: float = 0.005
     """Maximum object offset in x and y [m]."""
     object_yaw: float = math.radians(5.0)
