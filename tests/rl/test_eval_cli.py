@@ -24,7 +24,7 @@ def test_eval_writes_summaries_report_and_video(lift_file, tmp_path) -> None:
     video = tmp_path / "rollout.gif"
     main(["eval", "--run", str(run), "--trials", "3", "--video", str(video)])
     summary = json.loads((run / "eval.json").read_text())
-    assert summary["trials"] == 3 and 0.0 <= summary["SR"] <= 1.0 and summary["video"] == str(video)
+    assert summary["trials"] == 3 and 0.0 <= summary["SR"] <= 1.0 and summary["tasks"][0]["video"] == str(video)
     assert (run / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     report = (run / "report.md").read_text()
     assert "Trained 2 epochs" in report and "curves.png" in report and "rollout.gif" in report
@@ -40,3 +40,22 @@ def test_rollout_is_the_evaluation_trial_zero(lift_gripper: Task) -> None:
     assert len(qpos) + 1 == result.lengths[0]  # every step but the last (the env resets at once)
     assert ok == bool(result.successes[0])
     assert qpos.shape[1] == lift_gripper.scene.model.nq and torch.isfinite(torch.as_tensor(qpos)).all()
+
+
+def test_one_policy_across_two_hands(lift_file, tmp_path) -> None:
+    """`--also HAND` adds the same demonstration retargeted to another hand: one policy, both tasks in
+    every epoch's batch, evaluated per task."""
+    from unibyd.cli import main
+
+    run = tmp_path / "run"
+    main(["train", "--demo", str(lift_file), "--hand", "parallel_gripper", "--also", "three_finger", "--fps", "30",
+          "--run", str(run), "--quiet", *TINY_ARGS, "--train.max-epochs", "1", "--train.eval-every", "0"])  # fmt: skip
+    info = json.loads((run / "config.json").read_text())
+    assert info["task"] == "lift/parallel_gripper_right + lift/three_finger_right"
+    samples = torch.load(run / "checkpoint.pt", weights_only=False)["curriculum"]["samples"]
+    assert samples == 2 * 8 * 8  # 8 envs per task, horizon 8
+    main(["eval", "--run", str(run), "--trials", "2", "--checkpoint", "last"])
+    summary = json.loads((run / "eval.json").read_text())
+    assert [r["task"] for r in summary["tasks"]] == ["lift/parallel_gripper_right", "lift/three_finger_right"]
+    assert summary["SR"] == sum(r["SR"] for r in summary["tasks"]) / 2
+    assert "| mean |" in (run / "eval.md").read_text()

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import tyro
 
@@ -22,6 +22,9 @@ from unibyd.rl.report import eval_table, write_report
 from unibyd.rl.runner import BEST, CHECKPOINT, TrainConfig
 from unibyd.sim.grip import GripConfig
 from unibyd.sim.physics import PhysicsConfig
+
+if TYPE_CHECKING:
+    from unibyd.mdp.task import Task
 
 Method = Literal["unibyd", "base"]
 
@@ -57,8 +60,33 @@ class Train(_Inputs):
     grip: GripConfig = dataclasses.field(default_factory=GripConfig)
     quiet: bool = False
     """No progress bar."""
+    also: tuple[str, ...] = ()
+    """More tasks for the same policy, one per entry: `HAND` (this demonstration retargeted to another
+    hand) or `DEMO.npz:HAND`. One policy is trained across all of them (the paper's cross-embodiment
+    training: the unified spaces fit every hand); `--train.num-envs` envs each."""
 
-    def run_task(self):
+    def task_inputs(self) -> list[Train]:
+        """This run's inputs, one per task: itself, then one per `also` entry."""
+        out: list[Train] = [self]
+        for spec in self.also:
+            demo, sep, hand = spec.partition(".npz:")
+            if sep:
+                out.append(dataclasses.replace(self, demo=Path(demo + ".npz"), hand=hand, hand_left=None, also=()))
+            else:
+                out.append(dataclasses.replace(self, hand=spec, hand_left=None, also=()))
+        return out
+
+    def run_tasks(self) -> list[Task]:
+        """The tasks of this run (`Task`s), with distinct names."""
+        tasks = [t.run_task() for t in self.task_inputs()]
+        seen: dict[str, int] = {}
+        for t in tasks:
+            seen[t.name] = seen.get(t.name, 0) + 1
+            if seen[t.name] > 1:
+                t.name = f"{t.name}#{seen[t.name]}"
+        return tasks
+
+    def run_task(self) -> Task:
         from unibyd.mdp.task import Task
         from unibyd.sim.table import table_of
 
@@ -73,14 +101,14 @@ class Train(_Inputs):
         from unibyd.rl.runner import Trainer
 
         cfg = method_config(self.train, self.method)
-        task = self.run_task()
-        trainer = Trainer([task], cfg, self.run_dir)
+        tasks = self.run_tasks()
+        trainer = Trainer(tasks, cfg, self.run_dir)
         if self.resume:
             trainer.load()
             print(f"resumed {self.run_dir / CHECKPOINT} at epoch {trainer.epoch}")
         elif (self.run_dir / CHECKPOINT).exists():
             raise SystemExit(f"error: {self.run_dir} already holds a run; --resume it or choose another --run")
-        info = {"task": task.name, "inputs": to_json_dict(self), "resolved": to_json_dict(cfg)}
+        info = {"task": " + ".join(t.name for t in tasks), "inputs": to_json_dict(self), "resolved": to_json_dict(cfg)}
         atomic_write(self.run_dir / "config.json", json.dumps(info, indent=1).encode())
         logs = trainer.run(progress=not self.quiet)
         if logs:
@@ -122,28 +150,34 @@ class Eval:
         train = from_dict(Train, info["inputs"])
         cfg = from_dict(TrainConfig, info["resolved"])
         train.quiet = True
-        task = train.run_task()
-        probe = TaskVecEnv([task], 1, cfg.env, nthread=1)
+        tasks = train.run_tasks()
+        probe = TaskVecEnv(tasks[:1], 1, cfg.env, nthread=1)
         model = ActorCritic(probe.obs_size, probe.action_size, probe.layout.norm_mask, cfg.network)
         probe.close()
         path = self.run_dir / BEST if self.checkpoint == "best" and (self.run_dir / BEST).exists() else None
         state = torch.load(path or self.run_dir / CHECKPOINT, weights_only=False)
         load_model(model, state["model"], path or self.run_dir / CHECKPOINT)
-        result = evaluate(model, lambda n: TaskVecEnv([task], n, cfg.env, nthread=cfg.nthread), self.eval)
-        summary = {"run": str(self.run_dir), "task": task.name, "epoch": state["epoch"], **result.as_dict()}
-        md = f"# Evaluation of {task.name} (epoch {state['epoch']})\n\n{eval_table(summary)}"
-        atomic_write(self.run_dir / "eval.md", md.encode())
-        video = None
-        if self.video is not None:
-            from unibyd.rl.evaluate import rollout_qpos
-            from unibyd.viz.replay_video import save_replay_media
+        rows, videos = [], []
+        for k, task in enumerate(tasks):
+            result = evaluate(model, lambda n, t=task: TaskVecEnv([t], n, cfg.env, nthread=cfg.nthread), self.eval)
+            row = {"task": task.name, **result.as_dict()}
+            if self.video is not None:
+                from unibyd.rl.evaluate import rollout_qpos
+                from unibyd.viz.replay_video import save_replay_media
 
-            qpos, ok = rollout_qpos(model, TaskVecEnv([task], 1, cfg.env, nthread=1))
-            scene = task.scene
-            video = save_replay_media(scene, qpos, task.expert, scene.hands, task.shape, task.table, self.video)
-            summary["video"], summary["video_success"] = str(video), ok
+                out = self.video if len(tasks) == 1 else self.video.with_stem(f"{self.video.stem}_{k}")
+                qpos, ok = rollout_qpos(model, TaskVecEnv([task], 1, cfg.env, nthread=1))
+                sc = task.scene
+                videos.append(save_replay_media(sc, qpos, task.expert, sc.hands, task.shape, task.table, out))
+                row |= {"video": str(videos[-1]), "video_success": ok}
+            rows.append(row)
+        mean = {k: sum(r[k] for r in rows) / len(rows) for k in ("SR", "SR_2cm", "PE_cm", "OE_deg")}
+        summary = {"run": str(self.run_dir), "task": " + ".join(t.name for t in tasks), "epoch": state["epoch"],
+                   **mean, "trials": self.eval.trials, "tasks": rows}  # fmt: skip
+        md = f"# Evaluation of {summary['task']} (epoch {state['epoch']})\n\n{eval_table(summary)}"
+        atomic_write(self.run_dir / "eval.md", md.encode())
         atomic_write(self.run_dir / "eval.json", json.dumps(summary, indent=1).encode())
-        write_report(self.run_dir, summary, video)
+        write_report(self.run_dir, summary, videos)
         if self.json:
             print(json.dumps(summary, indent=1))
         else:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,15 +27,21 @@ def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
 
 
 def eval_table(summary: dict[str, Any]) -> str:
-    """The evaluation summary (`unibyd eval`'s JSON) as a markdown table."""
-    return (
-        "| trials | SR | SR (2 cm) | PE [cm] | OE [deg] |\n|---|---|---|---|---|\n"
-        f"| {int(summary['trials'])} | {summary['SR']:.1%} | {summary['SR_2cm']:.1%} | "
-        f"{summary['PE_cm']:.2f} | {summary['OE_deg']:.1f} |\n"
-    )
+    """The evaluation summary (`unibyd eval`'s JSON) as a markdown table: one row per task (its
+    `tasks` list), and their mean when there are several."""
+    rows = summary.get("tasks") or [summary]
+    if len(rows) > 1:
+        rows = [*rows, {**summary, "task": "mean"}]
+    lines = ["| task | trials | SR | SR (2 cm) | PE [cm] | OE [deg] |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(
+            f"| {r.get('task', '')} | {int(r.get('trials', summary['trials']))} | {r['SR']:.1%} | {r['SR_2cm']:.1%} | "
+            f"{r['PE_cm']:.2f} | {r['OE_deg']:.1f} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
-def write_report(run_dir: Path, summary: dict[str, Any], video: Path | None = None) -> Path:
+def write_report(run_dir: Path, summary: dict[str, Any], videos: Sequence[Path] = ()) -> Path:
     """Write `run_dir/report.md` and `run_dir/curves.png`; returns the report's path."""
     from unibyd.viz.training_plots import plot_training
 
@@ -62,7 +69,7 @@ def write_report(run_dir: Path, summary: dict[str, Any], video: Path | None = No
     )
     if logs:
         lines.append("![training curves](curves.png)\n")
-    if video is not None:
+    for video in videos:
         rel = os.path.relpath(Path(video).resolve(), run_dir.resolve())
         lines.append(f"Rollout of trial 0 (expert left, policy in physics right): ![rollout]({rel})\n")
     return atomic_write(run_dir / "report.md", "\n".join(lines).encode())
