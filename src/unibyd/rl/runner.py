@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import io
-import json
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -38,6 +37,7 @@ from unibyd.mdp.task import Task
 from unibyd.rl.early_stop import EarlyStopConfig, should_stop
 from unibyd.rl.networks import ActorCritic, NetworkConfig, load_model
 from unibyd.rl.ppo import PPOConfig, ppo_update
+from unibyd.rl.run_log import RunLog
 from unibyd.rl.storage import Rollout, gae
 
 CHECKPOINT = "checkpoint.pt"
@@ -104,7 +104,7 @@ class Trainer:
         self.history: list[float] = []  # mean reward per step, per epoch
         self.best_sr = -1.0  # best evaluation SR so far (-1: none yet)
         self.elapsed = 0.0  # seconds of training and evaluation so far, over resumes
-        self._tb: Any = None  # TensorBoard writer (False: unavailable)
+        self.log = RunLog(run_dir, cfg.tensorboard) if self.is_writer and run_dir is not None else None
         self.obs = self.env.reset()
         n = self.env.num_envs
         self._return, self._length = torch.zeros(n), torch.zeros(n)
@@ -215,8 +215,8 @@ class Trainer:
         last = self.cfg.max_epochs if epochs is None else self.epoch + epochs
         logs = []
         bar = tqdm(total=last - self.epoch, desc="train", unit="epoch", disable=not progress)
-        if self.is_writer:
-            self._tensorboard()  # now: a resumed run purges from its checkpoint's step on
+        if self.log is not None:
+            self.log.open(self.curriculum.samples)  # a resumed run purges from its checkpoint's step on
         while self.epoch < last:
             t0 = time.perf_counter()
             stats = self.train_epoch()
@@ -225,7 +225,8 @@ class Trainer:
             self.elapsed += time.perf_counter() - t0
             stats["time/elapsed"] = self.elapsed
             logs.append(stats)
-            self._log(stats)
+            if self.log is not None:
+                self.log.write(stats)
             s = self.curriculum.schedule()
             phase = "imitation" if s.strict else ("annealing" if s.w_imi > self.cfg.curriculum.w_imi_min else "goal")
             bar.set_postfix(SR=f"{stats['sr_window']:.2f}", R=f"{stats['reward/total']:.2f}", beta=f"{s.beta:.2f}",
@@ -237,37 +238,9 @@ class Trainer:
                 break
         bar.close()
         self.save()
-        if self._tb:
-            self._tb.close()
-            self._tb = None
+        if self.log is not None:
+            self.log.close()
         return logs
-
-    def _log(self, stats: dict[str, Any]) -> None:
-        if not self.is_writer or self.run_dir is None:
-            return
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        with open(self.run_dir / "metrics.jsonl", "a") as fh:
-            fh.write(json.dumps(stats) + "\n")
-        tb = self._tensorboard()
-        if tb is not None:
-            for k, v in stats.items():
-                if k not in ("epoch", "samples") and isinstance(v, int | float):
-                    tb.add_scalar(k, v, global_step=int(stats["samples"]))
-            tb.flush()
-
-    def _tensorboard(self):
-        """The TensorBoard writer of the run (created on first use; None when off or not installed).
-        A resumed run purges the points a killed run logged after its checkpoint."""
-        if self._tb is not None or not self.cfg.tensorboard or self.run_dir is None:
-            return self._tb or None
-        try:
-            from torch.utils.tensorboard import SummaryWriter
-        except ImportError:
-            print("note: TensorBoard logs need the tensorboard package (pip install 'unibyd[tensorboard]')")
-            self._tb = False
-            return None
-        self._tb = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.curriculum.samples or None)
-        return self._tb
 
     def evaluate_and_keep_best(self) -> dict[str, float]:
         """Evaluation SR / PE / OE of the current policy on every task (mean over tasks); writes
@@ -325,19 +298,5 @@ class Trainer:
         if path is None or not Path(path).exists():
             raise FileNotFoundError(f"no checkpoint at {path}")
         self.load_state_dict(torch.load(path, weights_only=False))
-        self._truncate_log()
-
-    def _truncate_log(self) -> None:
-        """Drop the log lines of epochs after the checkpoint (a killed run may have logged them)."""
-        log = self.run_dir / "metrics.jsonl" if self.run_dir is not None else None
-        if not self.is_writer or log is None or not log.exists():
-            return
-        keep = [x for x in log.read_text().splitlines() if x.strip() and _epoch_of(x) <= self.epoch]
-        atomic_write(log, ("\n".join(keep) + "\n" if keep else "").encode())
-
-
-def _epoch_of(line: str) -> int:
-    try:
-        return int(json.loads(line)["epoch"])
-    except (ValueError, KeyError, TypeError):
-        return 1 << 62  # a torn line: dropped
+        if self.log is not None:
+            self.log.truncate_after(self.epoch)  # what a killed run logged after its checkpoint
