@@ -85,6 +85,9 @@ def test_slope_and_early_stop() -> None:
     late_rise = [1.0] * 190 + [1.0 + 0.01 * k for k in range(10)]
     assert not should_stop(late_rise, 200)  # the 8-epoch window still rises
     assert not should_stop(flat, 200, EarlyStopConfig(enabled=False))
+    falling = [1.0 - 0.001 * e for e in range(200)]  # the reward falls while the curriculum anneals
+    assert not should_stop(falling, 200)
+    assert should_stop(falling, 200, EarlyStopConfig(two_sided=False))  # the paper read literally
     assert math.isclose(slope([2.0]), 0.0)
 
 
