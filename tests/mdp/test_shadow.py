@@ -17,7 +17,7 @@ import torch
 
 from unibyd.mdp.curriculum import Curriculum
 from unibyd.mdp.env import EnvConfig, TaskVecEnv
-from unibyd.mdp.shadow import ShadowConfig
+from unibyd.mdp.shadow import ShadowConfig, support_share
 from unibyd.mdp.task import Task
 
 N, SIGMA = 128, 0.3
@@ -77,3 +77,12 @@ def test_the_policy_improves_during_the_blending_phase(lift_gripper: Task) -> No
         mu = mu.clone()
         mu[real] = (mu[real] + 0.15 * grad / grad.norm()).clamp(-1, 1)
     assert errors[-1] < 0.75 * errors[0] and all(b < a for a, b in itertools.pairwise(errors)), errors
+
+
+def test_support_share_by_hand() -> None:
+    linear, exponential = ShadowConfig(), ShadowConfig(support_decay="exponential", support_floor=1e-3)
+    assert [support_share(b, linear) for b in (1.0, 0.5, 0.0)] == [1.0, 0.5, 0.0]
+    assert support_share(1.0, exponential) == 1.0
+    assert support_share(0.5, exponential) == pytest.approx(1e-3**0.5)
+    assert support_share(1e-9, exponential) == pytest.approx(1e-3, rel=1e-6)
+    assert support_share(0.0, exponential) == 0.0  # off at the end of the hand-over

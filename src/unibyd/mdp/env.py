@@ -33,7 +33,7 @@ from unibyd.mdp import terminations as T
 from unibyd.mdp.actions import ActionConfig, ActionSpace, blend
 from unibyd.mdp.curriculum import Curriculum, Schedule
 from unibyd.mdp.observations import ObsBuilder, ObsConfig, ObsLayout
-from unibyd.mdp.shadow import ShadowConfig
+from unibyd.mdp.shadow import ShadowConfig, support_share
 from unibyd.mdp.targets import HandTargets
 from unibyd.mdp.task import Task
 from unibyd.sim.backend import SimName, make_backend
@@ -147,7 +147,7 @@ class _Group:
         executed = blend(policy, expert, beta) if beta > 0 else policy
         self.backend.set_ctrl(self.actions.decode(executed, wq))
         nxt = (self.frame + 1).clamp(max=self.t_max - 1)
-        support = beta if cfg.shadow.support else 0.0
+        support = support_share(beta, cfg.shadow) if cfg.shadow.support else 0.0
         if self.backend.support is not None and (support > 0 or self.supporting):
             target = ObjectTarget(e.obj_pos[nxt], e.obj_quat[nxt], e.obj_linvel[nxt], e.obj_angvel[nxt])
             self.backend.set_object_support(target, support)

@@ -46,3 +46,25 @@ class ShadowConfig:
     """The action PPO stores and updates on (see the module docstring)."""
     gains: SupportConfig = SupportConfig()
     """Object support gains (mass-normalised PD, `sim.support`)."""
+    support_decay: Literal["linear", "exponential"] = "linear"
+    """How the support's share follows `beta` (`support_share`): `linear` (the paper: gains `K beta`)
+    or `exponential` (gains `K floor^(1 - beta)`, evenly spread in log-gain, as DexMachina decays its
+    virtual controller)."""
+    support_floor: float = 1e-3
+    """With `exponential`: the share as `beta -> 0+` (0 at `beta = 0`)."""
+
+
+def support_share(beta: float, cfg: ShadowConfig) -> float:
+    """The support's share of its full gains (and of the gravity compensation) at `beta`.
+
+    Why not always `beta`: the support's gains are strong (1,000 N/m at the 38 g reference mass:
+    26,400 /s^2, `sim.support`), so under the linear schedule a 1 cm deviation still meets 1.9 g of
+    restoring acceleration at `beta = 0.07`: the object stays held until the last few epochs and the
+    hand-over is a cliff at `beta -> 0` (measured, GRAB cubesmall_lift / Panda: training SR 0.63 at
+    beta 0.07, 0.0 at beta 0). With `exponential` and floor 1e-3, 1 cm meets 0.85 g at beta 0.5 and
+    0.15 g at beta 0.25."""
+    if beta <= 0.0:
+        return 0.0
+    if cfg.support_decay == "linear":
+        return beta
+    return cfg.support_floor ** (1.0 - beta)
