@@ -53,7 +53,7 @@ def train(run: Run) -> dict[str, float]:
 
     from unibyd.rl.networks import ActorCritic, NetworkConfig
     from unibyd.rl.ppo import PPOConfig, ppo_update
-    from unibyd.rl.storage import gae
+    from unibyd.rl.storage import Rollout, gae
 
     torch.set_num_threads(1)
     torch.manual_seed(run.seed)
@@ -75,10 +75,8 @@ def train(run: Run) -> dict[str, float]:
         for g in opt.param_groups:
             g["lr"] = run.lr * (1.0 - it / iterations)
         T = run.horizon
-        b_obs, b_act = torch.zeros(T, 1, obs_size), torch.zeros(T, 1, act_size)
-        b_mu, b_logp, b_val = torch.zeros(T, 1, act_size), torch.zeros(T, 1), torch.zeros(T, 1)
-        b_rew = torch.zeros(T, 1)
-        b_term, b_done = torch.zeros(T, 1, dtype=torch.bool), torch.zeros(T, 1, dtype=torch.bool)
+        roll = Rollout.empty(T, 1, obs_size, act_size)
+        roll.mask[:] = 1.0  # every action dimension is real
         for t in range(T):
             with torch.no_grad():
                 dist, mu = model.distribution(obs)
@@ -90,22 +88,20 @@ def train(run: Run) -> dict[str, float]:
             if trunc and not term:  # time-out: bootstrap from the final observation
                 with torch.no_grad():
                     reward += cfg.gamma * float(model.value(torch.as_tensor(o, dtype=torch.float32)[None])[0])
-            b_obs[t], b_act[t], b_mu[t] = obs, action, mu
-            b_logp[t], b_val[t] = dist.log_prob(action).sum(-1), value
-            b_rew[t, 0], b_term[t, 0], b_done[t, 0] = reward, bool(term), bool(term or trunc)
+            roll.obs[t], roll.actions[t], roll.mu[t] = obs, action, mu
+            roll.log_probs[t], roll.values[t] = dist.log_prob(action).sum(-1), value
+            roll.rewards[t, 0], roll.terminated[t, 0], roll.done[t, 0] = reward, bool(term), bool(term or trunc)
             if term or trunc:
                 finished.append((step, float(info["episode"]["r"])))
                 o, _ = env.reset()
             obs = torch.as_tensor(o, dtype=torch.float32)[None]
         with torch.no_grad():
             last = model.value(obs)
-        adv, ret = gae(b_rew, b_val, b_term, b_done, last, cfg.gamma, cfg.lam)
+        adv, ret = gae(roll.rewards, roll.values, roll.terminated, roll.done, last, cfg.gamma, cfg.lam)
         model.value_normaliser.update(ret.reshape(-1, 1))
-        batch = {"obs": b_obs.flatten(0, 1), "actions": b_act.flatten(0, 1), "mu": b_mu.flatten(0, 1),
-                 "log_std": model.log_std.detach().expand(T, -1).clone(), "log_probs": b_logp.flatten(),
-                 "values": b_val.flatten(), "advantages": adv.flatten(), "returns": ret.flatten()}  # fmt: skip
+        batch = roll.batch(adv, ret, model.log_std)
         ppo_update(model, opt, batch, cfg, 0.0, gen)
-        model.normaliser.update(b_obs.flatten(0, 1))
+        model.normaliser.update(roll.obs.flatten(0, 1))
     since = step * (1.0 - run.final_share)
     scored = [r for s, r in finished if s >= since]
     return {"seed": run.seed, "score": float(np.mean(scored)) if scored else math.nan, "episodes": len(scored),

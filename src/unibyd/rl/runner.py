@@ -170,13 +170,7 @@ class Trainer:
             last_value = self.model.value(self.obs)
         adv, returns = gae(roll.rewards, roll.values, roll.terminated, roll.done, last_value, cfg.gamma, cfg.lam)
         self.model.value_normaliser.update(returns.reshape(-1, 1))
-        batch = {
-            "log_std": self.model.log_std.detach().expand_as(roll.mu.flatten(0, 1)).clone(),
-            "obs": roll.obs.flatten(0, 1), "actions": roll.actions.flatten(0, 1), "mu": roll.mu.flatten(0, 1),
-            "mask": roll.mask.flatten(0, 1), "expert": roll.expert.flatten(0, 1),
-            "log_probs": roll.log_probs.flatten(0, 1), "values": roll.values.flatten(0, 1),
-            "advantages": adv.flatten(0, 1), "returns": returns.flatten(0, 1),
-        }  # fmt: skip
+        batch = roll.batch(adv, returns, self.model.log_std)
         schedule = self.curriculum.schedule()
         bc = cfg.c_bc * schedule.beta if self.cfg.env.shadow.enabled else 0.0
         stats = ppo_update(

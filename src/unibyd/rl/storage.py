@@ -58,3 +58,15 @@ class Rollout:
         b = lambda: torch.zeros((steps, n), dtype=torch.bool)
         a = lambda: z(action_size)
         return cls(z(obs_size), a(), a(), a(), a(), z(), z(), z(), b(), b())
+
+    def batch(self, advantages: Tensor, returns: Tensor, log_std: Tensor) -> dict[str, Tensor]:
+        """The rollout as the flat (T * N, ...) batch `ppo_update` takes, with its advantages and
+        returns (T, N) and the rollout policy's log-std (A,)."""
+        flat = lambda x: x.flatten(0, 1)
+        mu = flat(self.mu)
+        return {
+            "obs": flat(self.obs), "actions": flat(self.actions), "mu": mu, "mask": flat(self.mask),
+            "expert": flat(self.expert), "log_probs": flat(self.log_probs), "values": flat(self.values),
+            "advantages": flat(advantages), "returns": flat(returns),
+            "log_std": log_std.detach().expand_as(mu).clone(),
+        }  # fmt: skip
