@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -55,3 +57,16 @@ def test_the_preload_is_the_servo_offset_of_the_asked_force_and_squeezes_harder(
             backend.step()
         squeeze.append(float(backend.tensors.hands["right"].fingertip_force[0, :, 1].abs().mean()))
     assert squeeze[0] < squeeze[1] < squeeze[2]
+
+
+def test_a_finger_far_from_the_object_does_not_squeeze(scene: Scene, gripper: HandModel, box: ObjectShape) -> None:
+    """The human touches but the robot jaw is 3 cm off (beyond `near`): no preload, the kinematic
+    targets; with `near = inf` (the human labels alone) the same expert squeezes."""
+    state, q = grip_state(scene, 0.015, 0.05)
+    data = mujoco.MjData(scene.model)
+    mujoco.mj_setState(scene.model, data, state, FULLPHYSICS)
+    a = scene.object_qpos
+    pos, quat = data.qpos[a : a + 3][None].copy(), data.qpos[a + 3 : a + 7][None].copy()
+    eh = dataclasses.replace(_expert_hand(scene, gripper, q, touching=True), tip_distance=np.full((1, 2), 0.03))
+    np.testing.assert_array_equal(grip_ctrl(gripper, eh, box, pos, quat, GripConfig(near=0.025))[0], eh.ctrl[0])
+    assert not np.array_equal(grip_ctrl(gripper, eh, box, pos, quat, GripConfig(near=np.inf))[0], eh.ctrl[0])

@@ -33,6 +33,9 @@ class _Inputs:
     """Cut the demo to its manipulation window first."""
     scale: float | None = None
     """Human -> robot size factor (estimated when omitted)."""
+    virtual_finger: Literal["contact", "mean"] = "contact"
+    """A finger following several human fingers (a gripper jaw: index + middle) follows them weighted
+    toward the one nearest the object (`contact`) or their plain mean."""
     search: bool = True
     """Search the mapping with the propose / validate / retarget / judge loop."""
     judge: Literal["rules", "llm"] = "rules"
@@ -63,7 +66,7 @@ class _Inputs:
             hands["left"] = load_hand(self.hand_left) if self.hand_left else load_hand(self.hand, mirror=True)
         cfg = RetargetConfig(
             fps=self.fps, crop=self.crop, scale=self.scale, contact=self.contact, search=self.search,
-            ik=IKConfig(solver=self.solver),
+            virtual_finger=self.virtual_finger, ik=IKConfig(solver=self.solver),
         )  # fmt: skip
         roles = None
         if self.judge == "llm":

@@ -268,6 +268,39 @@ def sample_frames(held: np.ndarray, n: int) -> np.ndarray:
     return idx[pick] if len(pick) >= 2 else idx[:2] if len(idx) >= 2 else np.array([0, min(1, len(held) - 1)])
 
 
+def tip_link_distance(
+    hand: HandModel, qpos: np.ndarray, sdf: Any, obj_pos: np.ndarray, obj_quat: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance (S, F) [m] from each fingertip's link (its collision surface points) to the
+    object, and the object's outward normal (S, F, 3) (world) at the nearest point, for hand-model
+    configurations (S, nq), object poses (S, 3) and (S, 4) (w, x, y, z), the object's `TorchSdf`.
+    The link, not the tip site: a gripper's tip site sits at the jaw's end, 10-12 mm from the face
+    that holds the object (Panda on GRAB `cubesmall_lift`)."""
+    from unibyd.retarget.contact import hand_surface_points
+
+    m = hand.model
+    body, local = hand_surface_points(hand)
+    tip_bodies = m.site_bodyid[hand.fingertip_sites]
+    data = mujoco.MjData(m)
+    dist = np.full((len(qpos), len(tip_bodies)), np.inf)
+    normal = np.zeros((len(qpos), len(tip_bodies), 3))
+    for t, q in enumerate(qpos):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(m, data)
+        for f, b in enumerate(tip_bodies):
+            pts = local[body == b]
+            if len(pts) == 0:
+                continue
+            world = data.xpos[b] + pts @ data.xmat[b].reshape(3, 3).T
+            obj = to_local(world[None], obj_pos[t : t + 1], obj_quat[t : t + 1])[0]
+            d, g = sdf.query(torch.as_tensor(obj))
+            k = int(torch.argmin(d))
+            dist[t, f] = float(d[k])
+            n = matrices(obj_quat[t : t + 1])[0] @ g[k].numpy()
+            normal[t, f] = n / max(float(np.linalg.norm(n)), 1e-9)
+    return dist, normal
+
+
 def run_trial(
     demo: HumanDemo, side: str, hand: HandModel, shape: ObjectShape | None, mapping: Mapping, frames: np.ndarray,
     config: Any, human_contact: np.ndarray, views: bool = False,
@@ -283,13 +316,8 @@ def run_trial(
     track = sub.hand(side)  # type: ignore[arg-type]
     p, rot, q, mapping, _, _, raw = retarget_track(sub, track, hand, shape, cfg, mapping)
     eh = hand_outputs(hand, side, p, rot, q, mapping, raw, human_contact[frames], None, sub)
-    if shape is not None:  # distance and outward normal at the fingertips, from the object's grid
-        dist_t, grad = object_sdf(shape, config.sdf_step).query(
-            torch.as_tensor(to_local(eh.fingertips, sub.obj_pos, sub.obj_quat))
-        )
-        dist = dist_t.numpy()
-        normal = np.einsum("sij,sfj->sfi", matrices(sub.obj_quat), grad.numpy())
-        normal /= np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True), 1e-9)
+    if shape is not None:  # distance and outward normal at each fingertip link's surface, from the object's grid
+        dist, normal = tip_link_distance(hand, eh.qpos, object_sdf(shape, config.sdf_step), sub.obj_pos, sub.obj_quat)
     else:
         dist, normal = eh.tip_distance, np.zeros((*eh.contacts.shape, 3))
     scene = build_scene({side: hand}, shape, table_of(demo, shape), demo.obj_pos[0])

@@ -3,8 +3,9 @@
 Default mapping (`default_mapping`), the same rule for every hand:
 
 - Each robot finger follows the human finger of its role; a hand with a single finger opposing the
-  thumb (a 2-finger gripper) follows a *virtual finger*, the mean of index and middle. The thumb (the
-  finger that opposes the others, by name or geometry) follows the human thumb.
+  thumb (a 2-finger gripper) follows a *virtual finger* of index and middle, weighted per frame toward
+  the one nearer the object (`pipeline.virtual_finger_weights`; their mean without an object). The
+  thumb (the finger that opposes the others, by name or geometry) follows the human thumb.
 - Fingertip site `tip_<role>` <-> the human fingertip(s): weight 28 for thumb and index on 5-finger
   hands and 22 for the other three; 28 for the thumb and 25 for the rest on other hands (paper: 20-30,
   thumb and index highest).
@@ -226,7 +227,8 @@ def _chain_position(human: int) -> int:
     return -1
 
 
-def _human_finger(human: int) -> str | None:
+def human_finger(human: int) -> str | None:
+    """The human finger (`FINGERS` name) a keypoint index belongs to; None for the wrist."""
     for name, keys in FINGER_KEYPOINTS.items():
         if human in keys:
             return name
@@ -261,8 +263,8 @@ def check_kinematic(mapping: Mapping, hand: HandModel) -> Check:
             per_finger.setdefault(link.finger, []).append((order, link))
     for finger, items in per_finger.items():
         items.sort(key=lambda x: x[0])
-        fingers = {_human_finger(h) for _, lk in items for h in lk.human}
-        groups = {tuple(sorted(_human_finger(h) or "" for h in lk.human)) for _, lk in items}
+        fingers = {human_finger(h) for _, lk in items for h in lk.human}
+        groups = {tuple(sorted(human_finger(h) or "" for h in lk.human)) for _, lk in items}
         if len(groups) > 1:
             problems.append(f"robot {finger} finger maps to several human fingers {sorted(f or '' for f in fingers)}")
         chain = [max(_chain_position(h) for h in lk.human) for _, lk in items]

@@ -28,19 +28,27 @@ from unibyd.human.demo import HandTrack, HumanDemo, Side
 from unibyd.human.kinematics import angular_velocity, linear_velocity
 from unibyd.human.objects import ObjectShape
 from unibyd.human.prepare import prepare_demo
-from unibyd.human.rotations import from_matrices, matrices
+from unibyd.human.rotations import from_matrices, matrices, to_local
 from unibyd.human.segment import analyse_contacts
-from unibyd.human.skeleton import FINGER_KEYPOINTS, FINGERS
+from unibyd.human.skeleton import FINGER_KEYPOINTS, FINGERS, TIPS
 from unibyd.retarget.contact import SdfGrid, TorchSdf, hand_surface_points
 from unibyd.retarget.expert import ExpertHand, ExpertTrajectory
 from unibyd.retarget.ik import Contact, IKConfig, solve
 from unibyd.retarget.kinematics import HandKinematics
 from unibyd.retarget.loop import Judge, Mapper, Validator, run_loop
-from unibyd.retarget.mapping import Mapping, MappingError, check_dof, check_kinematic, default_mapping, human_groups
+from unibyd.retarget.mapping import (
+    Mapping,
+    MappingError,
+    check_dof,
+    check_kinematic,
+    default_mapping,
+    human_finger,
+    human_groups,
+)
 from unibyd.sim.scene import build_scene
 from unibyd.sim.table import Table, table_of
 
-CACHE_VERSION = 1
+CACHE_VERSION = 3
 
 
 @dataclasses.dataclass
@@ -68,6 +76,15 @@ class RetargetConfig:
     targets then move too)."""
     contact: bool = True
     """Penalise penetration of the object and the table."""
+    virtual_finger: Literal["contact", "mean"] = "contact"
+    """How a robot finger that follows several human fingers (a gripper's jaw: index + middle) combines
+    them per frame: `mean` = their plain mean; `contact` = weighted toward the fingers nearest the
+    object (`virtual_finger_weights`), so a pinch with the index alone puts the jaw on the index. On GRAB
+    `cubesmall_lift` the human pinches with thumb + index for its first lift (middle tip 58 mm off the
+    cube) and regrasps with thumb + middle (index 64 mm off): the mean leaves the Panda's jaw 44 mm from
+    the cube while the human lifts it."""
+    vf_temperature: float = 0.01
+    """Distance scale of the `contact` weights [m] (see `virtual_finger_weights`)."""
     search: bool = True
     """Run the propose -> validate -> retarget -> judge loop (`retarget.loop`) for a mapping; off:
     the morphology-derived mapping as it is."""
@@ -145,9 +162,38 @@ def hand_scale(hand: HandModel, mapping: Mapping, joints: np.ndarray) -> float:
     return float(np.clip(np.mean(robot) / np.mean(human), 0.3, 3.0))
 
 
-def human_targets(mapping: Mapping, joints: np.ndarray, scale: float, about: str) -> tuple[np.ndarray, np.ndarray]:
-    """(targets (T, K, 3), unscaled (T, K, 3)) of the mapping's links from keypoints (T, 21, 3)."""
-    raw = np.stack([joints[:, list(lk.human)].mean(axis=1) for lk in mapping.links], axis=1)
+def virtual_finger_weights(distance: np.ndarray, temperature: float) -> np.ndarray:
+    """Per-frame weights (T, G) of G human fingers forming one virtual finger, from their fingertips'
+    signed distances to the object (T, G) [m]: `w_g ∝ exp(-(d_g - d_min) / (temperature + d_min))`
+    with `d = max(d, 0)` and `d_min` the nearest finger's. Near the object the nearest fingers dominate
+    (a finger 5 cm further off than the nearest one weighs e^-5 at 1 cm temperature); far from it
+    (approach, release) the scale grows with `d_min` and the weights tend to the plain mean. Smooth in
+    the distances, so the target does not jump when the grasping finger changes."""
+    d = np.maximum(np.asarray(distance, dtype=np.float64), 0.0)
+    d_min = d.min(axis=1, keepdims=True)
+    w = np.exp(-(d - d_min) / (temperature + d_min))
+    return w / w.sum(axis=1, keepdims=True)
+
+
+def human_targets(
+    mapping: Mapping, joints: np.ndarray, scale: float, about: str, tip_distance: np.ndarray | None = None,
+    temperature: float = 0.01,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """(targets (T, K, 3), unscaled (T, K, 3)) of the mapping's links from keypoints (T, 21, 3).
+
+    A link that follows several human keypoints (a virtual finger) takes their mean, or with
+    `tip_distance` (T, 5) [m], each human finger's fingertip-object distance in `FINGERS` order, the
+    mean weighted by `virtual_finger_weights` of the fingers the keypoints belong to."""
+    links = []
+    for lk in mapping.links:
+        pts = joints[:, list(lk.human)]
+        fingers = [human_finger(h) for h in lk.human]
+        if len(lk.human) > 1 and tip_distance is not None and None not in fingers:
+            w = virtual_finger_weights(tip_distance[:, [FINGERS.index(f) for f in fingers if f]], temperature)
+            links.append((pts * w[..., None]).sum(axis=1))
+        else:
+            links.append(pts.mean(axis=1))
+    raw = np.stack(links, axis=1)
     tips = mapping.tips
     if about == "wrist":
         centre = joints[:, 0:1]
@@ -200,7 +246,11 @@ def retarget_track(
         )
     kin = HandKinematics(hand)
     scale = config.scale if config.scale is not None else hand_scale(hand, mapping, track.joints)
-    targets, raw = human_targets(mapping, track.joints, scale, config.scale_about)
+    tip_distance = None
+    if config.virtual_finger == "contact" and shape is not None and any(len(lk.human) > 1 for lk in mapping.links):
+        local = to_local(track.joints[:, list(TIPS)], demo.obj_pos, demo.obj_quat)
+        tip_distance = shape.signed_distance(local, exact_within=0.02)
+    targets, raw = human_targets(mapping, track.joints, scale, config.scale_about, tip_distance, config.vf_temperature)
     m = hand.model
     sid = [m.site(lk.site).id for lk in mapping.links]
     # Kabsch init on the palm and finger bases (rigid in the palm); tips only help when those are too few
@@ -251,8 +301,6 @@ def hand_outputs(
     groups = human_groups(hand)
     contacts = np.stack([human_contact[:, [FINGERS.index(g) for g in groups[r]]].any(axis=1) for r in roles], axis=1)
     if shape is not None:
-        from unibyd.human.rotations import to_local
-
         dist = shape.signed_distance(to_local(tips, demo.obj_pos, demo.obj_quat), exact_within=0.02)
     else:
         dist = np.full(contacts.shape, np.inf)

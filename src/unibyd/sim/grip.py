@@ -40,6 +40,12 @@ class GripConfig:
     Both 0: the kinematic targets."""
     min_fingers: int = 2
     """Squeeze only in frames where at least this many fingers touch (a lone finger would shove the object)."""
+    near: float = 0.025
+    """A finger counts as touching only where its robot fingertip is within this distance of the object
+    surface [m] (`ExpertHand.tip_distance`) as well as its human finger touching. A human finger resting
+    on the object can leave the robot finger far off: on GRAB `cubesmall_lift` the Panda's index jaw is
+    44 mm from the cube in frames 30-100 while the human touches it, and squeezing there swings that jaw
+    across the gap and shoves the cube 23 mm before the real grasp. inf: the human labels alone."""
     damping: float = 1e-4
     """Damping of the least-squares step [m^2]."""
 
@@ -71,7 +77,7 @@ def grip_qpos(
 ) -> np.ndarray:  # fmt: skip
     """Hand-model qpos (T, nq) with the touching fingers closed `cfg.depth` into the object."""
     qpos = expert.qpos.copy()
-    touching = np.asarray(expert.contacts, dtype=bool)
+    touching = np.asarray(expert.contacts, dtype=bool) & (np.asarray(expert.tip_distance) <= cfg.near)
     touching &= touching.sum(axis=1, keepdims=True) >= min(cfg.min_fingers, touching.shape[1])
     if (cfg.depth <= 0 and cfg.force <= 0) or not touching.any():
         return qpos

@@ -1,0 +1,83 @@
+"""The contact-weighted virtual finger, the judge's fingertip-link distance and the grip's `near` gate."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from tests.retarget.conftest import hand
+from unibyd.human.objects import ObjectGeometry, ObjectShape
+from unibyd.human.skeleton import FINGER_KEYPOINTS
+from unibyd.retarget.loop import tip_link_distance
+from unibyd.retarget.mapping import default_mapping
+from unibyd.retarget.pipeline import RetargetConfig, human_targets, object_sdf, retarget_demo, virtual_finger_weights
+
+
+def test_weights_follow_the_formula() -> None:
+    """w_g ∝ exp(-(d_g - d_min) / (tau + d_min)), negative distances counted as 0."""
+    w = virtual_finger_weights(np.array([[0.003, 0.058], [0.5, 0.55], [-0.004, 0.0]]), 0.01)
+    e = np.exp(-0.055 / 0.013)
+    np.testing.assert_allclose(w[0], [1 / (1 + e), e / (1 + e)], rtol=1e-12)
+    e = np.exp(-0.05 / 0.51)  # far from the object: close to the plain mean
+    np.testing.assert_allclose(w[1], [1 / (1 + e), e / (1 + e)], rtol=1e-12)
+    np.testing.assert_allclose(w[2], [0.5, 0.5], rtol=1e-12)
+
+
+def test_gripper_jaw_follows_the_finger_that_touches() -> None:
+    """A 2-finger gripper's jaw follows index + middle; with the index at the object and the middle
+    5 cm off, its target is (almost) the index tip, and the plain mean without distances."""
+    gripper = hand("parallel_gripper")
+    mapping = default_mapping(gripper)
+    joints = np.random.default_rng(0).normal(size=(3, 21, 3))
+    dist = np.tile([0.0, 0.002, 0.052, 0.08, 0.09], (3, 1))  # thumb, index, middle, ring, little
+    jaw = next(i for i, lk in enumerate(mapping.links) if len(lk.human) == 2 and lk.site.startswith("tip_"))
+    index_tip, middle_tip = FINGER_KEYPOINTS["index"][-1], FINGER_KEYPOINTS["middle"][-1]
+    _, raw = human_targets(mapping, joints, 1.0, "tips", dist, 0.01)
+    w = np.exp(-0.05 / 0.012)
+    expect = (joints[:, index_tip] + w * joints[:, middle_tip]) / (1 + w)
+    np.testing.assert_allclose(raw[:, jaw], expect, rtol=1e-12)
+    _, plain = human_targets(mapping, joints, 1.0, "tips")
+    np.testing.assert_allclose(plain[:, jaw], (joints[:, index_tip] + joints[:, middle_tip]) / 2, rtol=1e-12)
+
+
+def test_tip_link_distance_moves_with_the_jaw() -> None:
+    """Opening a jaw by 1 cm moves its link 1 cm further from a box between the jaws; the two jaws'
+    nearest normals oppose; the jaw face is nearer than the tip site's own distance."""
+    gripper = hand("parallel_gripper")
+    half = 0.02
+    box = ObjectShape(ObjectGeometry(name="box", kind="box", size=(half,) * 3))
+    sdf = object_sdf(box, 0.002)
+    m = gripper.model
+    data = mujoco.MjData(m)
+    q = gripper.home_qpos()
+    q[3] = np.pi  # fingers point down
+    q[6:] = 0.03
+    data.qpos[:] = q
+    mujoco.mj_kinematics(m, data)
+    tips = data.site_xpos[gripper.fingertip_sites]
+    centre = tips.mean(axis=0) + np.array([0.0, 0.0, half - 0.01])  # tips 1 cm below the box top
+    pos, quat = np.tile(centre, (2, 1)), np.tile([1.0, 0.0, 0.0, 0.0], (2, 1))
+    qs = np.stack([q, q])
+    qs[1, 6:] += 0.01
+    dist, normal = tip_link_distance(gripper, qs, sdf, pos, quat)
+    np.testing.assert_allclose(dist[1] - dist[0], 0.01, atol=1.5e-3)
+    assert float(normal[0, 0] @ normal[0, 1]) < -0.9
+    site = box.signed_distance(tips - centre)
+    assert np.all(dist[0] <= site + 1e-3)
+
+
+def test_grab_pinch_keeps_the_panda_jaw_on_the_cube(grab, object_dirs, shared_hand) -> None:
+    """GRAB `cubesmall_lift` starts with a thumb + index pinch (middle tip ~58 mm off the cube) that
+    lifts the cube: with the contact-weighted virtual finger the Panda's jaw stays at the cube there
+    (the mean of index and middle left it up to 34 mm off), and the loop accepts the default mapping."""
+    demo, panda = grab("cubesmall_lift"), shared_hand("panda")
+    far = {}
+    for vf in ("contact", "mean"):
+        cfg = RetargetConfig(fps=30.0, virtual_finger=vf, search=vf == "contact")
+        expert, report = retarget_demo(demo, {"right": panda}, cfg, object_dirs=object_dirs)
+        eh = expert.hand("right")
+        pinch = eh.contacts.all(axis=1)[:45]  # the first grasp (frames 15-45 at 30 Hz)
+        far[vf] = float(eh.tip_distance[:45][pinch].max())
+        if vf == "contact":
+            assert report.hands[0].accepted and "default" in report.hands[0].mapping
+    assert far["contact"] < 0.02 < 0.03 < far["mean"]  # measured: mean 34 mm
