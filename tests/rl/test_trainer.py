@@ -44,6 +44,15 @@ def test_epochs_log_every_term_and_the_schedule(lift_gripper: Task, tmp_path) ->
         assert points[-1].value == pytest.approx(logs[-1][key], rel=1e-6)
 
 
+def test_a_time_budget_stops_the_run_and_checkpoints(lift_gripper: Task, tmp_path) -> None:
+    """`max_minutes`: the run stops at the first epoch whose summed training time reaches it (0: after
+    one epoch, however many epochs were asked) and writes its checkpoint."""
+    trainer = Trainer([lift_gripper], dataclasses.replace(TINY, max_minutes=0.0), tmp_path)
+    trainer.run(epochs=5, progress=False)
+    assert trainer.epoch == 1
+    assert torch.load(tmp_path / "checkpoint.pt", weights_only=False)["epoch"] == 1
+
+
 def test_periodic_evaluation_keeps_the_best_policy(lift_gripper: Task, tmp_path) -> None:
     trainer = Trainer([lift_gripper], dataclasses.replace(TINY, eval_every=1, eval_trials=2), tmp_path)
     logs = trainer.run(epochs=2, progress=False)

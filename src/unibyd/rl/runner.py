@@ -56,6 +56,9 @@ class TrainConfig:
     num_envs: int = 64
     """Envs per task."""
     max_epochs: int = 500
+    max_minutes: float | None = None
+    """Stop after this much training time [min] (`time/elapsed`: training and periodic evaluation,
+    summed over resumes), whichever of it and `max_epochs` comes first; None: epochs only."""
     seed: int = 0
     checkpoint_every: int = 10
     """Epochs between checkpoints (and at the end)."""
@@ -128,7 +131,7 @@ class Trainer:
                 value = self.model.value(obs)
             out = env.step(action)
             with torch.no_grad():
-                log_prob = (dist.log_prob(out.stored_action) * mask).sum(-1)
+                log_prob = (self.model.log_prob(dist, out.stored_action) * mask).sum(-1)
                 reward = out.reward.clone()
                 if out.truncated.any():  # time-out: bootstrap from the observation before the reset
                     reward[out.truncated] += cfg.gamma * self.model.value(out.final_obs[out.truncated])
@@ -229,6 +232,8 @@ class Trainer:
             if self.epoch % self.cfg.checkpoint_every == 0:
                 self.save()
             if should_stop(self.history, self.epoch, self.cfg.early_stop):
+                break
+            if self.cfg.max_minutes is not None and self.elapsed >= 60.0 * self.cfg.max_minutes:
                 break
         bar.close()
         self.save()
