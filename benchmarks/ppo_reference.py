@@ -60,7 +60,7 @@ def train(run: Run) -> dict[str, float]:
     np.random.seed(run.seed)
     env = gym.wrappers.ClipAction(gym.wrappers.RecordEpisodeStatistics(gym.make(run.env)))
     obs_size, act_size = env.observation_space.shape[0], env.action_space.shape[0]  # type: ignore[index]
-    net = NetworkConfig(actor=(64, 64), critic=(64, 64), init_log_std=0.0)
+    net = NetworkConfig(actor=(64, 64), critic=(64, 64), init_log_std=0.0, clipped_log_prob=False)  # CleanRL's density
     model = ActorCritic(obs_size, act_size, torch.ones(obs_size, dtype=torch.bool), net)
     cfg = PPOConfig(lr=run.lr, minibatch=64, horizon=run.horizon, epochs=10, c_vf=0.5, c_bound=0.0,
                     max_grad_norm=0.5, c_bc=0.0, kl_target=None)  # fmt: skip

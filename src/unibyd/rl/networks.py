@@ -6,6 +6,17 @@ The actor outputs the action mean `mu(o)`; its standard deviation is a learned s
 parameter (`log_std`), so the entropy bonus acts on it directly; initialised per action dimension
 from the action space's exploration noise (`mdp.actions.exploration_std`), or at one value for all
 (`NetworkConfig.init_log_std`; ManipTrans's rl_games config: -1). Sizes: observation (N, O), actions (N, A).
+
+**Log-probabilities of the executed action** (`NetworkConfig.clipped_log_prob`, default on): the
+environment clips actions to [-1, 1], so a sample beyond a bound *is* the bound; its log-probability
+is that of the clipped mass, `log Φ((μ - 1) / sigma)` (resp. `log Φ((-1 - μ) / sigma)`), and the Gaussian
+density inside (Fujita & Maeda 2018, "Clipped Action Policy Gradient": unbiased, lower variance).
+Why: with the plain density, a mean beyond a bound gets gradients of pure noise (the reward no longer
+depends on it), scaled by 1/sigma; at the small sigma of this task (0.03-0.1) they swamp the bound loss and
+the mean random-walks away. Measured on GRAB `cubesmall_lift` (Panda, both methods): after evaluation
+SR 1.0 at epochs 300-650, the finger mean drifted to |μ| up to 22 (beyond 1 in 82-92 % of states),
+the wrist-z mean to 6.7, and evaluation SR fell to 0 for good from epoch 700. With the clipped mass,
+a saturated dimension's gradient vanishes instead.
 """
 
 from __future__ import annotations
@@ -45,6 +56,9 @@ class NetworkConfig:
     init_log_std: float | None = None
     """Initial log standard deviation of every action dimension (ManipTrans: -1); None (default): per
     dimension from the action space's exploration noise in physical units (`mdp.actions.exploration_std`)."""
+    clipped_log_prob: bool = True
+    """Log-probabilities of the action as the environment executes it (clipped to [-1, 1]; see the
+    module docstring); False: the plain Gaussian density (CleanRL's, rl_games's)."""
 
 
 def mlp(sizes: tuple[int, ...], out: int, gain: float) -> nn.Sequential:
@@ -59,6 +73,16 @@ def mlp(sizes: tuple[int, ...], out: int, gain: float) -> nn.Sequential:
     nn.init.orthogonal_(last.weight, gain=gain)
     nn.init.zeros_(last.bias)
     return nn.Sequential(*layers, last)
+
+
+def clipped_log_prob(dist: Normal, action: Tensor, low: float = -1.0, high: float = 1.0) -> Tensor:
+    """Per-dimension log-probability (N, A) of `clip(action, low, high)` under `dist`: the Gaussian
+    log-density inside the bounds, `log P(a >= high) = log Φ((μ - high) / sigma)` at or beyond `high`,
+    `log P(a <= low) = log Φ((low - μ) / sigma)` at or beyond `low`."""
+    mu, sigma = dist.loc, dist.scale
+    at_high = torch.special.log_ndtr((mu - high) / sigma)
+    at_low = torch.special.log_ndtr((low - mu) / sigma)
+    return torch.where(action >= high, at_high, torch.where(action <= low, at_low, dist.log_prob(action)))
 
 
 class ActorCritic(nn.Module):
@@ -84,6 +108,12 @@ class ActorCritic(nn.Module):
             log_std = torch.as_tensor(init_std, dtype=torch.float32).log()
         self.log_std = nn.Parameter(log_std.clone())
         self.value_normaliser = ObsNormaliser(torch.ones(1, dtype=torch.bool), clip=1e9)
+        self.clipped = cfg.clipped_log_prob
+
+    def log_prob(self, dist: Normal, action: Tensor) -> Tensor:
+        """Per-dimension log-probability (N, A) of `action` (N, A): of the executed (clipped) action
+        with `NetworkConfig.clipped_log_prob`, else the Gaussian density."""
+        return clipped_log_prob(dist, action) if self.clipped else dist.log_prob(action)
 
     def distribution(self, obs: Tensor) -> tuple[Normal, Tensor]:
         """The action distribution and its mean `mu` (N, A) at raw observations (N, O)."""
@@ -110,4 +140,4 @@ class ActorCritic(nn.Module):
         """(action, log-probability, value) at observations (N, O); the mean when `deterministic`."""
         dist, mu = self.distribution(obs)
         action = mu if deterministic else dist.sample()
-        return action, dist.log_prob(action).sum(-1), self.value(obs)
+        return action, self.log_prob(dist, action).sum(-1), self.value(obs)

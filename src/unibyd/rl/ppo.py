@@ -138,7 +138,7 @@ def ppo_update(
                 adv = (adv - adv.mean()) / (adv.std() + 1e-8)
             dist, mu = model.distribution(batch["obs"][idx])
             mask = batch["mask"][idx] if "mask" in batch else torch.ones_like(mu)
-            log_prob = (dist.log_prob(batch["actions"][idx]) * mask).sum(-1)
+            log_prob = (model.log_prob(dist, batch["actions"][idx]) * mask).sum(-1)
             surrogate = clipped_surrogate(log_prob, batch["log_probs"][idx], adv, cfg.clip)
             v = model.normalised_value(batch["obs"][idx])
             old_v = model.normalise_value(batch["values"][idx])
