@@ -153,7 +153,7 @@ def save_demo_media(
     contacts: Mapping[Side, npt.NDArray[np.bool_]] | None = None,
     max_frames: int = 400,
 ) -> Path:
-    """Write `demo` as a GIF or MP4 (sampled at `fps`, at most `max_frames`), or as a PNG strip of six
+    """Write `demo` as a GIF or MP4 (sampled at about `fps`, whole, in at most `max_frames`), or as a PNG strip of six
     moments; written atomically. Returns the path."""
     path = Path(path)
     suffix = path.suffix.lower()
@@ -167,10 +167,18 @@ def save_demo_media(
         strip = np.concatenate([np.concatenate(images[:3], axis=1), np.concatenate(images[3:], axis=1)], axis=0)
         payload = iio.imwrite("<bytes>", strip, extension=".png")
         return atomic_write(path, payload)
-    step = max(1, round(demo.fps / fps))
-    idx = np.arange(0, demo.num_frames, step)[:max_frames]
+    idx, rate = sampled_frames(demo.num_frames, demo.fps, fps, max_frames)
     images = render_demo_frames(demo, shape, idx, size, contacts)
-    return write_media(images, path, demo.fps / step)
+    return write_media(images, path, rate)
+
+
+def sampled_frames(n: int, source_fps: float, fps: float, max_frames: int) -> tuple[np.ndarray, float]:
+    """Which of `n` frames recorded at `source_fps` to show, and the playback rate [frames/s] that
+    keeps real time: every `step`-th frame, `step = round(source_fps / fps)`, made larger where the
+    whole sequence would need more than `max_frames` frames (a long episode is shown whole, sparser,
+    never cut)."""
+    step = max(1, round(source_fps / fps), -(-n // max(max_frames, 1)))
+    return np.arange(0, n, step), source_fps / step
 
 
 def write_media(images: list[npt.NDArray[np.uint8]], path: Path | str, rate: float) -> Path:

@@ -16,7 +16,7 @@ from unibyd.human.objects import ObjectShape
 from unibyd.retarget.expert import ExpertTrajectory
 from unibyd.sim.scene import build_scene
 from unibyd.sim.table import Table, table_of
-from unibyd.viz.demo_video import offscreen_renderer, path_camera, render_demo_frames, write_media
+from unibyd.viz.demo_video import offscreen_renderer, path_camera, render_demo_frames, sampled_frames, write_media
 
 
 def render_expert_frames(
@@ -65,11 +65,11 @@ def save_expert_media(
             f"the demo has {demo.num_frames} frames but the expert {expert.num_steps} steps; pass the prepared demo"
         )
     path = Path(path)
+    rate = fps
     if path.suffix.lower() == ".png":
         idx = np.linspace(0, expert.num_steps - 1, 6).round().astype(np.int64)
     else:
-        step = max(1, round(expert.fps / fps))
-        idx = np.arange(0, expert.num_steps, step)[:max_frames]
+        idx, rate = sampled_frames(expert.num_steps, expert.fps, fps, max_frames)
     human = render_demo_frames(demo, shape, idx, size, None) if shape is not None else []
     robot = render_expert_frames(expert, hands, shape, table_of(demo, shape), idx, size)
     pairs = [np.concatenate([a, b], axis=1) for a, b in zip(human, robot, strict=True)] if human else robot
@@ -80,4 +80,4 @@ def save_expert_media(
 
         strip = np.concatenate([np.concatenate(pairs[:3], axis=1), np.concatenate(pairs[3:], axis=1)], axis=0)
         return atomic_write(path, iio.imwrite("<bytes>", strip, extension=".png"))
-    return write_media(pairs, path, expert.fps / max(1, round(expert.fps / fps)))
+    return write_media(pairs, path, rate)

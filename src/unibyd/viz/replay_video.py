@@ -13,7 +13,7 @@ from unibyd.human.objects import ObjectShape
 from unibyd.retarget.expert import ExpertTrajectory
 from unibyd.sim.scene import Scene
 from unibyd.sim.table import Table
-from unibyd.viz.demo_video import offscreen_renderer, path_camera, write_media
+from unibyd.viz.demo_video import offscreen_renderer, path_camera, sampled_frames, write_media
 from unibyd.viz.expert_video import render_expert_frames
 
 
@@ -29,11 +29,11 @@ def save_replay_media(
     size: tuple[int, int] = (400, 300),
     max_frames: int = 300,
 ) -> Path:
-    """Write a simulated episode as a GIF / MP4 sampled at `fps`: expert (left), physics (right).
+    """Write a simulated episode as a GIF / MP4 sampled at about `fps` (whole, in at most `max_frames`;
+    real time): expert (left), physics (right).
     `qpos` (K, nq): the scene's qpos after each of K control steps from frame 0 (step k shows expert
     frame k + 1), e.g. `ReplayResult.qpos` or `rl.evaluate.rollout_qpos`."""
-    step = max(1, round(expert.fps / fps))
-    idx = np.arange(0, len(qpos), step)[:max_frames]
+    idx, rate = sampled_frames(len(qpos), expert.fps, fps, max_frames)
     left = render_expert_frames(expert, hands, shape, table, idx + 1, size)
     model = scene.model
     model.vis.global_.offwidth, model.vis.global_.offheight = max(size[0], 640), max(size[1], 480)
@@ -46,4 +46,4 @@ def save_replay_media(
             mujoco.mj_kinematics(model, data)
             renderer.update_scene(data, cam)
             right.append(renderer.render().copy())
-    return write_media([np.concatenate([a, b], axis=1) for a, b in zip(left, right, strict=True)], path, fps)
+    return write_media([np.concatenate([a, b], axis=1) for a, b in zip(left, right, strict=True)], path, rate)
