@@ -18,6 +18,7 @@ per step, clipped at 10); values normalised by running return statistics instead
 scaling wrapper, the value clip applied in those units.
 
 usage: python benchmarks/ppo_reference.py [--env Hopper-v4] [--steps 1000000] [--seeds 3] [--jobs 2]
+       [--clipped-log-prob]
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ class Run:
     lr: float = 3e-4
     final_share: float = 0.05
     """Score: mean return of the training episodes that end in this last share of the steps."""
+    clipped_log_prob: bool = False
+    """UniBYD's log-probability of the clipped action instead of CleanRL's Gaussian density."""
 
 
 def train(run: Run) -> dict[str, float]:
@@ -60,7 +63,7 @@ def train(run: Run) -> dict[str, float]:
     np.random.seed(run.seed)
     env = gym.wrappers.ClipAction(gym.wrappers.RecordEpisodeStatistics(gym.make(run.env)))
     obs_size, act_size = env.observation_space.shape[0], env.action_space.shape[0]  # type: ignore[index]
-    net = NetworkConfig(actor=(64, 64), critic=(64, 64), init_log_std=0.0, clipped_log_prob=False)  # CleanRL's density
+    net = NetworkConfig(actor=(64, 64), critic=(64, 64), init_log_std=0.0, clipped_log_prob=run.clipped_log_prob)
     model = ActorCritic(obs_size, act_size, torch.ones(obs_size, dtype=torch.bool), net)
     cfg = PPOConfig(lr=run.lr, minibatch=64, horizon=run.horizon, epochs=10, c_vf=0.5, c_bound=0.0,
                     max_grad_norm=0.5, c_bc=0.0, kl_target=None)  # fmt: skip
@@ -89,7 +92,7 @@ def train(run: Run) -> dict[str, float]:
                 with torch.no_grad():
                     reward += cfg.gamma * float(model.value(torch.as_tensor(o, dtype=torch.float32)[None])[0])
             roll.obs[t], roll.actions[t], roll.mu[t] = obs, action, mu
-            roll.log_probs[t], roll.values[t] = dist.log_prob(action).sum(-1), value
+            roll.log_probs[t], roll.values[t] = model.log_prob(dist, action).sum(-1), value
             roll.rewards[t, 0], roll.terminated[t, 0], roll.done[t, 0] = reward, bool(term), bool(term or trunc)
             if term or trunc:
                 finished.append((step, float(info["episode"]["r"])))
@@ -115,8 +118,9 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--tolerance", type=float, default=0.10)
+    ap.add_argument("--clipped-log-prob", action="store_true", help="UniBYD's clipped-action log-probability")
     args = ap.parse_args()
-    runs = [Run(env=args.env, steps=args.steps, seed=s) for s in range(1, args.seeds + 1)]
+    runs = [Run(args.env, args.steps, s, clipped_log_prob=args.clipped_log_prob) for s in range(1, args.seeds + 1)]
     with ProcessPoolExecutor(args.jobs) as pool:
         results = list(pool.map(train, runs))
     for r in results:

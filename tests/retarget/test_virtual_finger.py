@@ -76,7 +76,7 @@ def test_grab_pinch_keeps_the_panda_jaw_on_the_cube(grab, object_dirs, shared_ha
         cfg = RetargetConfig(fps=30.0, virtual_finger=vf, search=vf == "contact")
         expert, report = retarget_demo(demo, {"right": panda}, cfg, object_dirs=object_dirs)
         eh = expert.hand("right")
-        pinch = eh.contacts.all(axis=1)[:45]  # the first grasp (frames 15-45 at 30 Hz)
+        pinch = np.all(eh.contacts[:45], axis=1)  # the first grasp (frames 15-45 at 30 Hz)
         far[vf] = float(eh.tip_distance[:45][pinch].max())
         if vf == "contact":
             assert report.hands[0].accepted and "default" in report.hands[0].mapping
