@@ -235,9 +235,12 @@ def retarget_track(
     config: RetargetConfig,
     mapping: Mapping | None = None,
     progress: Callable[[int], None] | None = None,
+    tip_distance: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Mapping, float, np.ndarray, np.ndarray]:
     """IK of one hand over every frame of `demo`: (wrist pos (T,3), rot (T,3,3), q (T,V), mapping,
-    scale, targets (T,K,3), unscaled human points (T,K,3))."""
+    scale, targets (T,K,3), unscaled human points (T,K,3)). `tip_distance` (T, 5) [m]: the human
+    fingertips' signed distances to the object (`ContactAnalysis.distance`), computed when needed
+    and not given."""
     mapping = mapping or default_mapping(hand)
     problems = [c for c in (check_kinematic(mapping, hand), check_dof(mapping, hand)) if not c.ok]
     if problems:
@@ -246,8 +249,10 @@ def retarget_track(
         )
     kin = HandKinematics(hand)
     scale = config.scale if config.scale is not None else hand_scale(hand, mapping, track.joints)
-    tip_distance = None
-    if config.virtual_finger == "contact" and shape is not None and any(len(lk.human) > 1 for lk in mapping.links):
+    weighted = config.virtual_finger == "contact" and shape is not None
+    if not (weighted and any(len(lk.human) > 1 for lk in mapping.links)):
+        tip_distance = None
+    elif tip_distance is None and shape is not None:
         local = to_local(track.joints[:, list(TIPS)], demo.obj_pos, demo.obj_quat)
         tip_distance = shape.signed_distance(local, exact_within=0.02)
     targets, raw = human_targets(mapping, track.joints, scale, config.scale_about, tip_distance, config.vf_temperature)
@@ -399,7 +404,7 @@ def retarget_demo(
             )  # fmt: skip
             mappings[track.side] = loop.mapping
         p, rot, q, mapping, scale, targets, raw = retarget_track(
-            prepared, track, hand, shape, cfg, mappings.get(track.side), _progress(bar)
+            prepared, track, hand, shape, cfg, mappings.get(track.side), _progress(bar), analysis.distance[track.side]
         )
         eh = hand_outputs(hand, track.side, p, rot, q, mapping, raw, analysis.contact[track.side], shape, prepared)
         kin = HandKinematics(hand)
