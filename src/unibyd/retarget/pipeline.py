@@ -249,10 +249,9 @@ def retarget_track(
         )
     kin = HandKinematics(hand)
     scale = config.scale if config.scale is not None else hand_scale(hand, mapping, track.joints)
-    weighted = config.virtual_finger == "contact" and shape is not None
-    if not (weighted and any(len(lk.human) > 1 for lk in mapping.links)):
-        tip_distance = None
-    elif tip_distance is None and shape is not None:
+    if config.virtual_finger != "contact" or shape is None:
+        tip_distance = None  # plain means
+    elif tip_distance is None and any(len(lk.human) > 1 for lk in mapping.links):
         local = to_local(track.joints[:, list(TIPS)], demo.obj_pos, demo.obj_quat)
         tip_distance = shape.signed_distance(local, exact_within=0.02)
     targets, raw = human_targets(mapping, track.joints, scale, config.scale_about, tip_distance, config.vf_temperature)
