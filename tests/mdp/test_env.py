@@ -118,3 +118,25 @@ def test_grab_shadow_lift_succeeds_at_beta_one_and_fails_alone(grab_shadow_lift:
     env.reset_at(starts)
     success, ended = first_episodes(env, max_steps=task.num_frames)[:2]
     assert ended.all() and not success[:-1].any()  # (the last start is within t_min of the end)
+
+
+def test_failures_name_the_criteria_that_ended_each_episode(lift_gripper: Task) -> None:
+    """Zero actions at beta 0 from lifted frames: the object falls; every failed episode names at least
+    one criterion, every named criterion ended its episode, and each phase reports its own criteria."""
+    lifted = torch.nonzero(lift_gripper.targets.obj_pos[:, 2] > lift_gripper.targets.obj_pos[0, 2] + 0.05).flatten()
+    starts = lifted[lifted < lift_gripper.num_frames - 20][:12]
+    for strict, names in ((True, {"fingertip", "unintended_contact"}), (False, {"too_few_contacts"})):
+        env = TaskVecEnv([lift_gripper], len(starts), nthread=1)
+        env.schedule = dataclasses.replace(START, beta=0.0, strict=strict)
+        env.reset_at(starts)
+        alive = torch.ones(len(starts), dtype=torch.bool)
+        seen: set[str] = set()
+        for _ in range(40):
+            out = env.step(torch.zeros(len(starts), env.action_size))
+            named = torch.stack(list(out.failures.values())).any(0)
+            assert torch.equal(named, out.terminated & ~out.success)
+            assert names <= set(out.failures) and {"object", "runaway", "diverged"} <= set(out.failures)
+            seen |= {k for k, v in out.failures.items() if bool((v & alive).any())}
+            alive &= ~out.done
+        assert not alive.any()
+        assert "object" in seen  # the dropped object is what ends them

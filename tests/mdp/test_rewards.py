@@ -51,7 +51,7 @@ def _hand(n: int = 1, f: int = 2, j: int = 3) -> HandTensors:
     z = lambda *s: torch.zeros((n, *s))
     q = torch.tensor([[1.0, 0, 0, 0]]).repeat(n, 1)
     return HandTensors(
-        "right", z(3), q, z(3), z(3), z(6), z(6), z(6), z(j), z(j), z(j), z(f, 3), z(f, 3), z(f), z(n)[0]
+        "right", z(3), q, z(3), z(3), z(6), z(6), z(6), z(j), z(j), z(j), z(f, 3), z(f, 3), z(f), z(n)[0], z(f)
     )
 
 

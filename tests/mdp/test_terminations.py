@@ -6,7 +6,11 @@ import math
 
 import torch
 
+from tests.mdp.test_rewards import _hand
 from unibyd.mdp import terminations as T
+from unibyd.mdp.curriculum import Curriculum
+from unibyd.mdp.env import TaskVecEnv
+from unibyd.mdp.task import Task
 
 CFG = T.TerminationConfig()
 
@@ -46,3 +50,29 @@ def test_evaluation_failure_is_the_fixed_test() -> None:
     pe = torch.tensor([0.03, 0.0301, 0.0])
     oe = torch.tensor([0.0, 0.0, math.radians(30.01)])
     assert T.evaluation_failure(pe, oe).tolist() == [False, True, True]
+
+
+def test_contact_regions_count_each_finger_and_the_palm_once() -> None:
+    h = _hand(n=4, f=2)
+    h.finger_contacts = torch.tensor([[3.0, 0.0], [0.0, 0.0], [0.0, 2.0], [1.0, 4.0]])
+    h.object_contacts = torch.tensor([5.0, 4.0, 2.0, 5.0])  # all hand contacts, fingers included
+    # finger 0 + palm (5 > 3); palm only; finger 1 only; both fingers, no palm
+    assert h.contact_regions().tolist() == [2, 1, 1, 2]
+
+
+def test_contact_sensors_nest_tip_in_finger_in_hand(lift_gripper: Task) -> None:
+    """In physics (the gripper lift at beta 1): a fingertip link's contacts are among its finger's,
+    the fingers' among the hand's, and the held object is touched by two regions."""
+    env = TaskVecEnv([lift_gripper], 1, nthread=1)
+    env.schedule = Curriculum().schedule()
+    env.reset_at(torch.zeros(1, dtype=torch.long))
+    held = 0
+    for _ in range(lift_gripper.num_frames - 5):
+        out = env.step(torch.zeros(1, env.action_size))
+        h = env.groups[0].backend.tensors.hands["right"]
+        assert (h.finger_contacts >= h.fingertip_contacts).all()
+        assert (h.object_contacts >= h.finger_contacts.sum(-1)).all()
+        held += int(h.contact_regions()[0] >= 2)
+        if out.done[0]:
+            break
+    assert held > 10

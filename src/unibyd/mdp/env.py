@@ -74,6 +74,10 @@ class StepResult:
     pe: Tensor  # (N,) object position error [m] against the expert at this step
     oe: Tensor  # (N,) [rad]
     diverged: Tensor  # (N,) bool: the simulation diverged (the episode ended as a failure)
+    failures: dict[str, Tensor] = dataclasses.field(default_factory=dict)
+    """Criterion name -> (N,) bool: the criterion held where an episode failed at this step (several
+    may hold at once): `object`, `fingertip`, `unintended_contact`, `too_few_contacts`, `runaway`,
+    `diverged` in training; `evaluation` (PE > 3 cm or OE > 30 deg) and `diverged` in evaluation."""
 
     @property
     def done(self) -> Tensor:
@@ -168,7 +172,8 @@ class _Group:
         imitation = torch.stack(list(terms.values())).sum(0)
         pe = (sim.obj_pos - e.obj_pos[f]).norm(dim=-1)
         oe = quat_angle(sim.obj_quat, e.obj_quat[f])
-        failed = self._failed(pe, oe, schedule) | diverged
+        failures = self._failures(pe, oe, schedule) | {"diverged": diverged}
+        failed = torch.stack(list(failures.values())).any(0)
         if schedule.training:
             success = T.episode_succeeds(f, self.t_max, failed, cfg.termination.t_stable)
         else:
@@ -190,31 +195,36 @@ class _Group:
             obs[ids] = self.obs(self.backend.tensors.rows(ids), self.frame[ids])  # the new episodes only
         stored = executed if cfg.shadow.stored_action == "executed" else policy
         return StepResult(
-            obs, reward, terminated, truncated, success, final_obs, stored, expert, terms, pe, oe, diverged
+            obs, reward, terminated, truncated, success, final_obs, stored, expert, terms, pe, oe, diverged, failures
         )
 
-    def _failed(self, pe: Tensor, oe: Tensor, schedule: Schedule) -> Tensor:
+    def _failures(self, pe: Tensor, oe: Tensor, schedule: Schedule) -> dict[str, Tensor]:
+        """Each failure criterion (N,) bool at this step; the episode fails where any holds."""
         if not schedule.training:
-            return T.evaluation_failure(pe, oe)
+            return {"evaluation": T.evaluation_failure(pe, oe)}
         cfg, sim, f = self.cfg.termination, self.backend.tensors, self.frame
-        failed = T.object_deviation(pe, oe, schedule.scale, cfg)
+        out = {"object": T.object_deviation(pe, oe, schedule.scale, cfg)}
+        tips = torch.zeros(self.n, dtype=torch.bool)
+        unintended = torch.zeros(self.n, dtype=torch.bool)
         n_contact = torch.zeros(self.n, dtype=torch.long)
         n_expert = torch.zeros(self.n, dtype=torch.long)
         for side, h in sim.hands.items():
             eh = self.e.hands[side]
             touching = h.fingertip_contacts > 0
-            n_contact += touching.sum(-1)
+            n_contact += h.contact_regions()
             n_expert += eh.contacts[f].sum(-1)
             if schedule.strict:
                 tip_err = (h.fingertip_pos - eh.fingertips[f]).norm(dim=-1)
                 near = eh.tip_distance[f] < cfg.tip_check_near
-                failed |= T.fingertip_deviation(tip_err, self.roles[side], schedule.scale, cfg, near)
+                tips |= T.fingertip_deviation(tip_err, self.roles[side], schedule.scale, cfg, near)
                 expert_touch = eh.contacts[f] | (eh.tip_distance[f] < cfg.expert_touch)
-                failed |= T.unintended_contact(touching, expert_touch)
-        if not schedule.strict:
-            failed |= T.too_few_contacts(n_contact, n_expert, self.n_min)
-        failed &= self.steps >= cfg.t_min
-        return failed | self._runaway(sim)
+                unintended |= T.unintended_contact(touching, expert_touch)
+        if schedule.strict:
+            out |= {"fingertip": tips, "unintended_contact": unintended}
+        else:
+            out["too_few_contacts"] = T.too_few_contacts(n_contact, n_expert, self.n_min)
+        started = self.steps >= cfg.t_min
+        return {k: v & started for k, v in out.items()} | {"runaway": self._runaway(sim)}
 
     def _runaway(self, sim) -> Tensor:
         c = self.cfg.termination
@@ -225,6 +235,14 @@ class _Group:
             if h.joint_vel.shape[1]:
                 bad |= h.joint_vel.abs().mean(-1) > c.max_joint_speed
         return bad
+
+
+def _cat_dicts(parts: list[dict[str, Tensor]], sizes: list[int], dtype: torch.dtype) -> dict[str, Tensor]:
+    """Concatenate per-group dicts of (n_g,) tensors; a key a group lacks is zeros there."""
+    keys = sorted(set().union(*parts))
+    return {
+        k: torch.cat([p.get(k, torch.zeros(n, dtype=dtype)) for p, n in zip(parts, sizes, strict=True)]) for k in keys
+    }
 
 
 def first_episodes(
@@ -324,17 +342,15 @@ class TaskVecEnv:
             i += g.n
         if len(parts) == 1:
             return parts[0]
-        keys = set().union(*(p.terms for p in parts))
-        terms = {
-            k: torch.cat([p.terms.get(k, torch.zeros(g.n)) for p, g in zip(parts, self.groups, strict=True)])
-            for k in sorted(keys)
-        }
+        sizes = [g.n for g in self.groups]
+        terms = _cat_dicts([p.terms for p in parts], sizes, torch.float32)
+        failures = _cat_dicts([p.failures for p in parts], sizes, torch.bool)
         cat = {
             f.name: torch.cat([getattr(p, f.name) for p in parts])
             for f in dataclasses.fields(StepResult)
-            if f.name != "terms"
+            if f.name not in ("terms", "failures")
         }
-        return StepResult(**cat, terms=terms)
+        return StepResult(**cat, terms=terms, failures=failures)
 
     def close(self) -> None:
         for g in self.groups:

@@ -6,8 +6,10 @@ the episode:
 - imitation phase (`Schedule.strict`): failed if the object is off by more than `delta_pos S^3` or
   `delta_rot S^3`, a key fingertip (thumb, index, middle) by more than its `delta_finger S`, or a
   fingertip touches the object where the expert's does not (unintended contact);
-- afterwards: the object deviations, and fewer than `N_min` fingertips touching the object (2 for
-  one hand, 3 for two) at a frame where the expert holds it with at least `N_min`;
+- afterwards: the object deviations, and fewer than `N_min` contact regions of the hand(s) on the
+  object (2 for one hand, 3 for two) at a frame where the expert holds it with at least `N_min`
+  fingertips; a region is a finger (any of its links) or the palm, counted once however many contact
+  points it has (`HandTensors.contact_regions`);
 - always: the sanity speed limits (a run-away simulation) and a diverged simulation.
 - `C_suc = (t + 1 + T_stable >= T_max) and not failed`: the episode ends successfully `T_stable`
   frames before the trajectory's end.
@@ -21,8 +23,12 @@ and step. The sensor sees the whole fingertip *link*, which reaches 2-3 cm behin
 point, so the expert "has contact" where the human finger touches *or* the retargeted fingertip point
 is within `expert_touch` = 3 cm of the object: measured on the synthetic handover, a gripper that
 follows the expert within 2 mm brushes the object with its jaw while the expert's fingertip point is
-2.5 cm away and the human's finger has not touched yet. `N_contact` counts fingertips in contact (a
-finger pressing with several contact points counts once).
+2.5 cm away and the human's finger has not touched yet.
+
+`N_contact`: the paper counts "effective contact points on the object's surface" in the phase that
+frees the policy from the expert's fingertip positions, so every region of the hand counts, not only
+the fingertip links: a grasp against a finger's middle link or the palm is a grasp. Several contact
+points of one finger or of the palm count once (a fingertip pressed flat on a face has up to 4).
 
 Evaluation uses only the fixed test: PE <= 3 cm and OE <= 30 deg at every step (`bench.metrics`).
 """
@@ -101,7 +107,8 @@ def unintended_contact(touching: Tensor, expert_contact: Tensor) -> Tensor:
 
 
 def too_few_contacts(n_contact: Tensor, n_expert: Tensor, n_min: int) -> Tensor:
-    """`N_contact < N_min` at frames where the expert holds the object with `>= N_min` fingertips; (N,) counts."""
+    """`N_contact < N_min` at frames where the expert holds the object with `>= N_min` fingertips; (N,)
+    counts (`N_contact`: the robot's contact regions, `n_expert`: the expert's fingertips in contact)."""
     return (n_expert >= n_min) & (n_contact < n_min)
 
 

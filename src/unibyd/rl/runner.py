@@ -123,6 +123,7 @@ class Trainer:
         mask = env.action_mask.float()
         terms: dict[str, float] = {}
         ended_returns, ended_lengths, successes = [], [], []
+        failures: dict[str, int] = {}
         for t in range(cfg.horizon):
             obs = self.obs
             with torch.no_grad():
@@ -148,6 +149,8 @@ class Trainer:
                 ended_returns += self._return[done].tolist()
                 ended_lengths += self._length[done].tolist()
                 successes += out.success[done].tolist()
+                for k, v in out.failures.items():
+                    failures[k] = failures.get(k, 0) + int(v.sum())
                 self._return[done], self._length[done] = 0.0, 0.0
             self.obs = out.obs
         self.curriculum.record(successes)
@@ -158,6 +161,8 @@ class Trainer:
             stats["episode/success"] = sum(successes) / len(successes)
             stats["episode/return"] = sum(ended_returns) / len(ended_returns)
             stats["episode/length"] = sum(ended_lengths) / len(ended_lengths)
+            # share of the ended episodes that a criterion failed (several can fail one episode)
+            stats |= {f"failure/{k}": v / len(successes) for k, v in sorted(failures.items())}
         for k, v in dataclasses.asdict(schedule).items():
             stats[f"schedule/{k}"] = float(v)
         real = roll.mask.bool()

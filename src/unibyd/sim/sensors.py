@@ -8,6 +8,8 @@ Per hand side `s` (names prefixed `s/`):
 - `tipforce_<role>`: contacts of the fingertip link (its subtree) with the object: 1 value, the number
   of contacts, then 3 values, their net force [N] in the world frame (the force the object exerts on
   the fingertip is minus this: MuJoCo reports the force of the first party on the second);
+- `fingercontact_<role>`: the number of contacts of any link of that finger (the subtree of its first
+  moving link) with the object;
 - `touch`: the number of contacts between any link of the hand and the object;
 - `torque_<joint>`: actuator force on each hand joint [N m] or [N].
 
@@ -64,6 +66,9 @@ def add_task_sensors(spec: mujoco.MjSpec, hands: dict[str, HandModel], with_obje
                     spec, f"{side}/tipforce_{finger.role}", f"{side}/{finger.tip.body}", "object",
                     _FOUND | _FORCE, _NETFORCE,
                 )  # fmt: skip
+                _contact_sensor(
+                    spec, f"{side}/fingercontact_{finger.role}", f"{side}/{finger.bodies[0]}", "object", _FOUND, 0
+                )
             _contact_sensor(spec, f"{side}/touch", f"{side}/{morph.root}", "object", _FOUND, 0)
         for j in range(hand.model.njnt):
             name = hand.model.joint(j).name

@@ -35,6 +35,13 @@ class HandTensors:
     fingertip_force: torch.Tensor  # (N, F, 3) net contact force between fingertip link and object [N]
     fingertip_contacts: torch.Tensor  # (N, F) number of fingertip-object contacts
     object_contacts: torch.Tensor  # (N,) number of hand-object contacts
+    finger_contacts: torch.Tensor  # (N, F) number of contacts of any link of each finger with the object
+
+    def contact_regions(self) -> torch.Tensor:
+        """(N,) long: how many regions of the hand touch the object, each finger (any of its links)
+        and the palm (every other link) counting once, however many contact points it has."""
+        fingers = self.finger_contacts.sum(-1)
+        return (self.finger_contacts > 0).sum(-1) + (self.object_contacts > fingers)
 
     def rows(self, idx: torch.Tensor) -> HandTensors:
         """The envs `idx` (K,) only (copies)."""
@@ -104,6 +111,7 @@ class TensorLayout:
                 sensor_parts += [
                     (f"{side}/fingertip_force", force[:, 1:].ravel()), (f"{side}/fingertip_contacts", force[:, 0]),
                     (f"{side}/object_contacts", sm.columns(f"{side}/touch")),
+                    (f"{side}/finger_contacts", sm.columns(*(f"{side}/fingercontact_{r}" for r in roles))),
                 ]  # fmt: skip
         if scene.object_qpos >= 0:
             sensor_parts += [(f"obj_{k}", sm.columns(f"object_{k}")) for k in ("pos", "quat", "linvel", "angvel")]
@@ -137,7 +145,7 @@ class TensorLayout:
                 col(f"{side}/wrist_torque", 6), col(f"{side}/joint_pos", nj), col(f"{side}/joint_vel", nj),
                 col(f"{side}/joint_torque", nj), col(f"{side}/fingertip_pos", nf, 3),
                 col(f"{side}/fingertip_force", nf, 3), col(f"{side}/fingertip_contacts", nf),
-                col(f"{side}/object_contacts", 1)[:, 0],
+                col(f"{side}/object_contacts", 1)[:, 0], col(f"{side}/finger_contacts", nf),
             )  # fmt: skip
         return SimTensors(
             col("time", 1)[:, 0],
