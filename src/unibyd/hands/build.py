@@ -56,6 +56,12 @@ class HandBuildConfig:
     """Natural frequency [Hz] of the wrist position servos."""
     gravity_compensation: bool = True
     """Compensate the hand's own weight, as the arm carrying it does (object forces unaffected)."""
+    coupling_solimp: tuple[float, float, float] | None = (0.99, 0.999, 0.001)
+    """`solimp` (d0, d_width, width) of the joint equalities that couple mimic joints (four-bar
+    linkages), with `solref` (2 timesteps, 1): a linkage is rigid. With MuJoCo's defaults (0.9, 0.95,
+    0.001; 0.02 s) a 2 N load on each Inspire fingertip bends a coupled joint 0.44 rad off its
+    coupling (and out of its range); with these 0.007 rad (`tests/hands/test_coupling.py`). None keeps
+    the source's values."""
 
 
 def _compile(spec: mujoco.MjSpec, name: str) -> mujoco.MjModel:
@@ -217,6 +223,11 @@ def finalize(
         for body in spec.bodies:
             if body.name != "world":
                 body.gravcomp = 1.0
+    if cfg.coupling_solimp is not None:
+        for eq in spec.equalities:
+            if eq.type == mujoco.mjtEq.mjEQ_JOINT:
+                eq.solref = [2.0 * cfg.timestep, 1.0]  # MuJoCo keeps it >= 2 timesteps of the scene
+                eq.solimp = [*cfg.coupling_solimp, 0.5, 2.0]
     spec.option.timestep = cfg.timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
