@@ -36,9 +36,9 @@ def _worst_violation(hand: HandModel, load: float = 2.0, steps: int = 480) -> tu
         for mj in hand.morphology.mimic:
             follower, leader = m.joint(mj.follower).id, m.joint(mj.leader).id
             ql, qf = d.qpos[m.jnt_qposadr[leader]], d.qpos[m.jnt_qposadr[follower]]
-            coupling = max(coupling, abs(qf - sum(c * ql**k for k, c in enumerate(mj.polycoef))))
+            coupling = max(coupling, abs(float(qf) - sum(c * float(ql) ** k for k, c in enumerate(mj.polycoef))))
             lo, hi = m.jnt_range[follower]
-            worst_range = max(worst_range, lo - qf, qf - hi)
+            worst_range = max(worst_range, float(lo - qf), float(qf - hi))
     return coupling, worst_range
 
 
