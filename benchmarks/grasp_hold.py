@@ -5,7 +5,7 @@ settle each grasp for 0.5 s on the object support, release, and hold 5 s; prints
 with under 5 mm of slip (object in the wrist frame) and the median slip. `--variants` also runs the
 physics / grip variants the defaults were chosen against.
 
-usage: python benchmarks/grasp_hold.py [--seqs cubesmall_lift ...] [--hands shadow ...] [--variants]
+usage: python benchmarks/grasp_hold.py [--seqs cubesmall_lift ...] [--hands shadow ...] [--variants] [--attract W]
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ def main() -> None:
     from unibyd.hands.load import load_hand
     from unibyd.human.demo import load_demo
     from unibyd.human.prepare import prepare_demo
+    from unibyd.retarget.ik import IKConfig
     from unibyd.retarget.pipeline import RetargetConfig, default_cache_dir, retarget_demo
     from unibyd.sim.grip import GripConfig
     from unibyd.sim.hold import hold
@@ -50,6 +51,7 @@ def main() -> None:
     ap.add_argument("--data", type=Path, default=SHARED / "data" / "grab_s1")
     ap.add_argument("--seqs", nargs="+", default=["cubesmall_lift", "apple_lift", "cylindersmall_lift", "mug_lift"])
     ap.add_argument("--hands", nargs="+", default=list(HANDS))
+    ap.add_argument("--attract", type=float, default=None, help="IKConfig.attract_weight (default: the default)")
     ap.add_argument("--variants", action="store_true")
     ap.add_argument("--only", nargs="+", choices=list(VARIANTS), help="with --variants: just these")
     args = ap.parse_args()
@@ -62,7 +64,10 @@ def main() -> None:
         shape = prepared.shape(objects)
         for name in args.hands:
             hand = load_hand(str(SHARED / "assets" / "hands" / HANDS[name]))
-            expert, _ = retarget_demo(demo, {"right": hand}, RetargetConfig(), objects, cache_dir=default_cache_dir())
+            ik = IKConfig() if args.attract is None else IKConfig(attract_weight=args.attract)
+            expert, _ = retarget_demo(
+                demo, {"right": hand}, RetargetConfig(ik=ik), objects, cache_dir=default_cache_dir()
+            )
             for v in names:
                 phys, (depth, force) = VARIANTS[v]
                 t = time.perf_counter()

@@ -29,6 +29,9 @@ class _Inputs:
     """`lm` (Levenberg-Marquardt, default) or the paper's `adam`."""
     contact: bool = True
     """Penalise penetration of the object and the table."""
+    attract: float = IKConfig.attract_weight
+    """Weight [1/m^2] of a pull onto the object's surface of the robot fingers whose human fingers
+    touch it (`IKConfig.attract_weight`, e.g. 300; 0: off, the default; needs `--contact`)."""
     crop: bool = True
     """Cut the demo to its manipulation window first."""
     scale: float | None = None
@@ -66,7 +69,7 @@ class _Inputs:
             hands["left"] = load_hand(self.hand_left) if self.hand_left else load_hand(self.hand, mirror=True)
         cfg = RetargetConfig(
             fps=self.fps, crop=self.crop, scale=self.scale, contact=self.contact, search=self.search,
-            virtual_finger=self.virtual_finger, ik=IKConfig(solver=self.solver),
+            virtual_finger=self.virtual_finger, ik=IKConfig(solver=self.solver, attract_weight=self.attract),
         )  # fmt: skip
         roles = None
         if self.judge == "llm":

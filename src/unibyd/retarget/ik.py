@@ -73,6 +73,18 @@ class IKConfig:
     """Distance [m] kept between the hand's collision points and the object / table. (GRAB
     `cubesmall_lift`, Shadow: 2 / 3 mm gave 5.4 / 3.5 mm deepest MuJoCo penetration at 3.2 / 3.6 mm
     mean fingertip error.)"""
+    attract_weight: float = 0.0
+    """Weight [1/m^2] of a pull that brings a finger the human touches the object with onto its
+    surface (`Contact.attract`): its link's nearest collision point to `penetration_margin` from the
+    surface; LM only. Keypoints put a robot fingertip where the human's is, a pad's thickness and a
+    finger's shape off the object. Off by default: at 300, GRAB `cubesmall_lift` / Inspire has the
+    middle finger's link within 4 mm of the cube in 98 % of its contact frames (76 % without), but
+    the grasps that hold in physics (`benchmarks/grasp_hold.py`, 5 hands x 4 objects x 8 grasps) go
+    from 59 to 61 of 160 (Barrett 12 -> 9, Allegro 13 -> 16) while the IK takes 7-75 % longer."""
+    attract_reach: float = 0.03
+    """Pull only links whose nearest point is within this distance of the object [m] (a human finger
+    on the object can leave a robot finger of another shape far from it; pulling it across would
+    wreck the rest of the pose)."""
     batch_frames: int = 512
     """Frames optimised together."""
 
@@ -88,6 +100,7 @@ class Contact:
     body: Tensor  # (P,) hand bodies of the collision points
     local: Tensor  # (P, 3) their body-frame positions
     radius: float  # object bounding radius [m] (cull points farther than this from its origin)
+    attract: Tensor | None = None  # (T, L) bool: body l should touch the object at frame t
 
     def __post_init__(self) -> None:
         """Layout for culling: the points of each body split into spatially compact chunks of at
@@ -111,6 +124,18 @@ class Contact:
             radii.append(torch.linalg.norm(pts - centre, dim=-1).max())
         self.group_centre = torch.stack(centres) if centres else self.local.new_zeros((0, 3))
         self.group_radius = torch.stack(radii) if radii else self.local.new_zeros(0)
+        # the points of every body that is ever attracted, padded to one row each (others: empty)
+        nb = int(self.body.max()) + 1 if len(self.body) else 0
+        nb = max(nb, self.attract.shape[1] if self.attract is not None else 0)
+        wanted = self.attract.any(0).tolist() if self.attract is not None else []
+        per = [torch.nonzero(self.body == b)[:, 0] if b < len(wanted) and wanted[b] else None for b in range(nb)]
+        width = max((len(r) for r in per if r is not None), default=0)
+        self.body_points = self.local.new_zeros((nb, width, 3))
+        self.body_valid = torch.zeros((nb, width), dtype=torch.bool)
+        for b, rows in enumerate(per):
+            if rows is not None:
+                self.body_points[b, : len(rows)] = self.local[rows]
+                self.body_valid[b, : len(rows)] = True
 
 
 CHUNK = 48
@@ -155,12 +180,14 @@ class _Problem:
         self.lever2 = torch.cat([torch.ones(3, dtype=lo.dtype), torch.full((3,), 0.01, dtype=lo.dtype), lever_q**2])
 
 
-Pen = tuple[Tensor, Tensor, Tensor, Tensor, Tensor]
+Pen = tuple[Tensor, Tensor, Tensor, Tensor, Tensor, Tensor]
 
 
 def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
-    """Active penetration constraints: (frame-in-batch (A,), body (A,), body-frame point (A, 3),
-    depth below the margin (A,), world outward normal (A, 3)); depth > 0 means violated.
+    """Active contact rows: (frame-in-batch (A,), body (A,), body-frame point (A, 3), depth below the
+    margin (A,), world outward normal (A, 3), weight (A,)); each row costs `weight depth^2`.
+    Penetration rows: depth > 0 (violated). Attraction rows (`Contact.attract`): the nearest point of
+    a body that should touch the object, depth < 0 (it is farther than the margin).
 
     Bodies whose bounding sphere is clear of the object and the table are skipped whole."""
     c = prob.contact
@@ -210,6 +237,8 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
             return d, n / torch.linalg.norm(n, dim=-1, keepdim=True).clamp_min(1e-9)
 
         emit(bi, ki, object_close, object_depth)
+        if c.attract is not None and prob.cfg.attract_weight > 0:
+            _attraction(prob, pose, frames, object_depth, (out_b, out_k, out_local, out_depth, out_n))
     if c.table is not None:
         table = c.table
         near = _table_distance(centre, table, grow=reach) < reach
@@ -227,8 +256,38 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
     if not out_b:
         e = torch.zeros(0, dtype=torch.long)
         z = pose.pos.new_zeros((0, 3))
-        return e, e, z, pose.pos.new_zeros(0), z
-    return torch.cat(out_b), torch.cat(out_k), torch.cat(out_local), torch.cat(out_depth), torch.cat(out_n)
+        return e, e, z, pose.pos.new_zeros(0), z, pose.pos.new_zeros(0)
+    depth = torch.cat(out_depth)
+    weight = torch.where(depth > 0, depth.new_tensor(prob.cfg.penetration_weight), prob.cfg.attract_weight)
+    return torch.cat(out_b), torch.cat(out_k), torch.cat(out_local), depth, torch.cat(out_n), weight
+
+
+def _attraction(
+    prob: _Problem, pose: Pose, frames: Tensor, object_depth: Callable, out: tuple[list[Tensor], ...]
+) -> None:
+    """Append to `out` the attraction rows of the batch `frames`: for every (frame, body) that should
+    touch the object, its collision point nearest to the object if that is farther than the margin
+    and within `attract_reach`."""
+    c, cfg = prob.contact, prob.cfg
+    assert c is not None and c.attract is not None
+    fb, body = torch.nonzero(c.attract[frames], as_tuple=True)
+    if not len(fb):
+        return
+    pts, valid = c.body_points[body], c.body_valid[body]  # (A, W, 3), (A, W)
+    x = pose.pos[fb, body][:, None] + torch.einsum("aij,awj->awi", pose.rot[fb, body], pts)
+    w = pts.shape[1]
+    d, n = object_depth(fb.repeat_interleave(w), x.reshape(-1, 3))
+    d = torch.where(valid.reshape(-1) & torch.isfinite(d), d, torch.full_like(d, float("inf"))).reshape(-1, w)
+    best = torch.argmin(d, dim=1)
+    rows = torch.arange(len(fb))
+    dmin = d[rows, best]
+    far = (dmin > cfg.penetration_margin) & (dmin < cfg.attract_reach)
+    out_b, out_k, out_local, out_depth, out_n = out
+    out_b.append(fb[far])
+    out_k.append(body[far])
+    out_local.append(pts[rows, best][far])
+    out_depth.append(cfg.penetration_margin - dmin[far])
+    out_n.append(n.reshape(-1, w, 3)[rows, best][far])
 
 
 def _table_distance(x: Tensor, table: tuple[float, float, float, float, float], grow: Tensor | float = 0.0) -> Tensor:
@@ -294,8 +353,8 @@ def _cost(
     dev = torch.cat([p - nb.p, rot_err, q - nb.q], dim=-1)
     cost = cost + ws * (prob.lever2 * dev**2).sum(-1)
     if prob.contact is not None:
-        bi, _, _, depth, _ = pen if pen is not None else _penetration(prob, pose, frames)
-        cost = cost + cfg.penetration_weight * torch.zeros_like(cost).index_add(0, bi, depth**2)
+        bi, _, _, depth, _, weight = pen if pen is not None else _penetration(prob, pose, frames)
+        cost = cost + torch.zeros_like(cost).index_add(0, bi, weight * depth**2)
     return cost
 
 
@@ -398,7 +457,7 @@ def _normal_equations(
     rot_err = 0.5 * (_rot_log_small(rot, nb.rot_prev) + _rot_log_small(rot, nb.rot_next))
     g += ws * prob.lever2 * torch.cat([p - nb.p, rot_err, q - nb.q], dim=-1)
     if prob.contact is not None:
-        bi, bodies, local, depth, normal = pen if pen is not None else _penetration(prob, pose, frames)
+        bi, bodies, local, depth, normal, weight = pen if pen is not None else _penetration(prob, pose, frames)
         if len(bi):
             uf, ui = torch.unique(bi, return_inverse=True)  # only the frames with active points
             sub = Pose(pose.rot[uf], pose.pos[uf], pose.axis[uf], pose.anchor[uf], pose.qj[uf])
@@ -409,9 +468,8 @@ def _normal_equations(
             row = torch.einsum("ai,ain->an", normal, jv[ui, bodies]) + torch.einsum(
                 "ai,ain->an", torch.cross(lever, normal, dim=-1), jw_[ui, bodies]
             )
-            wp = cfg.penetration_weight
-            h[uf] += wp * _gram_by_frame(row, ui, len(uf))
-            g.index_add_(0, bi, -wp * row * depth[:, None])
+            h[uf] += _gram_by_frame(row * weight.sqrt()[:, None], ui, len(uf))
+            g.index_add_(0, bi, -weight[:, None] * row * depth[:, None])
     # joints at a limit that the descent direction pushes further out stay there this step (active
     # set); clamping alone would shorten the whole step and stall LM
     gq = g[:, 6:]
@@ -451,7 +509,7 @@ def _adam_batch(
         per_frame = per_frame + ws * (prob.lever2 * dev**2).sum(-1)
         per_frame = per_frame + cfg.rest_weight * ((qc - prob.q_rest) ** 2).sum(-1)
         if prob.contact is not None:
-            bi, bodies, local, _, _ = _penetration(prob, pose, frames)  # active set; depth recomputed differentiably
+            bi, bodies, local, _, _, _ = _penetration(prob, pose, frames)  # active set; depth recomputed differentiably
             if len(bi):
                 xp = pose.pos[bi, bodies] + torch.einsum("aij,aj->ai", pose.rot[bi, bodies], local)
                 depth = _depth(prob, xp, frames[bi])
@@ -546,7 +604,8 @@ def solve(
                 p[frames], rot[frames], q[frames], cost[frames] = pb, rb, qb, cb
                 with torch.no_grad():
                     pen = _penetration(prob, kin.forward(pb, rb, qb), frames)
-                    hit = torch.unique(pen[0][pen[3] > cfg.penetration_margin])  # frames that really penetrate
+                    # frames that really penetrate, or where a finger should touch and is 1 mm+ off
+                    hit = torch.unique(pen[0][(pen[3] > cfg.penetration_margin) | (pen[3] < -1e-3)])
                 if len(hit):
                     iters += it
                     sub = frames[hit]

@@ -314,7 +314,9 @@ def run_trial(
     sub = demo.frames(frames)
     cfg = dataclasses.replace(config, ik=dataclasses.replace(config.ik or IKConfig(), smooth_weight=0.0))
     track = sub.hand(side)  # type: ignore[arg-type]
-    p, rot, q, mapping, _, _, raw = retarget_track(sub, track, hand, shape, cfg, mapping)
+    p, rot, q, mapping, _, _, raw = retarget_track(
+        sub, track, hand, shape, cfg, mapping, human_contact=human_contact[frames]
+    )
     eh = hand_outputs(hand, side, p, rot, q, mapping, raw, human_contact[frames], None, sub)
     if shape is not None:  # distance and outward normal at each fingertip link's surface, from the object's grid
         dist, normal = tip_link_distance(hand, eh.qpos, object_sdf(shape, config.sdf_step), sub.obj_pos, sub.obj_quat)

@@ -48,7 +48,7 @@ from unibyd.retarget.mapping import (
 from unibyd.sim.scene import build_scene
 from unibyd.sim.table import Table, table_of
 
-CACHE_VERSION = 3
+CACHE_VERSION = 4
 
 
 @dataclasses.dataclass
@@ -236,11 +236,14 @@ def retarget_track(
     mapping: Mapping | None = None,
     progress: Callable[[int], None] | None = None,
     tip_distance: np.ndarray | None = None,
+    human_contact: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Mapping, float, np.ndarray, np.ndarray]:
     """IK of one hand over every frame of `demo`: (wrist pos (T,3), rot (T,3,3), q (T,V), mapping,
     scale, targets (T,K,3), unscaled human points (T,K,3)). `tip_distance` (T, 5) [m]: the human
     fingertips' signed distances to the object (`ContactAnalysis.distance`), computed when needed
-    and not given."""
+    and not given. `human_contact` (T, 5) bool: the human fingers touching the object
+    (`ContactAnalysis.contact`); with the contact terms on, the robot fingers that follow them are
+    pulled onto the object's surface (`IKConfig.attract_weight`)."""
     mapping = mapping or default_mapping(hand)
     problems = [c for c in (check_kinematic(mapping, hand), check_dof(mapping, hand)) if not c.ok]
     if problems:
@@ -271,11 +274,25 @@ def retarget_track(
             body=torch.as_tensor(body),
             local=torch.as_tensor(local),
             radius=shape.radius if shape is not None else 0.0,
+            attract=attract_bodies(hand, mapping, human_contact) if human_contact is not None else None,
         )
     res = solve(
         kin, m.site_bodyid[sid], m.site_pos[sid], mapping.weights(), targets, init_w, config.ik, contact, progress
     )
     return res.p, res.rot, res.q, mapping, scale, targets, raw
+
+
+def attract_bodies(hand: HandModel, mapping: Mapping, human_contact: np.ndarray) -> torch.Tensor:
+    """(T, nbody) bool: the fingertip links whose mapped human finger(s) touch the object at frame t,
+    from the human contact labels `human_contact` (T, 5) in `FINGERS` order."""
+    out = torch.zeros((human_contact.shape[0], hand.model.nbody), dtype=torch.bool)
+    for finger in hand.morphology.fingers:
+        links = [lk for lk in mapping.links if lk.site == f"tip_{finger.role}"]
+        humans = sorted({f for lk in links for h in lk.human if (f := human_finger(h)) is not None})
+        if humans:
+            touch = human_contact[:, [FINGERS.index(f) for f in humans]].any(axis=1)
+            out[:, hand.model.body(finger.tip.body).id] |= torch.as_tensor(touch)
+    return out
 
 
 def hand_outputs(
@@ -403,7 +420,15 @@ def retarget_demo(
             )  # fmt: skip
             mappings[track.side] = loop.mapping
         p, rot, q, mapping, scale, targets, raw = retarget_track(
-            prepared, track, hand, shape, cfg, mappings.get(track.side), _progress(bar), analysis.distance[track.side]
+            prepared,
+            track,
+            hand,
+            shape,
+            cfg,
+            mappings.get(track.side),
+            _progress(bar),
+            analysis.distance[track.side],
+            analysis.contact[track.side],
         )
         eh = hand_outputs(hand, track.side, p, rot, q, mapping, raw, analysis.contact[track.side], shape, prepared)
         kin = HandKinematics(hand)
