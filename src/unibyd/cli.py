@@ -16,6 +16,7 @@ from typing import Annotated, Any, Literal
 
 import tyro
 
+from unibyd.bench.cli import Bench
 from unibyd.errors import UniBYDError
 from unibyd.human.cli import Human
 from unibyd.retarget.cli import Retarget
@@ -122,6 +123,11 @@ def main(argv: list[str] | None = None) -> None:
 
         _run(tyro.cli(RetargetShow, args=args[2:], prog="unibyd retarget show"))
         return
+    if args[:2] == ["bench", "report"]:
+        from unibyd.bench.cli import BenchReport
+
+        _run(tyro.cli(BenchReport, args=args[2:], prog="unibyd bench report"))
+        return
     cmd = tyro.extras.subcommand_cli_from_dict(
         {
             "demo": Demo,
@@ -131,6 +137,7 @@ def main(argv: list[str] | None = None) -> None:
             "replay": Replay,
             "train": Train,
             "eval": Eval,
+            "bench": Bench,
         },
         args=args,
         prog="unibyd",

@@ -51,6 +51,9 @@ class CurriculumConfig:
     """Minimal competence: below it the imitation weight does not decay."""
     gamma_scale: float = 2.0
     """Speed of the transition factor `f`."""
+    anneal: bool = True
+    """Reward annealing: the piecewise `w_imi`, `w_goal` (the paper). False (an ablation): fixed
+    `w_imi_max`, `w_goal_max` from epoch 0 (the failure phases still follow the schedule)."""
     w_imi_max: float = 1.0
     w_imi_min: float = 0.2
     w_goal_max: float = 3.0
@@ -86,7 +89,10 @@ def in_imitation_phase(e: float, sr: float, cfg: CurriculumConfig) -> bool:
 
 
 def reward_weights(e: float, sr: float, cfg: CurriculumConfig) -> tuple[float, float]:
-    """`(w_imi, w_goal)` of the paper's piecewise formulas at epoch `e` and recent success rate `sr`."""
+    """`(w_imi, w_goal)` of the paper's piecewise formulas at epoch `e` and recent success rate `sr`
+    (`cfg.anneal` False: the fixed maxima)."""
+    if not cfg.anneal:
+        return cfg.w_imi_max, cfg.w_goal_max
     if in_imitation_phase(e, sr, cfg):
         return cfg.w_imi_max, 0.0
     f = transition_factor(sr, cfg.delta_min, cfg.gamma_scale)

@@ -78,8 +78,9 @@ def perturbed_states(env: TaskVecEnv, cfg: EvalConfig, first: int, n: int) -> to
     return out
 
 
-def evaluate(model: ActorCritic, env_factory, cfg: EvalConfig = EvalConfig()) -> EvalResult:
-    """Run `cfg.trials` evaluation episodes of `model` in envs from `env_factory(n)` (one task)."""
+def evaluate(model: ActorCritic | None, env_factory, cfg: EvalConfig = EvalConfig()) -> EvalResult:
+    """Run `cfg.trials` evaluation episodes of `model` in envs from `env_factory(n)` (one task).
+    `model` None: the expert's own actions (the Retarget baseline: its physics replay, unsupported)."""
     errors, successes, lengths, strict = [], [], [], []
     for first in range(0, cfg.trials, cfg.batch):
         n = min(cfg.batch, cfg.trials - first)
@@ -91,7 +92,7 @@ def evaluate(model: ActorCritic, env_factory, cfg: EvalConfig = EvalConfig()) ->
         ok = torch.zeros(n, dtype=torch.bool)
         length = torch.zeros(n, dtype=torch.long)
         while alive.any():
-            action, _, _ = model.act(obs, deterministic=True)
+            action = model.act(obs, deterministic=True)[0] if model is not None else env.expert_action()
             out = env.step(action)
             for i in torch.nonzero(alive).flatten().tolist():
                 pe[i].append(float(out.pe[i]))

@@ -1,0 +1,83 @@
+"""`unibyd bench` (run a tier of the suite) and `unibyd bench report DIR` (its tables and curves)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Annotated, Literal
+
+import tyro
+
+from unibyd.bench.suite import DEV_METHODS, SMOKE_METHODS, Tier
+
+
+@dataclasses.dataclass
+class Bench:
+    """Run a benchmark tier: every (task, method, seed) trained, evaluated, one JSON each; resumable."""
+
+    tier: Tier = "smoke"
+    """`smoke` (synthetic, minutes), `dev` (GRAB lifts per hand group, hours), `full` (cluster / GPU)."""
+    out: Path = Path("runs/bench")
+    """Output folder (runs/<task>/<method>/seed<k>.json and their run folders)."""
+    methods: tuple[str, ...] = ()
+    """Methods (default: the tier's; see `unibyd.bench.methods.METHODS`)."""
+    hands: tuple[str, ...] = ()
+    """Only tasks whose hand contains one of these strings (e.g. panda inspire)."""
+    groups: tuple[str, ...] = ()
+    """Only these hand groups (e.g. 2-finger)."""
+    seeds: int | None = None
+    """Seeds per entry (default: 1 for smoke, 3 otherwise)."""
+    workers: int = 1
+    """Entries run side by side in separate processes."""
+    executor: Literal["local"] = "local"
+    """Where entries run (`local`: a process pool on this machine)."""
+    data: Path | None = None
+    """GRAB data folder (`<sequence>.npz`), needed by GRAB tasks."""
+    hands_dir: Path | None = None
+    """Folder of the robot hands named by path (e.g. ../shared/assets/hands)."""
+    objects: tuple[Path, ...] = ()
+    """Extra object mesh folders."""
+    max_minutes: float | None = None
+    """Training budget per entry [min] (default: the tier's)."""
+    max_epochs: int | None = None
+    """Training epochs per entry at most (default: the tier's)."""
+
+    def run(self) -> None:
+        from tqdm import tqdm
+
+        from unibyd.bench.report import write_report
+        from unibyd.bench.runner import Budget, Paths, run_sweep
+        from unibyd.bench.suite import select, tier_tasks
+
+        tasks = select(tier_tasks(self.tier), self.hands, self.groups)
+        if not tasks:
+            raise SystemExit(f"error: no task of tier {self.tier} matches --hands {self.hands} --groups {self.groups}")
+        methods = self.methods or (SMOKE_METHODS if self.tier == "smoke" else DEV_METHODS)
+        seeds = self.seeds or (1 if self.tier == "smoke" else 3)
+        budget = Budget.smoke() if self.tier == "smoke" else Budget()
+        if self.max_minutes is not None or self.max_epochs is not None:
+            minutes, epochs = self.max_minutes or budget.max_minutes, self.max_epochs or budget.max_epochs
+            budget = dataclasses.replace(budget, max_minutes=minutes, max_epochs=epochs)
+        paths = Paths(self.data, self.hands_dir, self.objects)
+        n = len(tasks) * len(methods) * seeds
+        with tqdm(total=n, desc=f"bench {self.tier}", unit="run") as bar:
+
+            def done(row: dict) -> None:
+                bar.set_postfix(last=f"{row['task']} {row['method']} SR={row['SR']:.2f}")
+                bar.update()
+
+            run_sweep(tasks, methods, seeds, self.out, budget, paths, self.workers, done)
+        print(f"report: {write_report(self.out)}")
+
+
+@dataclasses.dataclass
+class BenchReport:
+    """Tables (markdown, CSV) and training curves of a benchmark folder."""
+
+    out: Annotated[Path, tyro.conf.Positional] = Path("runs/bench")
+    """The folder `unibyd bench --out` wrote."""
+
+    def run(self) -> None:
+        from unibyd.bench.report import write_report
+
+        print(write_report(self.out).read_text())

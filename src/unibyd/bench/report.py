@@ -1,0 +1,147 @@
+"""`unibyd bench report DIR`: the sweep's JSONs as the paper's tables and training curves.
+
+Table 1 layout: one row per method, per hand group SR [%] / PE [cm] / OE [deg], each the mean over
+the group's tasks of a seed, then mean +- std over seeds; plus env steps to 80 % SR. Written as
+`results.md`, `results.csv` and `curves.png` (periodic evaluation SR over env steps and minutes).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from unibyd.fileio import atomic_write
+
+METRICS = (("SR", 100.0, "SR [%]"), ("PE_cm", 1.0, "PE [cm]"), ("OE_deg", 1.0, "OE [deg]"))
+
+
+def load_rows(out: Path) -> list[dict[str, Any]]:
+    """Every entry JSON under `out/runs` (unreadable files skipped)."""
+    rows = []
+    for path in sorted((out / "runs").glob("*/*/seed*.json")):
+        try:
+            rows.append(json.loads(path.read_text()))
+        except ValueError:
+            continue
+    return rows
+
+
+def _ordered(values: list[str]) -> list[str]:
+    """Distinct values, methods in the registry's order, anything else as first seen."""
+    from unibyd.bench.methods import METHODS
+
+    order = list(METHODS)
+    seen = list(dict.fromkeys(values))
+    return sorted(seen, key=lambda v: (order.index(v) if v in order else len(order), seen.index(v)))
+
+
+def mean_std(values: list[float]) -> tuple[float, float]:
+    """Mean and population standard deviation (0 for one value)."""
+    a = np.asarray(values, dtype=float)
+    return float(a.mean()), float(a.std())
+
+
+def group_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the methods x groups table (strings, `mean ± std`)."""
+    groups = _ordered([r["group"] for r in rows])
+    methods = _ordered([r["method"] for r in rows])
+    # per (method, group, seed): the mean over the group's tasks
+    cell: dict[tuple[str, str, int], list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        cell[(r["method"], r["group"], r["seed"])].append(r)
+    header = ["method"] + [f"{g} {label}" for g in groups for _, _, label in METRICS] + ["env steps to 80 % SR"]
+    body = []
+    for m in methods:
+        line = [m]
+        for g in groups:
+            seeds = sorted(s for (mm, gg, s) in cell if mm == m and gg == g)
+            for key, scale, _ in METRICS:
+                per_seed = [scale * float(np.mean([r[key] for r in cell[(m, g, s)]])) for s in seeds]
+                line.append("—" if not per_seed else "{:.1f} ± {:.1f}".format(*mean_std(per_seed)))
+        reached = [r["steps_to_sr"] for r in rows if r["method"] == m and r.get("steps_to_sr") is not None]
+        total = sum(1 for r in rows if r["method"] == m)
+        line.append(f"{np.mean(reached):.3g} ({len(reached)}/{total} runs)" if reached else f"never (0/{total})")
+        body.append(line)
+    return header, body
+
+
+def task_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
+    """The same task across methods (and hands): SR / PE / OE mean ± std over seeds."""
+    by: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        by[(r["task"], r["method"])].append(r)
+    header = ["task", "method", "seeds", *(label for _, _, label in METRICS)]
+    body = []
+    for (task, method), rs in by.items():
+        line = [task, method, str(len(rs))]
+        for key, scale, _ in METRICS:
+            line.append("{:.1f} ± {:.1f}".format(*mean_std([scale * r[key] for r in rs])))
+        body.append(line)
+    return header, body
+
+
+def markdown(header: list[str], body: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in body]) + "\n"
+
+
+def _csv(header: list[str], body: list[list[str]]) -> bytes:
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(header)
+    w.writerows(body)
+    return buf.getvalue().encode()
+
+
+def plot_curves(rows: list[dict[str, Any]], path: Path) -> Path | None:
+    """Periodic evaluation SR over env steps and over minutes, one line per (task, method, seed)."""
+    curves = [r for r in rows if r.get("curve")]
+    if not curves:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    colours: dict[str, Any] = {}
+    for r in curves:
+        c = colours.setdefault(r["method"], f"C{len(colours)}")
+        xs = [p["samples"] for p in r["curve"]]
+        ts = [p["time/elapsed"] / 60.0 for p in r["curve"]]
+        sr = [100.0 * p["eval/SR"] for p in r["curve"]]
+        label = r["method"] if r is next(q for q in curves if q["method"] == r["method"]) else None
+        axes[0].plot(xs, sr, color=c, alpha=0.8, label=label)
+        axes[1].plot(ts, sr, color=c, alpha=0.8)
+    axes[0].set(xlabel="env steps", ylabel="evaluation SR [%]", ylim=(-3, 103))
+    axes[1].set(xlabel="training minutes", ylim=(-3, 103))
+    axes[0].legend(fontsize=8)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return atomic_write(path, buf.getvalue())
+
+
+def write_report(out: Path) -> Path:
+    """Tables (markdown + CSV) and curves of the sweep in `out`; returns `out/results.md`."""
+    rows = load_rows(out)
+    if not rows:
+        raise FileNotFoundError(f"no benchmark results under {out / 'runs'}")
+    gh, gb = group_table(rows)
+    th, tb = task_table(rows)
+    atomic_write(out / "results.csv", _csv(gh, gb))
+    atomic_write(out / "results_tasks.csv", _csv(th, tb))
+    curves = plot_curves(rows, out / "curves.png")
+    mech = "\n".join(f"- `{m}`: {next(r['mechanism'] for r in rows if r['method'] == m)}"
+                     for m in _ordered([r["method"] for r in rows]))  # fmt: skip
+    text = (f"# Benchmark: {len(rows)} runs\n\nMethods:\n{mech}\n\n## By hand group (mean ± std over seeds)\n\n"
+            f"{markdown(gh, gb)}\n## By task\n\n{markdown(th, tb)}")  # fmt: skip
+    if curves is not None:
+        text += "\n![evaluation SR over env steps and minutes](curves.png)\n"
+    return atomic_write(out / "results.md", text.encode())

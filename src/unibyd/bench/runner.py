@@ -1,0 +1,183 @@
+"""Run one benchmark entry (task x method x seed) into one JSON, and a sweep of them.
+
+An entry trains with `unibyd train`'s trainer under a budget (`Budget`), evaluates its best
+checkpoint with `unibyd eval`'s protocol, and writes `OUT/runs/<task>/<method>/seed<k>.json`
+atomically. A sweep skips entries whose JSON exists and resumes an entry whose run folder holds a
+checkpoint (a killed sweep continues where it stopped).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+import json
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from unibyd.bench.methods import METHODS
+from unibyd.bench.suite import TaskSpec
+from unibyd.fileio import atomic_write
+from unibyd.rl.runner import TrainConfig
+
+SR_GOAL = 0.8
+"""Periodic evaluation SR whose first crossing is reported as env steps and minutes to SR."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Budget:
+    """What one entry may spend."""
+
+    max_epochs: int = 500
+    max_minutes: float | None = 30.0
+    num_envs: int = 64
+    eval_every: int = 25
+    """Epochs between periodic evaluations (they pick the best checkpoint and time-to-SR)."""
+    trials: int = 100
+    """Final evaluation trials."""
+    t_decay: float | None = None
+    """Shadow-engine fade-out [epochs] (None: the paper's 150); short budgets need shorter."""
+    torch_threads: int | None = 1
+    nthread: int | None = 1
+
+    @classmethod
+    def smoke(cls) -> Budget:
+        """`make demo`'s training (synthetic gripper lift: 97 % evaluation SR in 100 epochs, ~3 min)."""
+        return cls(max_epochs=100, max_minutes=None, num_envs=64, eval_every=10, trials=100, t_decay=60.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Paths:
+    """Where inputs live: the GRAB data folder, the shared hands folder, object mesh folders."""
+
+    data: Path | None = None
+    hands: Path | None = None
+    objects: tuple[Path, ...] = ()
+
+
+def entry_path(out: Path, task: TaskSpec, method: str, seed: int) -> Path:
+    return out / "runs" / task.name.replace("/", "__") / method / f"seed{seed}.json"
+
+
+def _demo_file(out: Path, task: TaskSpec, paths: Paths) -> Path:
+    kind, name = task.demo.split(":", 1)
+    if kind == "synth":
+        path = out / "demos" / f"{name}.npz"
+        if not path.exists():
+            from unibyd.human.synth import synthesize
+
+            synthesize(name, seed=0).save(path)
+        return path
+    if paths.data is None:
+        raise FileNotFoundError(f"task {task.name} needs GRAB data: pass --data DIR (with {name}.npz)")
+    path = paths.data / f"{name}.npz"
+    if not path.exists():
+        raise FileNotFoundError(f"task {task.name}: no {path}")
+    return path
+
+
+def _hand_source(task: TaskSpec, paths: Paths) -> str:
+    if "/" not in task.hand:
+        return task.hand  # a built-in hand
+    if paths.hands is None:
+        raise FileNotFoundError(f"task {task.name} needs the robot hands folder: pass --hands DIR")
+    return str(paths.hands / task.hand)
+
+
+def train_config(method: str, seed: int, budget: Budget) -> TrainConfig:
+    """The method's training configuration under `budget`."""
+    cfg = TrainConfig()
+    cur = cfg.curriculum
+    if budget.t_decay is not None:
+        cur = dataclasses.replace(cur, t_decay=budget.t_decay, t_early=budget.t_decay * 2 / 3,
+                                  t_entropy_decay=budget.t_decay)  # fmt: skip
+    cfg = dataclasses.replace(
+        cfg, curriculum=cur, seed=seed, max_epochs=budget.max_epochs, max_minutes=budget.max_minutes,
+        num_envs=budget.num_envs, eval_every=budget.eval_every, torch_threads=budget.torch_threads,
+        nthread=budget.nthread,
+    )  # fmt: skip
+    make = METHODS[method].config
+    assert make is not None
+    return make(cfg)
+
+
+def time_to_goal(metrics: list[dict[str, Any]], goal: float = SR_GOAL) -> dict[str, float | None]:
+    """Env steps and minutes at the first periodic evaluation with SR >= goal (None: never)."""
+    for m in metrics:
+        if m.get("eval/SR", -1.0) >= goal:
+            return {"steps_to_sr": float(m["samples"]), "minutes_to_sr": m["time/elapsed"] / 60.0}
+    return {"steps_to_sr": None, "minutes_to_sr": None}
+
+
+def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget, paths: Paths) -> dict[str, Any]:
+    """Train and evaluate one entry (or load its JSON when it exists); returns the JSON's content."""
+    from unibyd.rl.cli import Eval, Train
+    from unibyd.rl.evaluate import EvalConfig
+    from unibyd.rl.report import read_metrics
+    from unibyd.rl.runner import CHECKPOINT
+
+    path = entry_path(out, task, method, seed)
+    if path.exists():
+        return json.loads(path.read_text())
+    run_dir = path.with_suffix("")
+    t0 = time.perf_counter()
+    train = Train(demo=_demo_file(out, task, paths), hand=_hand_source(task, paths), objects=paths.objects,
+                  fps=30.0, run_dir=run_dir, quiet=True)  # fmt: skip
+    row: dict[str, Any] = {"task": task.name, "category": task.category, "group": task.group, "hand": task.hand,
+                           "demo": task.demo, "method": method, "mechanism": METHODS[method].mechanism,
+                           "seed": seed, "budget": dataclasses.asdict(budget)}  # fmt: skip
+    evaluation = EvalConfig(trials=budget.trials, seed=seed)
+    if METHODS[method].config is None:
+        from unibyd.mdp.env import TaskVecEnv
+        from unibyd.rl.evaluate import evaluate
+
+        task_ = train.run_task()
+        result = evaluate(None, lambda n: TaskVecEnv([task_], n, nthread=budget.nthread), evaluation)
+        row |= result.as_dict() | {"epochs": 0, "env_steps": 0.0, "train_minutes": 0.0, "steps_to_sr": None,
+                                   "minutes_to_sr": None}  # fmt: skip
+    else:
+        train = dataclasses.replace(train, train=train_config(method, seed, budget),
+                                    resume=(run_dir / CHECKPOINT).exists())  # fmt: skip
+        with contextlib.redirect_stdout(io.StringIO()):
+            train.run()
+            Eval(run_dir=run_dir, eval=evaluation).run()
+        summary = json.loads((run_dir / "eval.json").read_text())
+        metrics = read_metrics(run_dir)
+        row |= {k: summary[k] for k in ("SR", "SR_2cm", "PE_cm", "OE_deg", "trials")}
+        row |= {"epochs": metrics[-1]["epoch"] if metrics else 0, "evaluated_epoch": summary["epoch"], "env_steps": float(metrics[-1]["samples"]) if metrics else 0.0,
+                "train_minutes": metrics[-1]["time/elapsed"] / 60.0 if metrics else 0.0, **time_to_goal(metrics),
+                "curve": [{k: m[k] for k in ("epoch", "samples", "time/elapsed", "eval/SR", "episode/length")
+                           if k in m} for m in metrics if "eval/SR" in m]}  # fmt: skip
+    row["seconds"] = time.perf_counter() - t0
+    atomic_write(path, json.dumps(row, indent=1).encode())
+    return row
+
+
+def run_sweep(
+    tasks: Sequence[TaskSpec], methods: Sequence[str], seeds: int, out: Path, budget: Budget, paths: Paths,
+    workers: int = 1, progress: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:  # fmt: skip
+    """Every (task, method, seed) entry; `workers` > 1 runs them in that many processes."""
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise ValueError(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")
+    jobs = [(t, m, s) for t in tasks for m in methods for s in range(seeds)]
+    rows: list[dict[str, Any]] = []
+    if workers <= 1:
+        for t, m, s in jobs:
+            rows.append(run_entry(t, m, s, out, budget, paths))
+            if progress is not None:
+                progress(rows[-1])
+        return rows
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(run_entry, t, m, s, out, budget, paths) for t, m, s in jobs]
+        for f in as_completed(futures):
+            rows.append(f.result())
+            if progress is not None:
+                progress(rows[-1])
+    return rows

@@ -1,0 +1,111 @@
+"""The benchmark suite: tasks (a demonstration x a hand), grouped as in the paper's Table 1, and tiers.
+
+Groups: 2-finger one hand, 3-finger one hand, 5-finger one hand, 5-finger two hands (and Allegro as
+an extra 4-finger row). One-hand tasks come from GRAB sequences (one per category: lift, pass,
+inspect, drink, pour, use, offhand, eat; the demo is cropped to its manipulation window, so a `pass`
+ends before the hand-off), two-hand tasks from the synthetic generator (six categories). A GRAB task
+names its sequence; the data folder is given at run time (`--data`), nothing needs `../shared`.
+
+Tiers:
+- `smoke`: the synthetic lift on the built-in gripper with `make demo`'s budget (~10 minutes for
+  its three methods; the test suite runs the same path with a budget of seconds);
+- `dev`: one GRAB lift per one-hand group, plus a two-hand synthetic task, for the main methods
+  and 3 seeds, sized from the trainer's measured time to SR (Panda `cubesmall_lift`: UniBYD 100 % at
+  11.6 min on one core) to finish in a few hours here;
+- `full`: every task x hand of the groups, for a cluster or a GPU.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Literal
+
+Group = Literal["2-finger", "3-finger", "5-finger", "4-finger", "5-finger two hands"]
+Tier = Literal["smoke", "dev", "full"]
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskSpec:
+    """One benchmark task: `demo` is `synth:<name>` (generated, seed 0) or `grab:<sequence>` (a file
+    `<sequence>.npz` of the data folder); `hand` a hand source (`load_hand`: built-in name or a path
+    relative to the hands folder)."""
+
+    category: str
+    demo: str
+    hand: str
+    group: Group
+
+    @property
+    def name(self) -> str:
+        hand = self.hand.rsplit("/", 1)[-1].removesuffix(".urdf").removesuffix(".xml")
+        return f"{self.demo.split(':', 1)[1]}/{hand}"
+
+    @property
+    def synthetic(self) -> bool:
+        return self.demo.startswith("synth:")
+
+
+GRAB_CATEGORIES: dict[str, str] = {
+    "lift": "cubesmall_lift",
+    "pass": "apple_pass_1",
+    "inspect": "cylindersmall_inspect_1",
+    "drink": "cup_drink_1",
+    "pour": "cup_pour_1",
+    "use": "flashlight_on_1",
+    "offhand": "banana_offhand_1",
+    "eat": "apple_eat_1",
+}
+"""One GRAB sequence per one-hand category."""
+
+TWO_HAND_CATEGORIES = ("lift_large", "carry_large", "tilt_large", "handover_r2l", "handover_l2r", "regrasp_rotate")
+"""The synthetic two-hand tasks (`unibyd.human.synth.TASKS`)."""
+
+GROUP_HANDS: dict[Group, tuple[str, ...]] = {
+    "2-finger": ("panda_gripper/panda_gripper_glb.urdf", "parallel_gripper"),
+    "3-finger": ("barrett_hand/bhand_model.urdf", "three_finger"),
+    "5-finger": ("inspire_hand/inspire_hand_right.urdf", "shadow_hand/shadow_hand_right.urdf"),
+    "4-finger": ("allegro_hand/allegro_hand_right.urdf",),
+    "5-finger two hands": ("five_finger_dexterous",),
+}
+"""The hands of each group: the shared robot hands (paths under the hands folder) and built-ins."""
+
+
+def full_suite() -> list[TaskSpec]:
+    """Every category on every hand of its group."""
+    out = [
+        TaskSpec(cat, f"grab:{seq}", hand, group)
+        for group in ("2-finger", "3-finger", "5-finger", "4-finger")
+        for hand in GROUP_HANDS[group]
+        for cat, seq in GRAB_CATEGORIES.items()
+    ]
+    out += [
+        TaskSpec(cat.split("_")[0], f"synth:{cat}", hand, "5-finger two hands")
+        for hand in GROUP_HANDS["5-finger two hands"]
+        for cat in TWO_HAND_CATEGORIES
+    ]
+    return out
+
+
+SMOKE: tuple[TaskSpec, ...] = (TaskSpec("lift", "synth:lift", "parallel_gripper", "2-finger"),)
+DEV_METHODS = ("retarget", "base", "unibyd", "only_rl")
+SMOKE_METHODS = ("retarget", "base", "unibyd")
+
+
+def tier_tasks(tier: Tier) -> list[TaskSpec]:
+    """The tasks of a tier (see the module docstring)."""
+    if tier == "smoke":
+        return list(SMOKE)
+    if tier == "dev":
+        return [
+            TaskSpec("lift", "grab:cubesmall_lift", GROUP_HANDS["2-finger"][0], "2-finger"),
+            TaskSpec("lift", "grab:cubesmall_lift", GROUP_HANDS["3-finger"][0], "3-finger"),
+            TaskSpec("lift", "grab:cubesmall_lift", GROUP_HANDS["5-finger"][0], "5-finger"),
+            TaskSpec("lift", "synth:lift_large", GROUP_HANDS["5-finger two hands"][0], "5-finger two hands"),
+        ]
+    return full_suite()
+
+
+def select(tasks: list[TaskSpec], hands: tuple[str, ...] = (), groups: tuple[str, ...] = ()) -> list[TaskSpec]:
+    """Tasks whose hand name contains one of `hands` and whose group is one of `groups` (empty: all)."""
+    keep = [t for t in tasks if not hands or any(h in t.hand for h in hands)]
+    return [t for t in keep if not groups or t.group in groups]

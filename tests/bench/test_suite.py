@@ -1,0 +1,109 @@
+"""The benchmark: its suite, its methods' switches, a resumable sweep, and the report's numbers."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.conftest import shared_dir
+from unibyd.bench.methods import HAND_TERMS, METHODS
+from unibyd.bench.report import group_table, load_rows, write_report
+from unibyd.bench.runner import Budget, Paths, entry_path, run_sweep, train_config
+from unibyd.bench.suite import GRAB_CATEGORIES, GROUP_HANDS, TaskSpec, full_suite, select, tier_tasks
+from unibyd.mdp.curriculum import reward_weights
+
+TINY = Budget(max_epochs=2, max_minutes=None, num_envs=4, eval_every=1, trials=2, t_decay=1.0)
+LIFT = TaskSpec("lift", "synth:lift", "parallel_gripper", "2-finger")
+
+
+def test_full_suite_has_the_papers_groups_and_categories() -> None:
+    tasks = full_suite()
+    for group, least in (("2-finger", 8), ("3-finger", 8), ("5-finger", 8), ("5-finger two hands", 6)):
+        cats = {t.category + t.demo for t in tasks if t.group == group}
+        assert len(cats) >= least, group
+    assert {t.group for t in tier_tasks("dev")} == {"2-finger", "3-finger", "5-finger", "5-finger two hands"}
+    assert all(t.synthetic and "/" not in t.hand for t in tier_tasks("smoke"))  # no files needed
+    assert [t.hand for t in select(tasks, hands=("inspire",))] == [GROUP_HANDS["5-finger"][0]] * len(GRAB_CATEGORIES)
+
+
+def test_grab_sequences_of_the_suite_exist() -> None:
+    root = shared_dir()
+    if root is None:
+        pytest.skip("needs ../shared")
+    for seq in GRAB_CATEGORIES.values():
+        assert (root / "data" / "grab_s1" / f"{seq}.npz").exists(), seq
+    for group in ("2-finger", "3-finger", "5-finger", "4-finger"):
+        for hand in GROUP_HANDS[group]:
+            assert "/" not in hand or (root / "assets" / "hands" / hand).exists(), hand
+
+
+def test_each_method_switches_exactly_its_mechanism() -> None:
+    cfg = {m: train_config(m, 0, TINY) for m in METHODS if METHODS[m].config is not None}
+    u = cfg["unibyd"]
+    shadow = {m: c.env.shadow.enabled for m, c in cfg.items()}
+    goal = {m: c.curriculum.w_goal_max > 0 for m, c in cfg.items()}
+    entropy = {m: c.curriculum.entropy_start > 0 for m, c in cfg.items()}
+    bound = {m: c.ppo.c_bound > 0 for m, c in cfg.items()}
+    expect = {  # shadow engine, goal reward, entropy, bound loss
+        "base": (False, False, False, False),
+        "se": (True, False, False, False),
+        "gr": (False, True, False, False),
+        "gr_lsc": (False, True, True, True),
+        "unibyd": (True, True, True, True),
+        "only_rl": (True, True, True, True),
+        "no_bound": (True, True, True, False),
+        "no_entropy": (True, True, False, True),
+        "no_anneal": (True, True, True, True),
+    }
+    for m, want in expect.items():
+        assert (shadow[m], goal[m], entropy[m], bound[m]) == want, m
+    r, ru = cfg["only_rl"].env.reward, u.env.reward
+    assert all(getattr(r, k).weight == 0 for k in HAND_TERMS)
+    assert all(getattr(ru, k).weight > 0 for k in HAND_TERMS)
+    assert (r.obj_pos, r.obj_rot, r.goal_bonus) == (ru.obj_pos, ru.obj_rot, ru.goal_bonus)
+    # annealing: epoch 0 is pure imitation; without it both weights are on from the start
+    assert reward_weights(0, 0.0, u.curriculum) == (1.0, 0.0)
+    assert reward_weights(0, 0.0, cfg["no_anneal"].curriculum) == (1.0, 3.0)
+    assert u.max_epochs == TINY.max_epochs and u.curriculum.t_decay == TINY.t_decay
+
+
+def test_sweep_writes_one_json_per_entry_resumes_and_reports(tmp_path: Path) -> None:
+    rows = run_sweep([LIFT], ["retarget", "base"], 1, tmp_path, TINY, Paths())
+    assert [r["method"] for r in rows] == ["retarget", "base"]
+    files = [entry_path(tmp_path, LIFT, m, 0) for m in ("retarget", "base")]
+    assert all(f.exists() for f in files)
+    trained = json.loads(files[1].read_text())
+    assert trained["epochs"] == TINY.max_epochs and trained["trials"] == TINY.trials
+    assert trained["env_steps"] == TINY.max_epochs * TINY.num_envs * 32  # horizon 32
+    assert len(trained["curve"]) == TINY.max_epochs  # evaluated every epoch
+    assert json.loads(files[0].read_text())["epochs"] == 0  # the Retarget baseline trains nothing
+    stamps = [f.stat().st_mtime_ns for f in files]
+    again = run_sweep([LIFT], ["retarget", "base"], 1, tmp_path, TINY, Paths())
+    assert [f.stat().st_mtime_ns for f in files] == stamps and again == rows  # skipped, same content
+    text = write_report(tmp_path).read_text()
+    assert "| retarget |" in text and "| base |" in text and (tmp_path / "results.csv").exists()
+    with pytest.raises(ValueError, match="unknown methods"):
+        run_sweep([LIFT], ["nope"], 1, tmp_path, TINY, Paths())
+    with pytest.raises(FileNotFoundError, match="--data"):
+        run_sweep([TaskSpec("lift", "grab:cubesmall_lift", "parallel_gripper", "2-finger")], ["base"], 1,
+                  tmp_path, TINY, Paths())  # fmt: skip
+
+
+def test_group_table_is_the_mean_over_tasks_then_over_seeds(tmp_path: Path) -> None:
+    """Two seeds x two tasks of one group: per seed the task mean, then mean and std over seeds."""
+    sr = {(0, "a"): 1.0, (0, "b"): 0.5, (1, "a"): 0.0, (1, "b"): 0.5}
+    for (seed, task), value in sr.items():
+        row = {"task": task, "group": "g", "method": "unibyd", "seed": seed, "SR": value, "PE_cm": 1.0 + seed,
+               "OE_deg": 10.0, "steps_to_sr": 1000.0 if value >= 0.8 else None, "mechanism": "m"}  # fmt: skip
+        path = tmp_path / "runs" / task / "unibyd" / f"seed{seed}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(row))
+    header, body = group_table(load_rows(tmp_path))
+    assert header[1:4] == ["g SR [%]", "g PE [cm]", "g OE [deg]"]
+    per_seed = [75.0, 25.0]  # seed 0: (100 + 50) / 2, seed 1: (0 + 50) / 2
+    assert body[0][1] == f"{np.mean(per_seed):.1f} ± {np.std(per_seed):.1f}" == "50.0 ± 25.0"
+    assert body[0][2] == "1.5 ± 0.5"
+    assert body[0][4] == "1e+03 (1/4 runs)"
