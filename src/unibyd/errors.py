@@ -15,3 +15,7 @@ class RenderError(UniBYDError, RuntimeError):
 
 class DemoError(UniBYDError, ValueError):
     """A human demonstration is malformed, inconsistent or physically impossible."""
+
+
+class BenchError(UniBYDError, ValueError):
+    """A benchmark sweep or report cannot run as asked (unknown method, missing data or results)."""

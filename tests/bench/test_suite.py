@@ -13,6 +13,7 @@ from unibyd.bench.methods import HAND_TERMS, METHODS
 from unibyd.bench.report import group_table, load_rows, write_report
 from unibyd.bench.runner import Budget, Paths, entry_path, run_sweep, train_config
 from unibyd.bench.suite import GRAB_CATEGORIES, GROUP_HANDS, TaskSpec, full_suite, select, tier_tasks
+from unibyd.errors import BenchError
 from unibyd.mdp.curriculum import reward_weights
 
 TINY = Budget(max_epochs=2, max_minutes=None, num_envs=4, eval_every=1, trials=2, t_decay=1.0)
@@ -85,9 +86,9 @@ def test_sweep_writes_one_json_per_entry_resumes_and_reports(tmp_path: Path) -> 
     assert [f.stat().st_mtime_ns for f in files] == stamps and again == rows  # skipped, same content
     text = write_report(tmp_path).read_text()
     assert "| retarget |" in text and "| base |" in text and (tmp_path / "results.csv").exists()
-    with pytest.raises(ValueError, match="unknown methods"):
+    with pytest.raises(BenchError, match="unknown methods"):
         run_sweep([LIFT], ["nope"], 1, tmp_path, TINY, Paths())
-    with pytest.raises(FileNotFoundError, match="--data"):
+    with pytest.raises(BenchError, match="--data"):
         run_sweep([TaskSpec("lift", "grab:cubesmall_lift", "parallel_gripper", "2-finger")], ["base"], 1,
                   tmp_path, TINY, Paths())  # fmt: skip
 

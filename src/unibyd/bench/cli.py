@@ -54,7 +54,7 @@ class Bench:
             raise SystemExit(f"error: no task of tier {self.tier} matches --hands {self.hands} --groups {self.groups}")
         methods = self.methods or (SMOKE_METHODS if self.tier == "smoke" else DEV_METHODS)
         seeds = self.seeds or (1 if self.tier == "smoke" else 3)
-        budget = Budget.smoke() if self.tier == "smoke" else Budget()
+        budget = Budget.smoke() if self.tier == "smoke" else Budget(max_minutes=15.0 if self.tier == "dev" else 30.0)
         if self.max_minutes is not None or self.max_epochs is not None:
             minutes, epochs = self.max_minutes or budget.max_minutes, self.max_epochs or budget.max_epochs
             budget = dataclasses.replace(budget, max_minutes=minutes, max_epochs=epochs)

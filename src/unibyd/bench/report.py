@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from unibyd.errors import BenchError
 from unibyd.fileio import atomic_write
 
 METRICS = (("SR", 100.0, "SR [%]"), ("PE_cm", 1.0, "PE [cm]"), ("OE_deg", 1.0, "OE [deg]"))
@@ -78,7 +79,8 @@ def task_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
         by[(r["task"], r["method"])].append(r)
     header = ["task", "method", "seeds", *(label for _, _, label in METRICS)]
     body = []
-    for (task, method), rs in by.items():
+    methods = _ordered([m for _, m in by])
+    for (task, method), rs in sorted(by.items(), key=lambda kv: (kv[0][0], methods.index(kv[0][1]))):
         line = [task, method, str(len(rs))]
         for key, scale, _ in METRICS:
             line.append("{:.1f} ± {:.1f}".format(*mean_std([scale * r[key] for r in rs])))
@@ -132,7 +134,7 @@ def write_report(out: Path) -> Path:
     """Tables (markdown + CSV) and curves of the sweep in `out`; returns `out/results.md`."""
     rows = load_rows(out)
     if not rows:
-        raise FileNotFoundError(f"no benchmark results under {out / 'runs'}")
+        raise BenchError(f"no benchmark results under {out / 'runs'}")
     gh, gb = group_table(rows)
     th, tb = task_table(rows)
     atomic_write(out / "results.csv", _csv(gh, gb))

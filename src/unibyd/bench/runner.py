@@ -19,6 +19,7 @@ from typing import Any
 
 from unibyd.bench.methods import METHODS
 from unibyd.bench.suite import TaskSpec
+from unibyd.errors import BenchError
 from unibyd.fileio import atomic_write
 from unibyd.rl.runner import TrainConfig
 
@@ -71,10 +72,10 @@ def _demo_file(out: Path, task: TaskSpec, paths: Paths) -> Path:
             synthesize(name, seed=0).save(path)
         return path
     if paths.data is None:
-        raise FileNotFoundError(f"task {task.name} needs GRAB data: pass --data DIR (with {name}.npz)")
+        raise BenchError(f"task {task.name} needs GRAB data: pass --data DIR (with {name}.npz)")
     path = paths.data / f"{name}.npz"
     if not path.exists():
-        raise FileNotFoundError(f"task {task.name}: no {path}")
+        raise BenchError(f"task {task.name}: no {path}")
     return path
 
 
@@ -82,7 +83,7 @@ def _hand_source(task: TaskSpec, paths: Paths) -> str:
     if "/" not in task.hand:
         return task.hand  # a built-in hand
     if paths.hands is None:
-        raise FileNotFoundError(f"task {task.name} needs the robot hands folder: pass --hands DIR")
+        raise BenchError(f"task {task.name} needs the robot hands folder: pass --hands DIR")
     return str(paths.hands / task.hand)
 
 
@@ -146,10 +147,13 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
         summary = json.loads((run_dir / "eval.json").read_text())
         metrics = read_metrics(run_dir)
         row |= {k: summary[k] for k in ("SR", "SR_2cm", "PE_cm", "OE_deg", "trials")}
-        row |= {"epochs": metrics[-1]["epoch"] if metrics else 0, "evaluated_epoch": summary["epoch"], "env_steps": float(metrics[-1]["samples"]) if metrics else 0.0,
-                "train_minutes": metrics[-1]["time/elapsed"] / 60.0 if metrics else 0.0, **time_to_goal(metrics),
-                "curve": [{k: m[k] for k in ("epoch", "samples", "time/elapsed", "eval/SR", "episode/length")
-                           if k in m} for m in metrics if "eval/SR" in m]}  # fmt: skip
+        last = metrics[-1] if metrics else {"epoch": 0, "samples": 0.0, "time/elapsed": 0.0}
+        keys = ("epoch", "samples", "time/elapsed", "eval/SR", "episode/length")
+        row |= {
+            "epochs": last["epoch"], "evaluated_epoch": summary["epoch"], "env_steps": float(last["samples"]),
+            "train_minutes": last["time/elapsed"] / 60.0, **time_to_goal(metrics),
+            "curve": [{k: m[k] for k in keys if k in m} for m in metrics if "eval/SR" in m],
+        }  # fmt: skip
     row["seconds"] = time.perf_counter() - t0
     atomic_write(path, json.dumps(row, indent=1).encode())
     return row
@@ -162,7 +166,7 @@ def run_sweep(
     """Every (task, method, seed) entry; `workers` > 1 runs them in that many processes."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
-        raise ValueError(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")
+        raise BenchError(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")
     jobs = [(t, m, s) for t in tasks for m in methods for s in range(seeds)]
     rows: list[dict[str, Any]] = []
     if workers <= 1:

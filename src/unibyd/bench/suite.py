@@ -9,9 +9,10 @@ names its sequence; the data folder is given at run time (`--data`), nothing nee
 Tiers:
 - `smoke`: the synthetic lift on the built-in gripper with `make demo`'s budget (~10 minutes for
   its three methods; the test suite runs the same path with a budget of seconds);
-- `dev`: one GRAB lift per one-hand group, plus a two-hand synthetic task, for the main methods
-  and 3 seeds, sized from the trainer's measured time to SR (Panda `cubesmall_lift`: UniBYD 100 % at
-  11.6 min on one core) to finish in a few hours here;
+- `dev`: one GRAB lift per one-hand group, plus a two-hand synthetic task, for retarget / base /
+  unibyd and 3 seeds, 15 minutes each: sized from the trainer's measured time to SR (Panda
+  `cubesmall_lift`: UniBYD 100 % at 11.6-13.7 min on one core), 24 trained entries x 15 min on two
+  workers = 3 hours here;
 - `full`: every task x hand of the groups, for a cluster or a GPU.
 """
 
@@ -87,7 +88,7 @@ def full_suite() -> list[TaskSpec]:
 
 
 SMOKE: tuple[TaskSpec, ...] = (TaskSpec("lift", "synth:lift", "parallel_gripper", "2-finger"),)
-DEV_METHODS = ("retarget", "base", "unibyd", "only_rl")
+DEV_METHODS = ("retarget", "base", "unibyd")
 SMOKE_METHODS = ("retarget", "base", "unibyd")
 
 
