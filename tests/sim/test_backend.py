@@ -88,7 +88,7 @@ def test_determinism_and_batching(scene: Scene, gripper: HandModel) -> None:
     np.testing.assert_array_equal(batched, _run(scene, states, ctrls, 20, nthread=2))
     for i in range(3):
         np.testing.assert_array_equal(batched[i], _run(scene, states[i : i + 1], ctrls[i : i + 1], 20, nthread=1)[0])
-    assert len({round(float(x), 6) for x in batched[:, -1]}) > 1  # the envs did differ
+    assert len({tuple(np.round(row, 6)) for row in batched}) == 3  # the envs did differ
 
 
 def test_save_and_restore_is_exact(scene: Scene, gripper: HandModel) -> None:
