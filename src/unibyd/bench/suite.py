@@ -7,7 +7,7 @@ ends before the hand-off), two-hand tasks from the synthetic generator (six cate
 names its sequence; the data folder is given at run time (`--data`), nothing needs `../shared`.
 
 Tiers:
-- `smoke`: the synthetic lift on the built-in gripper with `make demo`'s budget (~6 minutes for
+- `smoke`: the synthetic lift on the built-in gripper with `make demo`'s epochs and T_decay (~6 minutes for
   its three methods; the test suite runs the same path with a budget of seconds);
 - `dev`: one GRAB lift per one-hand group, plus a two-hand synthetic task, for retarget / base /
   unibyd and 3 seeds, 15 minutes each: sized from the trainer's measured time to SR (Panda
