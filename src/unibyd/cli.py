@@ -1,7 +1,8 @@
 """`unibyd` command line: `unibyd demo`, `unibyd hands [list|show HAND]`, `unibyd human [inspect|synth|show|convert]`,
 `unibyd retarget --demo FILE --hand HAND`, `unibyd retarget show --demo FILE --hand HAND --out FILE.gif`,
 `unibyd replay --demo FILE --hand HAND [--support] [--json] [--video FILE]`,
-`unibyd train --demo FILE --hand HAND [--method unibyd|base] [--run DIR] [--resume]`.
+`unibyd train --demo FILE --hand HAND [--method unibyd|base] [--run DIR] [--resume]`,
+`unibyd eval --run DIR`, `unibyd export --run DIR --out policy.onnx`, `unibyd bench ...`.
 
 Every command is a config dataclass; tyro turns its fields (and their docstrings) into options.
 """
@@ -17,6 +18,7 @@ from typing import Annotated, Any, Literal
 import tyro
 
 from unibyd.bench.cli import Bench
+from unibyd.deploy.cli import Deploy, Export
 from unibyd.errors import UniBYDError
 from unibyd.human.cli import Human
 from unibyd.retarget.cli import Retarget
@@ -138,6 +140,8 @@ def main(argv: list[str] | None = None) -> None:
             "train": Train,
             "eval": Eval,
             "bench": Bench,
+            "export": Export,
+            "deploy": Deploy,
         },
         args=args,
         prog="unibyd",

@@ -15,11 +15,11 @@ from typing import TYPE_CHECKING, Annotated, Literal
 
 import tyro
 
-from unibyd.config_io import from_dict, to_json_dict
+from unibyd.config_io import to_json_dict
 from unibyd.retarget.cli import _Inputs
 from unibyd.rl.evaluate import EvalConfig
 from unibyd.rl.report import eval_table, write_report
-from unibyd.rl.runner import BEST, CHECKPOINT, TrainConfig
+from unibyd.rl.runner import CHECKPOINT, TrainConfig
 from unibyd.sim.grip import GripConfig
 from unibyd.sim.physics import PhysicsConfig
 
@@ -136,27 +136,13 @@ class Eval:
     """Also render evaluation trial 0 (expert beside the policy in physics) as a GIF or MP4."""
 
     def run(self) -> None:
-        import torch
-
         from unibyd.fileio import atomic_write
         from unibyd.mdp.env import TaskVecEnv
         from unibyd.rl.evaluate import evaluate
-        from unibyd.rl.networks import ActorCritic, load_model
+        from unibyd.rl.load import load_run
 
-        config = self.run_dir / "config.json"
-        if not config.exists():
-            raise SystemExit(f"error: {self.run_dir} is not a run folder (no config.json)")
-        info = json.loads(config.read_text())
-        train = from_dict(Train, info["inputs"])
-        cfg = from_dict(TrainConfig, info["resolved"])
-        train.quiet = True
-        tasks = train.run_tasks()
-        probe = TaskVecEnv(tasks[:1], 1, cfg.env, nthread=1)
-        model = ActorCritic(probe.obs_size, probe.action_size, probe.layout.norm_mask, cfg.network)
-        probe.close()
-        path = self.run_dir / BEST if self.checkpoint == "best" and (self.run_dir / BEST).exists() else None
-        state = torch.load(path or self.run_dir / CHECKPOINT, weights_only=False)
-        load_model(model, state["model"], path or self.run_dir / CHECKPOINT)
+        run = load_run(self.run_dir, self.checkpoint)
+        model, tasks, cfg = run.model, run.tasks, run.cfg
         rows, videos = [], []
         for k, task in enumerate(tasks):
             result = evaluate(model, lambda n, t=task: TaskVecEnv([t], n, cfg.env, nthread=cfg.nthread), self.eval)
@@ -172,9 +158,9 @@ class Eval:
                 row |= {"video": str(videos[-1]), "video_success": ok}
             rows.append(row)
         mean = {k: sum(r[k] for r in rows) / len(rows) for k in ("SR", "SR_2cm", "PE_cm", "OE_deg")}
-        summary = {"run": str(self.run_dir), "task": " + ".join(t.name for t in tasks), "epoch": state["epoch"],
+        summary = {"run": str(self.run_dir), "task": " + ".join(t.name for t in tasks), "epoch": run.epoch,
                    **mean, "trials": self.eval.trials, "tasks": rows}  # fmt: skip
-        md = f"# Evaluation of {summary['task']} (epoch {state['epoch']})\n\n{eval_table(summary)}"
+        md = f"# Evaluation of {summary['task']} (epoch {run.epoch})\n\n{eval_table(summary)}"
         atomic_write(self.run_dir / "eval.md", md.encode())
         atomic_write(self.run_dir / "eval.json", json.dumps(summary, indent=1).encode())
         write_report(self.run_dir, summary, videos)
