@@ -2,7 +2,8 @@
 `unibyd retarget --demo FILE --hand HAND`, `unibyd retarget show --demo FILE --hand HAND --out FILE.gif`,
 `unibyd replay --demo FILE --hand HAND [--support] [--json] [--video FILE]`,
 `unibyd train --demo FILE --hand HAND [--method unibyd|base] [--run DIR] [--resume]`,
-`unibyd eval --run DIR`, `unibyd export --run DIR --out policy.onnx`, `unibyd bench ...`.
+`unibyd eval --run DIR`, `unibyd export --run DIR --out policy.onnx`, `unibyd deploy --run DIR`,
+`unibyd score --run DIR`, `unibyd rate serve|export --db FILE`, `unibyd bench ...`.
 
 Every command is a config dataclass; tyro turns its fields (and their docstrings) into options.
 """
@@ -23,6 +24,7 @@ from unibyd.errors import UniBYDError
 from unibyd.human.cli import Human
 from unibyd.retarget.cli import Retarget
 from unibyd.rl.cli import Eval, Train
+from unibyd.score.cli import Rate, Score
 from unibyd.sim.cli import Replay
 
 
@@ -142,6 +144,8 @@ def main(argv: list[str] | None = None) -> None:
             "bench": Bench,
             "export": Export,
             "deploy": Deploy,
+            "score": Score,
+            "rate": Rate,
         },
         args=args,
         prog="unibyd",

@@ -108,3 +108,21 @@ def test_group_table_is_the_mean_over_tasks_then_over_seeds(tmp_path: Path) -> N
     assert body[0][1] == f"{np.mean(per_seed):.1f} ± {np.std(per_seed):.1f}" == "50.0 ± 25.0"
     assert body[0][2] == "1.5 ± 0.5"
     assert body[0][4] == "1e+03 (1/4 runs)"
+
+
+def test_reports_show_as_where_it_was_computed(tmp_path: Path) -> None:
+    """AS comes from `unibyd score`'s `as.json` in an entry's run folder; entries without one show `—`."""
+    for seed, scores in ((0, [6.0, 8.0]), (1, None)):
+        row = {"task": "a", "group": "g", "method": "unibyd", "seed": seed, "SR": 1.0, "PE_cm": 1.0,
+               "OE_deg": 10.0, "steps_to_sr": None, "mechanism": "m"}  # fmt: skip
+        path = tmp_path / "runs" / "a" / "unibyd" / f"seed{seed}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(row))
+        if scores is not None:
+            run = path.with_suffix("")
+            run.mkdir()
+            (run / "as.json").write_text(json.dumps({"tasks": [{"task": "a", "AS": float(np.mean(scores))}]}))
+    header, body = group_table(load_rows(tmp_path))
+    assert header[-1] == "AS (0-10)" and body[0][-1] == "7.0 (1/2 runs)"
+    (tmp_path / "runs" / "a" / "unibyd" / "seed0" / "as.json").unlink()
+    assert group_table(load_rows(tmp_path))[1][0][-1] == "—"

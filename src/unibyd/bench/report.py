@@ -3,6 +3,8 @@
 Table 1 layout: one row per method, per hand group SR [%] / PE [cm] / OE [deg], each the mean over
 the group's tasks of a seed, then mean +- std over seeds; plus env steps to 80 % SR. Written as
 `results.md`, `results.csv` and `curves.png` (periodic evaluation SR over env steps and minutes).
+AS (`unibyd score` on an entry's run folder, `OUT/runs/<task>/<method>/seed<k>/`) where it was
+computed, `—` where not.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 
 from unibyd.errors import BenchError
 from unibyd.fileio import atomic_write
+from unibyd.score.adaptation import read_as
 
 METRICS = (("SR", 100.0, "SR [%]"), ("PE_cm", 1.0, "PE [cm]"), ("OE_deg", 1.0, "OE [deg]"))
 
@@ -27,10 +30,18 @@ def load_rows(out: Path) -> list[dict[str, Any]]:
     rows = []
     for path in sorted((out / "runs").glob("*/*/seed*.json")):
         try:
-            rows.append(json.loads(path.read_text()))
+            row = json.loads(path.read_text())
         except ValueError:
             continue
+        row.setdefault("AS", read_as(path.with_suffix("")))  # `unibyd score` on the entry's run folder
+        rows.append(row)
     return rows
+
+
+def as_cell(rows: list[dict[str, Any]]) -> str:
+    """The mean AS of the runs that have one and how many do, or `—` (AS is never filled in)."""
+    values = [float(r["AS"]) for r in rows if r.get("AS") is not None]
+    return f"{np.mean(values):.1f} ({len(values)}/{len(rows)} runs)" if values else "—"
 
 
 def _ordered(values: list[str]) -> list[str]:
@@ -56,7 +67,8 @@ def group_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]
     cell: dict[tuple[str, str, int], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         cell[(r["method"], r["group"], r["seed"])].append(r)
-    header = ["method"] + [f"{g} {label}" for g in groups for _, _, label in METRICS] + ["env steps to 80 % SR"]
+    header = ["method"] + [f"{g} {label}" for g in groups for _, _, label in METRICS]
+    header += ["env steps to 80 % SR", "AS (0-10)"]
     body = []
     for m in methods:
         line = [m]
@@ -68,6 +80,7 @@ def group_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]
         reached = [r["steps_to_sr"] for r in rows if r["method"] == m and r.get("steps_to_sr") is not None]
         total = sum(1 for r in rows if r["method"] == m)
         line.append(f"{np.mean(reached):.3g} ({len(reached)}/{total} runs)" if reached else f"never (0/{total})")
+        line.append(as_cell([r for r in rows if r["method"] == m]))
         body.append(line)
     return header, body
 
@@ -77,13 +90,14 @@ def task_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     by: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         by[(r["task"], r["method"])].append(r)
-    header = ["task", "method", "seeds", *(label for _, _, label in METRICS)]
+    header = ["task", "method", "seeds", *(label for _, _, label in METRICS), "AS (0-10)"]
     body = []
     methods = _ordered([m for _, m in by])
     for (task, method), rs in sorted(by.items(), key=lambda kv: (kv[0][0], methods.index(kv[0][1]))):
         line = [task, method, str(len(rs))]
         for key, scale, _ in METRICS:
             line.append("{:.1f} ± {:.1f}".format(*mean_std([scale * r[key] for r in rs])))
+        line.append(as_cell(rs))
         body.append(line)
     return header, body
 

@@ -100,7 +100,7 @@ def save_hand_picture(
         draw.text((24, 22 + 14 * i), f.role, fill=(255, 255, 255))
     for i, view in enumerate(("front", "left", "back", "right")):
         draw.text(((i % 2) * size + size - 60, (i // 2) * size + size - 16), view, fill=(200, 200, 200))
-    return _save_png(img, path)
+    return save_png(img, path)
 
 
 def save_contact_sheet(fronts: list[tuple[HandModel, npt.NDArray[np.uint8]]], path: Path, columns: int = 4) -> Path:
@@ -115,10 +115,11 @@ def save_contact_sheet(fronts: list[tuple[HandModel, npt.NDArray[np.uint8]]], pa
     blank = np.zeros_like(tiles[0])
     tiles += [blank] * (-len(tiles) % columns)
     rows = [np.concatenate(tiles[i : i + columns], axis=1) for i in range(0, len(tiles), columns)]
-    return _save_png(Image.fromarray(np.concatenate(rows, axis=0)), path)
+    return save_png(Image.fromarray(np.concatenate(rows, axis=0)), path)
 
 
-def _save_png(img: Image.Image, path: Path) -> Path:
+def save_png(img: Image.Image, path: Path) -> Path:
+    """Write `img` as a PNG file at `path`, atomically."""
     buf = io.BytesIO()
     img.save(buf, format="PNG")
     return atomic_write(path, buf.getvalue())
