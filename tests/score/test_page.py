@@ -5,6 +5,7 @@ label, scores it, and the scores land in SQLite; bad posts are refused."""
 from __future__ import annotations
 
 import io
+import os
 import shutil
 import threading
 import urllib.error
@@ -44,7 +45,10 @@ def site(tmp_path):
 @pytest.fixture()
 def browser(tmp_path):
     if CHROMIUM is None or DRIVER is None:
-        pytest.skip("needs Chromium and ChromeDriver (Debian: apt-get install chromium chromium-driver)")
+        why = "needs Chromium and ChromeDriver (Debian: apt-get install chromium chromium-driver)"
+        if os.environ.get("UNIBYD_REQUIRE_BROWSER"):
+            pytest.fail(why)
+        pytest.skip(why)
     webdriver = pytest.importorskip("selenium.webdriver")
     from selenium.webdriver.chrome.service import Service
 

@@ -110,7 +110,9 @@ class Deploy:
                 robot.reset(starts[k])
                 reports.append(loop.run())
             robot.close()
-            rows.append({"task": task.name, **tally(reports), "trial_outcomes": [r.outcome for r in reports]})
+            details = [{"outcome": r.outcome, "detail": r.detail, "ticks": r.ticks} for r in reports]
+            rows.append({"task": task.name, **tally(reports), "trial_outcomes": [r.outcome for r in reports],
+                         "trial_details": details})  # fmt: skip
         summary = {"run": str(self.run_dir), "policy": str(self.onnx or run.path), "epoch": run.epoch,
                    "rate_hz": 1.0 / run.tasks[0].targets.dt, "tasks": rows}  # fmt: skip
         atomic_write(self.run_dir / "deploy.json", json.dumps(summary, indent=1).encode())
