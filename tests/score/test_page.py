@@ -63,13 +63,25 @@ def browser(tmp_path):
     driver.quit()
 
 
+def _submit(browser, button_id: str) -> None:
+    """Click a submit button and wait until the next page has replaced this one."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions as ec
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    old = browser.find_element(By.TAG_NAME, "h1")
+    browser.find_element(By.ID, button_id).click()
+    WebDriverWait(browser, 60).until(ec.staleness_of(old))
+    WebDriverWait(browser, 60).until(lambda b: b.execute_script("return document.readyState") == "complete")
+
+
 def test_a_rater_scores_every_sequence_blind(site, browser) -> None:
     from selenium.webdriver.common.by import By
 
     store, url = site
     browser.get(url + "/")
     browser.find_element(By.ID, "rater").send_keys("alice")
-    browser.find_element(By.ID, "start").click()
+    _submit(browser, "start")
     given = {}
     for n, score in enumerate((7, 4)):
         assert browser.find_element(By.TAG_NAME, "h1").text == f"Sequence {n + 1} of 2"
@@ -83,7 +95,7 @@ def test_a_rater_scores_every_sequence_blind(site, browser) -> None:
         item = browser.find_element(By.NAME, "item").get_attribute("value")
         given[item] = float(score)
         browser.find_element(By.ID, f"score{score}").click()
-        browser.find_element(By.ID, "submit").click()
+        _submit(browser, "submit")
     assert browser.find_element(By.ID, "done").text == "Thank you, alice"
     assert set(given) == {item_id(label) for label in LABELS}
     assert {i: store.scores(i) for i in given} == {i: [s] for i, s in given.items()}
