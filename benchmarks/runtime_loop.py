@@ -32,7 +32,7 @@ def main() -> None:
     from unibyd.mdp.actions import ActionSpace
     from unibyd.rl.load import load_run
 
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     p.add_argument("--run", type=Path, required=True)
     p.add_argument("--checkpoint", default="best", choices=["best", "last"])
     p.add_argument("--ticks", type=int, default=300)

@@ -10,7 +10,13 @@ expert's targets of that frame, so the envs have the contacts of real grasps. Pe
   - backend + support: the object support on (substeps one rollout call each).
 Ratios are taken within one run. Prints env steps/s (control steps x envs per second).
 
+`--sim warp` instead times the MuJoCo Warp backend (`WarpBackend.step()` with the task tensors
+gathered, with and without support) for each `--envs` count, beside the CPU backend on all cores at
+the same count, on Warp's preferred device (a GPU when there is one; Warp's CPU device otherwise,
+slowly). Its first step compiles the kernels and is not timed.
+
 usage: python benchmarks/sim_throughput.py [--hand shadow] [--envs 256] [--steps 50] [--threads 1 2]
+       python benchmarks/sim_throughput.py --sim warp --hand shadow --envs 1024 4096 8192 [--device cuda:0]
 """
 
 from __future__ import annotations
@@ -112,22 +118,22 @@ def main() -> None:
     import torch
 
     from unibyd.sim.backend import make_backend
-    from unibyd.sim.replay import expert_ctrl
-    from unibyd.sim.state import expert_state
-    from unibyd.sim.support import ObjectTarget
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--hand", default="shadow", help=f"one of {list(HANDS)} or any load_hand source")
-    ap.add_argument("--envs", type=int, default=256)
+    ap.add_argument("--envs", type=int, nargs="+", default=[256])
+    ap.add_argument("--sim", default="cpu", choices=["cpu", "warp"])
+    ap.add_argument("--device", default=None, help="Warp device (default: Warp's preferred one)")
     ap.add_argument("--steps", type=int, default=50, help="control steps timed per measurement")
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     args = ap.parse_args()
     torch.set_num_threads(1)
     scene, expert, shape, source = _task(args.hand)
-    model, n = scene.model, args.envs
-    frames = np.linspace(0, expert.num_steps - 1, n).round().astype(int)
-    states = np.stack([expert_state(scene, expert, int(f)) for f in frames])
-    ctrl = expert_ctrl(scene, expert, shape, frames=frames)
+    if args.sim == "warp":
+        _warp(scene, expert, shape, source, args)
+        return
+    model, n = scene.model, args.envs[0]
+    states, ctrl, target = _starts(scene, expert, shape, n)
     substeps = scene.physics.substeps if scene.physics else 1
     print(f"{args.hand} on {source}: nq {model.nq}, nv {model.nv}, nu {model.nu}, ngeom {model.ngeom}, "
           f"{substeps} substeps of {model.opt.timestep * 1e3:.2f} ms, {n} envs")  # fmt: skip
@@ -151,14 +157,50 @@ def main() -> None:
         backend.reset(np.arange(n), states)
         backend.set_ctrl(ctrl)
         r_backend = _rate(backend.step, args.steps, n)
-        target = ObjectTarget(
-            *(torch.as_tensor(getattr(expert, k)[frames]) for k in ("obj_pos", "obj_quat", "obj_linvel", "obj_angvel"))
-        )
         backend.reset(np.arange(n), states)
         backend.set_object_support(target, 1.0)
         r_support = _rate(backend.step, args.steps, n)
         print(f"{nthread:7d} {r_raw:12.0f} {r_loop:12.0f} {r_backend:10.0f} {r_backend / r_raw:6.2f} {r_support:10.0f}")
         raw.pool.close()
+
+
+def _starts(scene, expert, shape, n: int):
+    """States (n, nstate), expert targets (n, nu) and support targets at n frames spread over the demo."""
+    import torch
+
+    from unibyd.sim.replay import expert_ctrl
+    from unibyd.sim.state import expert_state
+    from unibyd.sim.support import ObjectTarget
+
+    frames = np.linspace(0, expert.num_steps - 1, n).round().astype(int)
+    states = np.stack([expert_state(scene, expert, int(f)) for f in frames])
+    ctrl = expert_ctrl(scene, expert, shape, frames=frames)
+    keys = ("obj_pos", "obj_quat", "obj_linvel", "obj_angvel")
+    return states, ctrl, ObjectTarget(*(torch.as_tensor(getattr(expert, k)[frames]) for k in keys))
+
+
+def _warp(scene, expert, shape, source: str, args) -> None:
+    from unibyd.sim.cpu import CpuBackend
+    from unibyd.sim.warp import WarpBackend
+
+    model = scene.model
+    print(f"{args.hand} on {source}: nq {model.nq}, nv {model.nv}, ngeom {model.ngeom}; MuJoCo Warp vs CPU backend")
+    print(f"{'envs':>6s} {'device':>8s} {'warp':>10s} {'+support':>10s} {'cpu (all cores)':>16s} {'warp/cpu':>9s}")
+    for n in args.envs:
+        states, ctrl, target = _starts(scene, expert, shape, n)
+        warp = WarpBackend(scene, n, device=args.device)
+        warp.reset(np.arange(n), states)
+        warp.set_ctrl(ctrl)
+        r_warp = _rate(warp.step, args.steps, n)
+        warp.reset(np.arange(n), states)
+        warp.set_object_support(target, 1.0)
+        r_support = _rate(warp.step, args.steps, n)
+        cpu = CpuBackend(scene, n)
+        cpu.reset(np.arange(n), states)
+        cpu.set_ctrl(ctrl)
+        r_cpu = _rate(cpu.step, max(2, args.steps // 5), n)
+        cpu.close()
+        print(f"{n:6d} {warp.device!s:>8s} {r_warp:10.0f} {r_support:10.0f} {r_cpu:16.0f} {r_warp / r_cpu:9.2f}")
 
 
 if __name__ == "__main__":

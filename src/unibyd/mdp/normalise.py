@@ -8,6 +8,8 @@ Statistics merge batches exactly (Chan et al.'s parallel variance).
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 from torch import Tensor, nn
 
@@ -30,13 +32,24 @@ class ObsNormaliser(nn.Module):
         self.eps, self.clip = eps, clip
 
     @torch.no_grad()
-    def update(self, x: Tensor) -> None:
-        """Merge the statistics of a batch (N, O)."""
+    def update(self, x: Tensor, comm: Any = None) -> None:
+        """Merge the statistics of a batch (N, O); with `comm` (`rl.distributed`), every process's
+        batch, in rank order (the same statistics on every rank)."""
         x = x.detach().to(torch.float64)
         n = x.shape[0]
-        if n == 0:
-            return
-        mean, var = x.mean(0), x.var(0, unbiased=False)
+        parts = [(n, x.mean(0), x.var(0, unbiased=False))] if n else []
+        if comm is not None and comm.world > 1:
+            size = x.shape[1]
+            mine = torch.zeros((1, 1 + 2 * size), dtype=torch.float64)
+            if n:
+                mine[0] = torch.cat([torch.tensor([float(n)], dtype=torch.float64), parts[0][1], parts[0][2]])
+            rows = comm.gather(mine)
+            parts = [(int(r[0]), r[1 : 1 + size], r[1 + size :]) for r in rows if r[0] > 0]
+        for k, mean, var in parts:
+            self._merge(k, mean, var)
+
+    def _merge(self, n: int, mean: Tensor, var: Tensor) -> None:
+        """Chan et al.'s merge of a batch of `n` with `mean`, `var` (population) into the running statistics."""
         total = self.count + n
         delta = mean - self.mean
         self.mean += delta * n / total

@@ -3,7 +3,10 @@
 `--method unibyd` (default) is the paper's method; `--method base` is its Table 2 base: imitation
 reward only, no shadow engine, no goal reward, no entropy bonus, no bound loss. Every setting is an
 option (`--train.ppo.lr`, `--train.env.shadow.stored-action policy`, ...). The resolved config is
-written to `RUN/config.json`; `--resume` continues from `RUN/checkpoint.pt`.
+written to `RUN/config.json`; `--resume` continues from `RUN/checkpoint.pt`. Started by `torchrun`
+with several processes (`torchrun --nproc-per-node 2 -m unibyd.cli -- train ...`; the `--` keeps
+torchrun from taking `--run` for its `--run-path`), the run is data-parallel (`rl.distributed`):
+each process its own `--train.num-envs` envs per task, one writer.
 """
 
 from __future__ import annotations
@@ -98,20 +101,25 @@ class Train(_Inputs):
 
     def run(self) -> None:
         from unibyd.fileio import atomic_write
+        from unibyd.rl.distributed import from_environment
         from unibyd.rl.runner import Trainer
 
+        comm = from_environment()  # data-parallel when started by torchrun with several processes
         cfg = method_config(self.train, self.method)
         tasks = self.run_tasks()
-        trainer = Trainer(tasks, cfg, self.run_dir)
+        trainer = Trainer(tasks, cfg, self.run_dir, comm=comm)
         if self.resume:
             trainer.load()
-            print(f"resumed {self.run_dir / CHECKPOINT} at epoch {trainer.epoch}")
-        elif (self.run_dir / CHECKPOINT).exists():
+            if comm.is_writer:
+                print(f"resumed {self.run_dir / CHECKPOINT} at epoch {trainer.epoch}")
+        elif comm.is_writer and (self.run_dir / CHECKPOINT).exists():
             raise SystemExit(f"error: {self.run_dir} already holds a run; --resume it or choose another --run")
-        info = {"task": " + ".join(t.name for t in tasks), "inputs": to_json_dict(self), "resolved": to_json_dict(cfg)}
-        atomic_write(self.run_dir / "config.json", json.dumps(info, indent=1).encode())
-        logs = trainer.run(progress=not self.quiet)
-        if logs:
+        if comm.is_writer:
+            info = {"task": " + ".join(t.name for t in tasks), "inputs": to_json_dict(self),
+                    "resolved": to_json_dict(cfg), "processes": comm.world}  # fmt: skip
+            atomic_write(self.run_dir / "config.json", json.dumps(info, indent=1).encode())
+        logs = trainer.run(progress=not self.quiet and comm.is_writer)
+        if logs and comm.is_writer:
             last = logs[-1]
             print(
                 f"epoch {trainer.epoch}: SR (last {trainer.curriculum.cfg.window} training episodes) "

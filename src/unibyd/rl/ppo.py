@@ -19,13 +19,13 @@ KL-adaptive learning rate, the behaviour-cloning term `c_bc beta L_bc` while the
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 from typing import Literal
 
 import torch
 from torch import Tensor, nn
 from torch.distributions import Normal
 
+from unibyd.rl.distributed import Local
 from unibyd.rl.networks import ActorCritic
 
 
@@ -117,25 +117,38 @@ def ppo_update(
     cfg: PPOConfig,
     entropy_coef: float,
     generator: torch.Generator,
-    reduce_grads: Callable[[nn.Module], None] | None = None,
+    comm: Local | None = None,
     bc_coef: float = 0.0,
+    shards: int = 1,
 ) -> dict[str, float]:
     """`cfg.epochs` passes of minibatch updates over `batch` (flat (B, ...) tensors: obs, actions,
-    log_probs, values, advantages, returns); returns mean losses and statistics. `reduce_grads`
-    (data-parallel training) averages the gradients across processes before each step. `batch` also
-    holds the rollout policy's `mu` and `log_std` (B, A) for the KL of the adaptive learning rate, and
-    optionally `mask` (B, A), the real action dimensions."""
+    log_probs, values, advantages, returns); returns mean losses and statistics. `batch` also holds
+    the rollout policy's `mu` and `log_std` (B, A) for the KL of the adaptive learning rate, and
+    optionally `mask` (B, A), the real action dimensions.
+
+    Data-parallel training (`comm`, `rl.distributed`): gradients, each minibatch's advantage
+    statistics and the KL are averaged across processes, and a minibatch with a non-finite loss on
+    any of them is skipped on all. `shards`: the batch is that many equal contiguous parts permuted
+    alike, each minibatch the union of the parts' minibatches (`cfg.minibatch / shards` each) — one
+    process reproducing a data-parallel update on the concatenated batch."""
+    comm = comm or Local()
     n = batch["obs"].shape[0]
-    mb = min(cfg.minibatch, n)
+    if n % shards:
+        raise ValueError(f"a batch of {n} does not split into {shards} equal shards")
+    part = n // shards
+    mb = max(1, min(cfg.minibatch, n) // shards)
     keys = ("surrogate", "value", "entropy", "bound", "kl", "clip_frac", "nonfinite", "bc")
     stats: dict[str, list[float]] = {k: [] for k in keys}
     for _ in range(cfg.epochs):
-        order = torch.randperm(n, generator=generator)
-        for start in range(0, n - mb + 1, mb):
-            idx = order[start : start + mb]
+        order = torch.randperm(part, generator=generator)
+        for start in range(0, part - mb + 1, mb):
+            idx = torch.cat([order[start : start + mb] + k * part for k in range(shards)])
             adv = batch["advantages"][idx]
             if cfg.normalise_advantages:
-                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+                a = adv.double()
+                s = comm.sum(torch.stack([a.sum(), (a * a).sum(), torch.tensor(float(len(a)), dtype=torch.float64)]))
+                mean, var = s[0] / s[2], (s[1] - s[0] ** 2 / s[2]) / (s[2] - 1)  # the unbiased variance, like std()
+                adv = ((a - mean) / (var.clamp(min=0).sqrt() + 1e-8)).to(adv.dtype)
             dist, mu = model.distribution(batch["obs"][idx])
             mask = batch["mask"][idx] if "mask" in batch else torch.ones_like(mu)
             log_prob = (model.log_prob(dist, batch["actions"][idx]) * mask).sum(-1)
@@ -152,12 +165,11 @@ def ppo_update(
                 loss = loss + bc_coef * bc
                 stats["bc"].append(bc.detach().item())
             optimiser.zero_grad(set_to_none=True)
-            if not torch.isfinite(loss):
+            if comm.any(not bool(torch.isfinite(loss))):
                 stats["nonfinite"].append(1.0)
                 continue
             loss.backward()
-            if reduce_grads is not None:
-                reduce_grads(model)
+            comm.grads(model)
             norm = nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
             if not torch.isfinite(norm):  # a finite loss can still overflow its gradient
                 optimiser.zero_grad(set_to_none=True)
@@ -167,6 +179,7 @@ def ppo_update(
             with torch.no_grad():
                 log_ratio = log_prob - batch["log_probs"][idx]
                 kl = gaussian_kl(batch["mu"][idx], batch["log_std"][idx], mu, model.log_std.expand_as(mu), mask)
+                kl = comm.mean(kl)
                 stats["kl"].append(float(kl))
                 stats["clip_frac"].append(float(((log_ratio.exp() - 1).abs() > cfg.clip).float().mean()))
                 if cfg.kl_target is not None:

@@ -12,9 +12,11 @@ Checkpoints (`checkpoint.pt`, written atomically) hold the model (normaliser inc
 curriculum, epoch, reward history and random-generator states; `Trainer.load` continues the same
 curriculum. The envs are not in the checkpoint: a resumed run starts fresh episodes.
 
-Data-parallel training can wrap this unchanged: one `Trainer` per process on its own envs, a
-`reduce_grads` hook that all-reduces gradients (`ppo_update`), and `is_writer` False on all but one
-process, which alone writes logs and checkpoints.
+Data-parallel training (`comm`, `rl.distributed`, started by `torchrun`): one `Trainer` per process
+on its own envs (seeded apart), gradients, advantage and observation statistics all-reduced, the
+curriculum fed every process's episodes and the early stop the mean reward over all of them, so every
+rank holds the same model, curriculum and stop decision; rank 0 alone logs, evaluates and writes
+checkpoints.
 """
 
 from __future__ import annotations
@@ -22,23 +24,24 @@ from __future__ import annotations
 import dataclasses
 import io
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import torch
-from torch import nn
 
 from unibyd.fileio import atomic_write
 from unibyd.mdp.actions import exploration_std
 from unibyd.mdp.curriculum import Curriculum, CurriculumConfig
 from unibyd.mdp.env import EnvConfig, TaskVecEnv
 from unibyd.mdp.task import Task
+from unibyd.rl.distributed import Collective, Local
 from unibyd.rl.early_stop import EarlyStopConfig, should_stop
 from unibyd.rl.networks import ActorCritic, NetworkConfig, load_model
 from unibyd.rl.ppo import PPOConfig, ppo_update
 from unibyd.rl.run_log import RunLog
 from unibyd.rl.storage import Rollout, gae
+from unibyd.sim.backend import SimName
 
 CHECKPOINT = "checkpoint.pt"
 BEST = "best.pt"
@@ -64,6 +67,9 @@ class TrainConfig:
     """Epochs between checkpoints (and at the end)."""
     nthread: int | None = None
     """Simulation threads (default: all cores)."""
+    sim: SimName = "cpu"
+    """Simulation backend: `cpu` (native MuJoCo) or `warp` (MuJoCo Warp, the `warp` extra; a GPU when
+    there is one)."""
     torch_threads: int | None = None
     """Torch intra-op threads (default: torch's choice); 1 when several runs share a machine."""
     eval_every: int = 25
@@ -85,21 +91,23 @@ class Trainer:
         cfg: TrainConfig = TrainConfig(),
         run_dir: Path | None = None,
         is_writer: bool = True,
-        reduce_grads: Callable[[nn.Module], None] | None = None,
+        comm: Local | None = None,
     ) -> None:
+        self.comm = comm = comm or Local()
         torch.manual_seed(cfg.seed)
         if cfg.torch_threads is not None:
             torch.set_num_threads(cfg.torch_threads)
         self.cfg = cfg
         self.run_dir = run_dir
-        self.is_writer = is_writer and run_dir is not None
-        self.reduce_grads = reduce_grads
-        env_cfg = dataclasses.replace(cfg.env, seed=cfg.seed)
-        self.env = TaskVecEnv(tasks, cfg.num_envs, env_cfg, nthread=cfg.nthread)
+        self.is_writer = is_writer and comm.is_writer and run_dir is not None
+        env_cfg = dataclasses.replace(cfg.env, seed=cfg.seed + 7919 * comm.rank)
+        self.env = TaskVecEnv(tasks, cfg.num_envs, env_cfg, sim=cfg.sim, nthread=cfg.nthread)
         self.model = ActorCritic(
             self.env.obs_size, self.env.action_size, self.env.layout.norm_mask, cfg.network,
             exploration_std(cfg.env.action),
         )  # fmt: skip
+        if isinstance(comm, Collective):
+            comm.broadcast(self.model)  # one initial model everywhere
         self.optimiser = torch.optim.Adam(self.model.parameters(), lr=cfg.ppo.lr)
         self.curriculum = Curriculum(dataclasses.replace(cfg.curriculum, horizon=cfg.ppo.horizon))
         self.generator = torch.Generator().manual_seed(cfg.seed)
@@ -153,9 +161,9 @@ class Trainer:
                     failures[k] = failures.get(k, 0) + int(v.sum())
                 self._return[done], self._length[done] = 0.0, 0.0
             self.obs = out.obs
-        self.curriculum.record(successes)
+        self.curriculum.record(self.comm.gather(torch.tensor(successes, dtype=torch.bool)).tolist())
         stats = {f"reward/{k}": v for k, v in terms.items()}
-        stats["reward/total"] = float(roll.rewards.mean())
+        stats["reward/total"] = float(self.comm.mean(roll.rewards.mean()))
         stats["episodes"] = float(len(successes))
         if successes:
             stats["episode/success"] = sum(successes) / len(successes)
@@ -177,14 +185,12 @@ class Trainer:
         with torch.no_grad():
             last_value = self.model.value(self.obs)
         adv, returns = gae(roll.rewards, roll.values, roll.terminated, roll.done, last_value, cfg.gamma, cfg.lam)
-        self.model.value_normaliser.update(returns.reshape(-1, 1))
+        self.model.value_normaliser.update(returns.reshape(-1, 1), self.comm)
         batch = roll.batch(adv, returns, self.model.log_std)
         schedule = self.curriculum.schedule()
         bc = cfg.c_bc * schedule.beta if self.cfg.env.shadow.enabled else 0.0
-        stats = ppo_update(
-            self.model, self.optimiser, batch, cfg, schedule.entropy, self.generator, self.reduce_grads, bc
-        )
-        self.model.normaliser.update(roll.obs.flatten(0, 1))
+        stats = ppo_update(self.model, self.optimiser, batch, cfg, schedule.entropy, self.generator, self.comm, bc)
+        self.model.normaliser.update(roll.obs.flatten(0, 1), self.comm)
         real = self.env.action_mask.reshape(-1, self.env.action_size).any(0)
         return {f"loss/{k}": v for k, v in stats.items()} | {
             "policy/std": float(self.model.log_std.detach().exp()[real].mean())
@@ -196,7 +202,7 @@ class Trainer:
         t1 = time.perf_counter()
         stats |= self.update(roll)
         samples = roll.rewards.numel()
-        self.curriculum.end_epoch(samples)
+        self.curriculum.end_epoch(samples * self.comm.world)
         self.epoch += 1
         self.history.append(stats["reward/total"])
         dt = time.perf_counter() - t0
@@ -222,7 +228,7 @@ class Trainer:
         while self.epoch < last:
             t0 = time.perf_counter()
             stats = self.train_epoch()
-            if self.cfg.eval_every and self.epoch % self.cfg.eval_every == 0:
+            if self.cfg.eval_every and self.epoch % self.cfg.eval_every == 0 and self.comm.is_writer:
                 stats |= self.evaluate_and_keep_best()
             self.elapsed += time.perf_counter() - t0
             stats["time/elapsed"] = self.elapsed
@@ -238,7 +244,7 @@ class Trainer:
                 self.save()
             if should_stop(self.history, self.epoch, self.cfg.early_stop):
                 break
-            if self.cfg.max_minutes is not None and self.elapsed >= 60.0 * self.cfg.max_minutes:
+            if self.comm.any(self.cfg.max_minutes is not None and self.elapsed >= 60.0 * self.cfg.max_minutes):
                 break
         bar.close()
         self.save()
@@ -254,7 +260,9 @@ class Trainer:
         cfg = EvalConfig(trials=self.cfg.eval_trials, seed=self.epoch)
         results = []
         for g in self.env.groups:
-            factory = lambda n, task=g.task: TaskVecEnv([task], n, self.env.cfg, nthread=self.cfg.nthread)
+            factory = lambda n, task=g.task: TaskVecEnv(
+                [task], n, self.env.cfg, sim=self.cfg.sim, nthread=self.cfg.nthread
+            )
             results.append(evaluate(self.model, factory, cfg).as_dict())
         out = {f"eval/{k}": sum(r[k] for r in results) / len(results) for k in ("SR", "SR_2cm", "PE_cm", "OE_deg")}
         if out["eval/SR"] > self.best_sr or self.best_sr < 0:
@@ -284,6 +292,8 @@ class Trainer:
         torch.set_rng_state(state["rng"])
         self.generator.set_state(state["generator"])
         self.env.gen.set_state(state["env_generator"])
+        if self.comm.rank:  # the checkpoint holds rank 0's env generator: keep this rank's starts apart
+            self.env.gen.manual_seed(self.cfg.seed + 7919 * self.comm.rank + self.epoch)
         self.obs = self.env.reset()
 
     def save(self, path: Path | None = None) -> Path | None:

@@ -1,0 +1,153 @@
+"""The MuJoCo Warp backend against the CPU backend, on the CPU (Warp compiles its kernels for the
+host): the same model, states and controls give the same trajectories within float32 tolerances —
+a hand alone, the gripper squeezing and lifting a box, the Shadow hand holding a GRAB cube — and the
+backend contract holds (reset tensors, state round trip, divergence resets, object support)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("mujoco_warp")
+pytest.importorskip("warp")
+
+
+from tests.mdp.conftest import grab_shadow_lift, lift_gripper  # noqa: F401  (fixtures)
+from tests.sim.conftest import grip_state
+from unibyd.hands.spec import HandModel
+from unibyd.mdp.actions import ActionConfig, ActionSpace
+from unibyd.mdp.task import Task
+from unibyd.sim.backend import Backend, make_backend
+from unibyd.sim.cpu import CpuBackend
+from unibyd.sim.physics import PhysicsConfig
+from unibyd.sim.scene import Scene, build_scene
+from unibyd.sim.state import default_state, hand_actuators
+from unibyd.sim.support import ObjectTarget
+
+
+def pair(scene: Scene, states: torch.Tensor) -> tuple[CpuBackend, Backend]:
+    n = len(states)
+    cpu, warp = CpuBackend(scene, n, nthread=1), make_backend(scene, n, "warp")
+    cpu.reset(torch.arange(n), states)
+    warp.reset(torch.arange(n), states)
+    return cpu, warp
+
+
+def run(cpu: Backend, warp: Backend, controls) -> dict[str, float]:
+    """Step both with the same controls; the largest differences seen (qpos, object position, tips)."""
+    lay = cpu.state_layout
+    worst = {"qpos": 0.0, "obj": 0.0, "tips": 0.0}
+    for u in controls:
+        cpu.set_ctrl(u)
+        warp.set_ctrl(u)
+        cpu.step()
+        warp.step()
+        a, b = cpu.get_state(), warp.get_state()
+        worst["qpos"] = max(worst["qpos"], float((a[:, lay.qpos] - b[:, lay.qpos]).abs().max()))
+        worst["obj"] = max(worst["obj"], float((cpu.tensors.obj_pos - warp.tensors.obj_pos).abs().max()))
+        tips = [
+            (cpu.tensors.hands[s].fingertip_pos - warp.tensors.hands[s].fingertip_pos).abs().max()
+            for s in cpu.tensors.hands
+        ]
+        worst["tips"] = max(worst["tips"], float(max(tips)))
+    print({k: f"{v:.2e}" for k, v in worst.items()})
+    return worst
+
+
+def test_a_hand_alone_follows_the_cpu_trajectory(gripper: HandModel) -> None:
+    scene = build_scene({"right": gripper}, None, None, (0.0, 0.0, 0.0), physics=PhysicsConfig())
+    n, model = 3, scene.model
+    states = torch.as_tensor(np.tile(default_state(model), (n, 1)))
+    cpu, warp = pair(scene, states)
+    lo, hi = model.actuator_ctrlrange.T
+    phase = np.arange(n)[:, None] * 0.5 + np.arange(model.nu)
+    controls = [torch.as_tensor((lo + hi) / 2 + (hi - lo) / 4 * np.sin(0.3 * k + phase), dtype=torch.float32)
+                for k in range(30)]  # fmt: skip
+    worst = run(cpu, warp, controls)
+    assert worst["qpos"] < 1e-6 and worst["tips"] < 1e-6  # measured: 9e-9, 1e-8
+    np.testing.assert_allclose(warp.get_state()[:, 0], cpu.get_state()[:, 0], rtol=1e-6)  # the clock
+
+
+def test_the_gripper_squeezing_and_lifting_a_box(scene: Scene) -> None:
+    state, q = grip_state(scene, 0.015)
+    cpu, warp = pair(scene, torch.as_tensor(np.stack([state] * 2)))
+    hand, ids = scene.hands["right"], hand_actuators(scene)["right"]
+    base = torch.as_tensor(hand.ctrl_for(q), dtype=torch.float32)
+    controls = []
+    for k in range(30):
+        u = torch.zeros((2, scene.model.nu))
+        target = base.clone()
+        target[hand.finger_actuators] = 0.0  # close the jaws on the box
+        target[2] += 0.003 * k  # and lift
+        u[:, ids] = target
+        controls.append(u)
+    worst = run(cpu, warp, controls)
+    assert float(cpu.tensors.hands["right"].fingertip_contacts.min()) > 0  # both jaws on the box
+    assert float(cpu.tensors.obj_pos[0, 2]) > 0.02 + 0.03  # lifted
+    assert worst["qpos"] < 2e-4 and worst["obj"] < 2e-5  # measured: 3.9e-5, 1.1e-6
+
+
+def test_the_shadow_hand_holding_a_grab_cube(grab_shadow_lift: Task) -> None:  # noqa: F811  (fixture)
+    task = grab_shadow_lift
+    e = task.targets
+    frames = torch.tensor([250, 300, 350])
+    cpu, warp = pair(task.scene, e.states[frames])
+    actions = ActionSpace(task.scene, ActionConfig(), e.dt)
+    controls = []
+    for k in range(1, 11):
+        f = frames + k
+        wq = {s: h.wrist_qpos[f - 1] for s, h in e.hands.items()}
+        a = actions.encode({s: h.wrist_qpos[f] for s, h in e.hands.items()},
+                           {s: h.finger_ctrl[f] for s, h in e.hands.items()}, wq)  # fmt: skip
+        controls.append(actions.decode(a, wq))
+    worst = run(cpu, warp, controls)
+    assert float(cpu.tensors.hands["right"].object_contacts.min()) > 0  # in contact throughout
+    assert worst["obj"] < 3e-3 and worst["tips"] < 1e-2  # measured: 1.4 mm, 5.2 mm
+
+
+def test_backend_contract(scene: Scene) -> None:
+    state, q = grip_state(scene, 0.03, lift=0.05)  # jaws wide open around the box, in the air
+    cpu, warp = pair(scene, torch.as_tensor(np.stack([state] * 2)))
+    np.testing.assert_allclose(warp.get_state().numpy(), np.stack([state] * 2), rtol=1e-6, atol=1e-7)
+    for field in ("obj_pos", "obj_quat"):
+        np.testing.assert_allclose(getattr(warp.tensors, field), getattr(cpu.tensors, field), atol=1e-6)
+    np.testing.assert_allclose(warp.tensors.hands["right"].fingertip_pos, cpu.tensors.hands["right"].fingertip_pos,
+                               atol=1e-6)  # fmt: skip
+    # object support pulls the box towards a target 3 cm higher, the hand holding still, in both alike
+    target = ObjectTarget(torch.tensor([[0.0, 0.0, 0.1]] * 2), torch.tensor([[1.0, 0, 0, 0]] * 2),
+                          torch.zeros(2, 3), torch.zeros(2, 3))  # fmt: skip
+    for b in (cpu, warp):
+        b.set_object_support(target, 1.0)
+    hold = torch.zeros((2, scene.model.nu))
+    hold[:, hand_actuators(scene)["right"]] = torch.as_tensor(scene.hands["right"].ctrl_for(q), dtype=torch.float32)
+    worst = run(cpu, warp, [hold] * 10)
+    assert float(cpu.tensors.obj_pos[0, 2]) > 0.07 + 0.01  # the support lifted it
+    assert worst["obj"] < 1e-4
+    # an env sent flying is reset to its reset state and counted; the other goes on
+    push = torch.zeros((2, 6))
+    push[1, :3] = 1e12
+    warp.set_object_wrench(push)
+    assert warp.step().tolist() == [False, True] and warp.diverged_count == 1
+    after = warp.get_state()
+    assert torch.isfinite(after).all() and float(after[1, 0]) < float(after[0, 0])  # env 1 restarted
+
+
+def test_the_task_env_runs_on_warp_unchanged(lift_gripper: Task) -> None:  # noqa: F811  (fixture)
+    """`TaskVecEnv(..., sim="warp")`: the MDP above the backend is the same code; the expert's actions
+    give the CPU run's observations and rewards within float32 tolerances."""
+    from unibyd.mdp.curriculum import Schedule
+    from unibyd.mdp.env import TaskVecEnv
+
+    frames = torch.tensor([10, 40])
+    envs = [TaskVecEnv([lift_gripper], 2, sim=sim, nthread=1) for sim in ("cpu", "warp")]
+    obs = [env.reset_at(frames) for env in envs]
+    assert (obs[0] - obs[1]).abs().max() < 1e-4
+    for _ in range(5):
+        outs = []
+        for env in envs:
+            env.schedule = Schedule.evaluation()
+            outs.append(env.step(env.expert_action()))
+        assert torch.equal(outs[0].done, outs[1].done)
+        assert (outs[0].obs - outs[1].obs).abs().max() < 5e-2
+        assert (outs[0].reward - outs[1].reward).abs().max() < 5e-2 * outs[0].reward.abs().max()
