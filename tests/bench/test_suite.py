@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -126,3 +127,26 @@ def test_reports_show_as_where_it_was_computed(tmp_path: Path) -> None:
     assert header[-1] == "AS (0-10)" and body[0][-1] == "7.0 (1/2 runs)"
     (tmp_path / "runs" / "a" / "unibyd" / "seed0" / "as.json").unlink()
     assert group_table(load_rows(tmp_path))[1][0][-1] == "—"
+
+
+def test_the_ray_executor_runs_each_entry_as_a_ray_task(tmp_path: Path) -> None:
+    """`--executor ray` on a local Ray instance: the same JSONs as the local executor, each entry run by
+    a Ray worker process; entries already done are read, not sent again."""
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        rows = run_sweep([LIFT], ["retarget", "base"], 1, tmp_path, TINY, Paths(), executor="ray")
+        assert sorted(r["method"] for r in rows) == ["base", "retarget"]
+        assert all(not r["worker"].endswith(f":{os.getpid()}") for r in rows)  # run by Ray's workers
+        files = [entry_path(tmp_path, LIFT, m, 0) for m in ("retarget", "base")]
+        assert all(f.exists() for f in files)
+        trained = json.loads(files[1].read_text())
+        assert trained["epochs"] == TINY.max_epochs and trained["trials"] == TINY.trials
+        assert trained["env_steps"] == TINY.max_epochs * TINY.num_envs * 32
+        stamps = [f.stat().st_mtime_ns for f in files]
+        again = run_sweep([LIFT], ["retarget", "base"], 1, tmp_path, TINY, Paths(), executor="ray")
+        assert [f.stat().st_mtime_ns for f in files] == stamps and sorted(map(json.dumps, again)) == sorted(
+            map(json.dumps, rows)
+        )
+    finally:
+        ray.shutdown()

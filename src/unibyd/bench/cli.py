@@ -29,8 +29,11 @@ class Bench:
     """Seeds per entry (default: 1 for smoke, 3 otherwise)."""
     workers: int = 1
     """Entries run side by side in separate processes."""
-    executor: Literal["local"] = "local"
-    """Where entries run (`local`: a process pool on this machine)."""
+    executor: Literal["local", "ray"] = "local"
+    """Where entries run: `local` (`--workers` processes on this machine) or `ray` (one Ray task per
+    entry; the `ray` extra; `--out` and the data folders on a file system every node sees)."""
+    ray_address: str | None = None
+    """The Ray cluster (default `$RAY_ADDRESS`, else a local Ray instance on this machine)."""
     data: Path | None = None
     """GRAB data folder (`<sequence>.npz`), needed by GRAB tasks."""
     hands_dir: Path | None = None
@@ -66,7 +69,8 @@ class Bench:
                 bar.set_postfix(last=f"{row['task']} {row['method']} SR={row['SR']:.2f}")
                 bar.update()
 
-            run_sweep(tasks, methods, seeds, self.out, budget, paths, self.workers, done)
+            run_sweep(tasks, methods, seeds, self.out, budget, paths, self.workers, done,
+                      executor=self.executor, ray_address=self.ray_address)  # fmt: skip
         print(f"report: {write_report(self.out)}")
 
 

@@ -3,7 +3,8 @@
 An entry trains with `unibyd train`'s trainer under a budget (`Budget`), evaluates its best
 checkpoint with `unibyd eval`'s protocol, and writes `OUT/runs/<task>/<method>/seed<k>.json`
 atomically. A sweep skips entries whose JSON exists and resumes an entry whose run folder holds a
-checkpoint (a killed sweep continues where it stopped).
+checkpoint (a killed sweep continues where it stopped). Entries run here (`--workers N` processes) or
+as Ray tasks on a cluster (`--executor ray`).
 """
 
 from __future__ import annotations
@@ -12,10 +13,12 @@ import contextlib
 import dataclasses
 import io
 import json
+import os
+import socket
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from unibyd.bench.methods import METHODS
 from unibyd.bench.suite import TaskSpec
@@ -157,25 +160,40 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
             "curve": [{k: m[k] for k in keys if k in m} for m in metrics if "eval/SR" in m],
         }  # fmt: skip
     row["seconds"] = time.perf_counter() - t0
+    row["worker"] = f"{socket.gethostname()}:{os.getpid()}"  # where it ran (a Ray node, a pool process)
     atomic_write(path, json.dumps(row, indent=1).encode())
     return row
 
 
+Executor = Literal["local", "ray"]
+
+
 def run_sweep(
     tasks: Sequence[TaskSpec], methods: Sequence[str], seeds: int, out: Path, budget: Budget, paths: Paths,
-    workers: int = 1, progress: Callable[[dict[str, Any]], None] | None = None,
+    workers: int = 1, progress: Callable[[dict[str, Any]], None] | None = None, executor: Executor = "local",
+    ray_address: str | None = None,
 ) -> list[dict[str, Any]]:  # fmt: skip
-    """Every (task, method, seed) entry; `workers` > 1 runs them in that many processes."""
+    """Every (task, method, seed) entry, in completion order. `executor` `local`: here, `workers` > 1
+    in that many processes; `ray`: one Ray task per entry on the cluster at `ray_address` (None:
+    `$RAY_ADDRESS`, else a local Ray instance), each asking for the CPUs its budget uses."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise BenchError(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")
     jobs = [(t, m, s) for t in tasks for m in methods for s in range(seeds)]
     rows: list[dict[str, Any]] = []
+
+    def finished(row: dict[str, Any]) -> None:
+        rows.append(row)
+        if progress is not None:
+            progress(row)
+
+    if executor == "ray":
+        for row in _run_on_ray(jobs, out, budget, paths, ray_address):
+            finished(row)
+        return rows
     if workers <= 1:
         for t, m, s in jobs:
-            rows.append(run_entry(t, m, s, out, budget, paths))
-            if progress is not None:
-                progress(rows[-1])
+            finished(run_entry(t, m, s, out, budget, paths))
         return rows
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -183,7 +201,39 @@ def run_sweep(
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = [pool.submit(run_entry, t, m, s, out, budget, paths) for t, m, s in jobs]
         for f in as_completed(futures):
-            rows.append(f.result())
-            if progress is not None:
-                progress(rows[-1])
+            finished(f.result())
     return rows
+
+
+def _run_on_ray(
+    jobs: list[tuple[TaskSpec, str, int]], out: Path, budget: Budget, paths: Paths, address: str | None
+) -> Iterator[dict[str, Any]]:
+    """Each entry as a Ray task; yields rows as they finish. Entries whose JSON exists are read here,
+    not sent. The output and data folders must be on a file system every node sees (the tasks write
+    their JSONs and run folders into `out`)."""
+    try:
+        import ray
+    except ImportError:
+        raise BenchError("--executor ray needs Ray: pip install 'unibyd[ray]'") from None
+    todo = []
+    for t, m, s in jobs:
+        path = entry_path(out, t, m, s)
+        if path.exists():
+            yield json.loads(path.read_text())
+        else:
+            todo.append((t, m, s))
+    if not todo:
+        return
+    started = not ray.is_initialized()
+    if started:
+        ray.init(address=address, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
+    try:
+        cpus = max(budget.nthread or 1, budget.torch_threads or 1)
+        remote = ray.remote(num_cpus=cpus, max_retries=1)(run_entry)
+        pending = [remote.remote(t, m, s, out.resolve(), budget, paths) for t, m, s in todo]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            yield ray.get(done[0])
+    finally:
+        if started:
+            ray.shutdown()
