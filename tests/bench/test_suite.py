@@ -59,6 +59,7 @@ def test_each_method_switches_exactly_its_mechanism() -> None:
         "no_bound": (True, True, True, False),
         "no_entropy": (True, True, False, True),
         "no_anneal": (True, True, True, True),
+        "dexmachina": (True, False, False, False),
     }
     for m, want in expect.items():
         assert (shadow[m], goal[m], entropy[m], bound[m]) == want, m
@@ -70,6 +71,16 @@ def test_each_method_switches_exactly_its_mechanism() -> None:
     assert reward_weights(0, 0.0, u.curriculum) == (1.0, 0.0)
     assert reward_weights(0, 0.0, cfg["no_anneal"].curriculum) == (1.0, 3.0)
     assert u.max_epochs == TINY.max_epochs and u.curriculum.t_decay == TINY.t_decay
+    # DexMachina-style: support only, decaying exponentially after a hold, 50 N; the product task
+    # reward replaces the object terms; no dense hand imitation
+    d = cfg["dexmachina"]
+    assert not d.env.shadow.blend and d.env.shadow.support and u.env.shadow.blend
+    assert d.env.shadow.support_decay == "exponential" and d.env.shadow.gains.max_force == 50.0
+    assert d.curriculum.t_hold == pytest.approx(0.2 * d.curriculum.t_decay) and u.curriculum.t_hold == 0
+    rd = d.env.reward
+    assert (rd.task, rd.task_pos, rd.task_rot) == (5.0, 20.0, 5.0) and ru.task == 0
+    assert all(getattr(rd, k).weight == 0 for k in ("joint_pos", "joint_vel", "wrist_vel", "wrist_angvel", "obj_pos"))
+    assert rd.wrist_pos.weight == rd.tip_thumb.weight == 0.1
 
 
 def test_sweep_writes_one_json_per_entry_resumes_and_reports(tmp_path: Path) -> None:

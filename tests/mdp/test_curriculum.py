@@ -21,6 +21,11 @@ def test_shadow_beta_decays_linearly_to_zero_at_t_decay() -> None:
     assert [shadow_beta(e, 150) for e in (0, 30, 75, 150, 400)] == pytest.approx([1.0, 0.8, 0.5, 0.0, 0.0])
 
 
+def test_a_hold_keeps_beta_at_one_then_fades_to_zero_at_t_decay() -> None:
+    got = [shadow_beta(e, 150, t_hold=30) for e in (0, 30, 90, 150, 400)]
+    assert got == pytest.approx([1.0, 1.0, 0.5, 0.0, 0.0])  # (150 - 90) / (150 - 30) = 0.5
+
+
 def test_transition_factor_is_clipped() -> None:
     assert transition_factor(0.1, 0.2, 2.0) == 0.0
     assert transition_factor(0.45, 0.2, 2.0) == pytest.approx(0.5)

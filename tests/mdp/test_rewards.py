@@ -92,6 +92,16 @@ def test_errors_decay_each_term_as_the_appendix_says() -> None:
     assert float(terms["power"][0]) == pytest.approx(-0.5 * 6.0)
 
 
+def test_dexmachinas_task_reward_is_a_product_and_off_by_default() -> None:
+    z = torch.zeros(1, 3)
+    q = torch.tensor([[1.0, 0, 0, 0]])
+    turned = torch.tensor([[math.cos(0.1), 0.0, 0.0, math.sin(0.1)]])  # 0.2 rad about z
+    assert "task" not in R.object_rewards(z, q, z, z, z, q, z, z, CFG)
+    cfg = dataclasses.replace(CFG, task=5.0)
+    terms = R.object_rewards(torch.tensor([[0.0, 0.0, 0.01]]), turned, z, z, z, q, z, z, cfg)
+    assert float(terms["task"][0]) == pytest.approx(5.0 * math.exp(-20 * 0.01) * math.exp(-5 * 0.2), rel=1e-5)
+
+
 def test_object_terms() -> None:
     z = torch.zeros(1, 3)
     q = torch.tensor([[1.0, 0, 0, 0]])

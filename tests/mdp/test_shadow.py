@@ -86,3 +86,21 @@ def test_support_share_by_hand() -> None:
     assert support_share(0.5, exponential) == pytest.approx(1e-3**0.5)
     assert support_share(1e-9, exponential) == pytest.approx(1e-3, rel=1e-6)
     assert support_share(0.0, exponential) == 0.0  # off at the end of the hand-over
+
+
+def test_support_only_executes_the_policys_action(lift_gripper: Task) -> None:
+    """`blend=False` (DexMachina's virtual object controller): at beta = 1 the policy's own action is
+    executed and stored, there is no action-imitation term, and the object is still supported."""
+    frames = torch.full((2,), lift_gripper.num_frames // 2)
+    outs = {}
+    for blend in (True, False):
+        env = TaskVecEnv([lift_gripper], 2, EnvConfig(shadow=ShadowConfig(blend=blend)), nthread=1)
+        env.schedule = dataclasses.replace(Curriculum().schedule(), beta=1.0)
+        env.reset_at(frames)
+        outs[blend] = (env.step(torch.zeros(2, env.action_size)), env.groups[0].supporting)
+        env.close()
+    (mixed, sup_mixed), (alone, sup_alone) = outs[True], outs[False]
+    assert torch.equal(alone.stored_action, torch.zeros_like(alone.stored_action))
+    assert "action" in mixed.terms and "action" not in alone.terms
+    assert sup_mixed and sup_alone  # the support acts either way
+    assert not torch.allclose(mixed.obs, alone.obs)  # the expert moved the hand only when blending

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import mujoco
 import numpy as np
 import pytest
@@ -157,7 +159,11 @@ def test_bad_requests_are_named(scene: Scene) -> None:
         make_backend(scene, 1, "gpu")  # type: ignore[arg-type]
     with pytest.raises(SimError, match="num_envs"):
         make_backend(scene, 0)
-    with pytest.raises(SimError, match="warp backend is not available"):
+
+
+def test_the_warp_backend_without_warp_names_the_extra(scene: Scene, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "mujoco_warp", None)  # as if not installed: its import fails
+    with pytest.raises(SimError, match=r"pip install 'unibyd\[warp\]'"):
         make_backend(scene, 1, "warp")
 
 

@@ -55,6 +55,21 @@ def test_support_wrench_matches_the_paper_formula_by_hand() -> None:
     assert float(imp[0, 0]) == pytest.approx(0.5 * kp * 0.01 / (1 + kd * dt + kp * dt * dt))
 
 
+def test_a_force_limit_caps_the_full_gain_force_before_beta_scales_it() -> None:
+    """DexMachina's virtual controller: |F_pd| <= 50 N at full gains, then times beta; weight not capped."""
+    inertia = ObjectInertia(0.5, np.array([1e-3, 2e-3, 3e-3]), np.array([1.0, 0, 0, 0]))
+    ident = T(1.0, 0, 0, 0)
+    cfg = SupportConfig(1000.0, 10.0, gravity_compensation=False, max_force=50.0)
+    far = lambda beta: support_wrench(beta, T(0, 0, 0), ident, T(0, 0, 0), T(0, 0, 0), T(0.3, 0.4, 0), ident,
+                                      T(0, 0, 0), T(0, 0, 0), inertia, cfg)[0, :3]  # fmt: skip
+    # unlimited: 0.5 kg * 1000 / 0.03788 * 0.5 m = 6,600 N along (0.6, 0.8, 0)
+    np.testing.assert_allclose(far(1.0).numpy(), [30.0, 40.0, 0.0], rtol=1e-9)
+    np.testing.assert_allclose(far(0.25).numpy(), [7.5, 10.0, 0.0], rtol=1e-9)
+    near = support_wrench(1.0, T(0, 0, 0), ident, T(0, 0, 0), T(0, 0, 0), T(0.001, 0, 0), ident, T(0, 0, 0),
+                          T(0, 0, 0), inertia, cfg)[0, 0]  # fmt: skip
+    assert float(near) == pytest.approx(0.5 * 1000 / 0.03788 * 0.001)  # 13.2 N: under the limit, unchanged
+
+
 def test_full_support_holds_a_free_object_on_a_moving_target(gripper: HandModel, box: ObjectShape) -> None:
     """The hand far away; beta = 1 carries the box along a circle, beta = 0 lets it fall."""
     scene = build_scene({"right": gripper}, box, None, (0.5, 0.0, 0.3), physics=PhysicsConfig())

@@ -4,9 +4,9 @@ All share the environment, the hand, the early stopping and the evaluation (as i
 `mechanism` line is printed in the report. `retarget` trains nothing: the expert's own actions in
 physics without support (the Retarget baseline).
 
-Not here yet (issue 8): the ManipTrans-style residual policy on a hand-only imitator with its
-gravity / friction curricula, and the DexMachina-style virtual object controller with its product
-reward; `v_morph` ablation (needs a mixed-hand run) and the +-50 % sensitivity sweeps.
+`dexmachina` is the DexMachina-style baseline (`_dexmachina`). Not here yet (issue 8): the
+ManipTrans-style residual policy on a hand-only imitator with its gravity / friction curricula; the
+`v_morph` ablation (needs a mixed-hand run) and the +-50 % sensitivity sweeps.
 """
 
 from __future__ import annotations
@@ -56,6 +56,35 @@ def _only_rl(cfg: TrainConfig) -> TrainConfig:
     return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, reward=dataclasses.replace(reward, **zero)))
 
 
+OBJECT_TERMS = ("obj_pos", "obj_rot", "obj_vel", "obj_angvel")
+
+
+def _dexmachina(cfg: TrainConfig) -> TrainConfig:
+    """DexMachina-style (`../shared/NOTES-peers.md`): `base` plus
+
+    - a **virtual object controller**: the object support alone (no action blending, no
+      action-imitation reward, no behaviour cloning), DexMachina's gains (kp 1000, kv 10 at the
+      reference mass) with its 50 N force limit, held at full strength for the first fifth of
+      `T_decay`, then decayed exponentially in gain (`support_decay`) to 0 at `T_decay`;
+    - the **task reward** `5 exp(-20 d_pos) exp(-5 d_rot)` instead of the object imitation terms;
+    - **auxiliary** terms, small: wrist position and orientation and fingertips at weight 0.1 with
+      DexMachina's sensitivities 3, 10, 20, the contact-force term at 0.5 (DexMachina matches contact
+      positions instead: our fingertip force term stands in for it);
+    - **no dense hand imitation**: no joint position / velocity or wrist velocity terms.
+
+    Not reproduced: its dial-back of the gains when episodes collapse."""
+    c = _base(cfg)
+    r = c.env.reward
+    zero = {k: Term(0.0, getattr(r, k).sensitivity) for k in (*HAND_TERMS, *OBJECT_TERMS)}
+    aux = {"wrist_pos": Term(0.1, 3.0), "wrist_rot": Term(0.1, 10.0)} | {k: Term(0.1, 20.0) for k in TIPS}
+    reward = dataclasses.replace(r, **(zero | aux), contact_force=0.5, task=5.0, task_pos=20.0, task_rot=5.0)
+    gains = dataclasses.replace(cfg.env.shadow.gains, kp_cfg=1000.0, kd_cfg=10.0, max_force=50.0)
+    shadow = dataclasses.replace(cfg.env.shadow, enabled=True, blend=False, support=True,
+                                 support_decay="exponential", gains=gains)  # fmt: skip
+    cur = dataclasses.replace(c.curriculum, t_hold=0.2 * c.curriculum.t_decay)
+    return dataclasses.replace(c, env=dataclasses.replace(c.env, reward=reward, shadow=shadow), curriculum=cur)
+
+
 def _no_anneal(cfg: TrainConfig) -> TrainConfig:
     c = cfg.curriculum
     return dataclasses.replace(cfg, curriculum=dataclasses.replace(c, anneal=False))
@@ -72,6 +101,9 @@ METHODS: dict[str, Method] = {
         Method("gr_lsc", "base + goal reward + entropy decay and bound loss",
                lambda c: _with_lsc(_with_goal(_base(c), c), c)),
         Method("unibyd", "shadow engine + goal reward with annealing + entropy decay + bound loss", lambda c: c),
+        Method("dexmachina", "DexMachina-style: decaying virtual object controller (support only, 50 N), "
+               "product task reward exp(-20 d_pos) exp(-5 d_rot), small auxiliary wrist / fingertip / contact "
+               "terms, no dense hand imitation, no goal reward", _dexmachina),
         Method("only_rl", "UniBYD without the hand-imitation reward terms", _only_rl),
         Method("no_bound", "UniBYD without the bound loss",
                lambda c: dataclasses.replace(c, ppo=dataclasses.replace(c.ppo, c_bound=0.0))),

@@ -39,6 +39,9 @@ class CurriculumConfig:
 
     t_decay: float = 150.0
     """Epochs over which the shadow engine (action blending and object support) fades out."""
+    t_hold: float = 0.0
+    """Epochs at `beta = 1` before the fade starts (the paper: 0; DexMachina holds its virtual
+    controller's gains for a waiting period); the fade still ends at `t_decay`."""
     t_early: float = 100.0
     """Earliest epoch at which the goal reward may start (before `t_decay`)."""
     t_entropy_decay: float = 150.0
@@ -73,9 +76,14 @@ class CurriculumConfig:
     """With `unit = "epoch"`: per-env control steps per epoch (the PPO horizon)."""
 
 
-def shadow_beta(e: float, t_decay: float) -> float:
-    """`beta = max(0, 1 - e / T_decay)`: the expert's share of the executed action and of the support gains."""
-    return max(0.0, 1.0 - e / t_decay) if t_decay > 0 else 0.0
+def shadow_beta(e: float, t_decay: float, t_hold: float = 0.0) -> float:
+    """`beta = max(0, 1 - e / T_decay)`: the expert's share of the executed action and of the support
+    gains; with a hold, 1 until `t_hold`, then linearly to 0 at `t_decay`."""
+    if t_decay <= 0:
+        return 0.0
+    if t_hold <= 0:
+        return max(0.0, 1.0 - e / t_decay)
+    return min(1.0, max(0.0, 1.0 - (e - t_hold) / max(t_decay - t_hold, 1e-9)))
 
 
 def transition_factor(sr: float, delta_min: float, gamma_scale: float) -> float:
@@ -172,7 +180,7 @@ class Curriculum:
         e, sr, c = self.progress, self.success_rate, self.cfg
         w_imi, w_goal = reward_weights(e, sr, c)
         return Schedule(
-            beta=shadow_beta(e, c.t_decay),
+            beta=shadow_beta(e, c.t_decay, c.t_hold),
             w_imi=w_imi,
             w_goal=w_goal,
             scale=tighten_scale(self.env_steps, c.t_tighten, c.s_final),

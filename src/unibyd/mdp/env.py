@@ -146,9 +146,10 @@ class _Group:
         policy = action.clamp(-1.0, 1.0)
         shadow = cfg.shadow.enabled and schedule.training
         beta = schedule.beta if shadow else 0.0
+        mix = beta if cfg.shadow.blend else 0.0  # the expert's share of the executed action
         wq = self.wrist_qpos()
         expert = self.expert_action(wq)
-        executed = blend(policy, expert, beta) if beta > 0 else policy
+        executed = blend(policy, expert, mix) if mix > 0 else policy
         self.backend.set_ctrl(self.actions.decode(executed, wq))
         nxt = (self.frame + 1).clamp(max=self.t_max - 1)
         support = support_share(beta, cfg.shadow) if cfg.shadow.support else 0.0
@@ -167,8 +168,8 @@ class _Group:
             sim.obj_pos, sim.obj_quat, sim.obj_linvel, sim.obj_angvel,
             e.obj_pos[f], e.obj_quat[f], e.obj_linvel[f], e.obj_angvel[f], cfg.reward,
         )  # fmt: skip
-        if beta > 0:
-            terms["action"] = R.action_reward(policy, expert, self.actions.mask, beta, cfg.reward)
+        if mix > 0:
+            terms["action"] = R.action_reward(policy, expert, self.actions.mask, mix, cfg.reward)
         imitation = torch.stack(list(terms.values())).sum(0)
         pe = (sim.obj_pos - e.obj_pos[f]).norm(dim=-1)
         oe = quat_angle(sim.obj_quat, e.obj_quat[f])

@@ -74,6 +74,13 @@ class RewardConfig:
     obj_rot: Term = Term(1.0, 3.0)
     obj_vel: Term = Term(0.1, 1.0)
     obj_angvel: Term = Term(0.1, 1.0)
+    task: float = 0.0
+    """Weight of DexMachina's task reward `exp(-task_pos d_pos) exp(-task_rot d_rot)` (a product: high
+    only where position and orientation both track the demo); 0 (UniBYD): no such term."""
+    task_pos: float = 20.0
+    """DexMachina's position sensitivity [1/m]."""
+    task_rot: float = 5.0
+    """DexMachina's orientation sensitivity [1/rad]."""
     power: float = 0.5
     """Weight of the power penalty `sum |tau qdot|` [W]."""
     power_wrist: bool = False
@@ -139,13 +146,18 @@ def object_rewards(
     pos: Tensor, quat: Tensor, linvel: Tensor, angvel: Tensor,
     target_pos: Tensor, target_quat: Tensor, target_linvel: Tensor, target_angvel: Tensor, cfg: RewardConfig,
 ) -> dict[str, Tensor]:  # fmt: skip
-    """Weighted object terms (N,): position [m], orientation, velocities (N, 3) against the expert's."""
-    return {
-        "obj_pos": kernel((pos - target_pos).norm(dim=-1), cfg.obj_pos),
-        "obj_rot": kernel(quat_angle(quat, target_quat), cfg.obj_rot),
+    """Weighted object terms (N,): position [m], orientation, velocities (N, 3) against the expert's;
+    with `cfg.task > 0` also DexMachina's product `task` term."""
+    d_pos, d_rot = (pos - target_pos).norm(dim=-1), quat_angle(quat, target_quat)
+    out = {
+        "obj_pos": kernel(d_pos, cfg.obj_pos),
+        "obj_rot": kernel(d_rot, cfg.obj_rot),
         "obj_vel": kernel(mean_abs(linvel, target_linvel), cfg.obj_vel),
         "obj_angvel": kernel(mean_abs(angvel, target_angvel), cfg.obj_angvel),
     }
+    if cfg.task > 0:
+        out["task"] = cfg.task * torch.exp(-cfg.task_pos * d_pos) * torch.exp(-cfg.task_rot * d_rot)
+    return out
 
 
 def action_reward(policy: Tensor, expert: Tensor, mask: Tensor, beta: Tensor | float, cfg: RewardConfig) -> Tensor:

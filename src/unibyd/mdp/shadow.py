@@ -42,6 +42,9 @@ class ShadowConfig:
     """Blend the expert's action and support the object while beta > 0 (off: the paper's `base`)."""
     support: bool = True
     """The object support part (off: action blending only)."""
+    blend: bool = True
+    """The action-blending part (off: object support only, DexMachina's virtual object controller;
+    no action-imitation reward and no behaviour cloning then either)."""
     stored_action: Literal["executed", "policy"] = "policy"
     """The action PPO stores and updates on (see the module docstring)."""
     gains: SupportConfig = SupportConfig()

@@ -188,7 +188,8 @@ class Trainer:
         self.model.value_normaliser.update(returns.reshape(-1, 1), self.comm)
         batch = roll.batch(adv, returns, self.model.log_std)
         schedule = self.curriculum.schedule()
-        bc = cfg.c_bc * schedule.beta if self.cfg.env.shadow.enabled else 0.0
+        shadow = self.cfg.env.shadow
+        bc = cfg.c_bc * schedule.beta if shadow.enabled and shadow.blend else 0.0
         stats = ppo_update(self.model, self.optimiser, batch, cfg, schedule.entropy, self.generator, self.comm, bc)
         self.model.normaliser.update(roll.obs.flatten(0, 1), self.comm)
         real = self.env.action_mask.reshape(-1, self.env.action_size).any(0)

@@ -120,18 +120,13 @@ def make_backend(
     support: SupportConfig = SupportConfig(),
 ) -> Backend:
     """A backend of `num_envs` copies of `scene`: `cpu` (native MuJoCo on `nthread` threads, default
-    all cores) or `warp` (MuJoCo Warp on a GPU, the `warp` extra)."""
+    all cores) or `warp` (MuJoCo Warp, on a GPU when there is one; the `warp` extra)."""
     if sim == "cpu":
         from unibyd.sim.cpu import CpuBackend
 
         return CpuBackend(scene, num_envs, nthread=nthread, max_qvel=max_qvel, support=support)
     if sim == "warp":
-        try:
-            from unibyd.sim import warp  # type: ignore[attr-defined]
-        except ImportError:
-            raise SimError(
-                "the warp backend is not available in this version (it needs `pip install unibyd[warp]` "
-                "and the MuJoCo Warp backend module); use --sim cpu"
-            ) from None
-        return warp.WarpBackend(scene, num_envs, max_qvel=max_qvel, support=support)  # type: ignore[no-any-return]
+        from unibyd.sim.warp import WarpBackend  # raises SimError naming the extra when Warp is missing
+
+        return WarpBackend(scene, num_envs, max_qvel=max_qvel, support=support)
     raise SimError(f"unknown backend {sim!r}; known: cpu, warp")

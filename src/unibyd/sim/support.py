@@ -50,6 +50,9 @@ class SupportConfig:
     implicit: bool = False
     """Evaluate the PD in its stable implicit form over each physics step (unconditionally stable,
     but softer: measured worse tracking than the explicit PD at these gains and 240 Hz)."""
+    max_force: float | None = None
+    """Limit on the PD force's magnitude [N] before `beta` scales it (DexMachina's virtual controller:
+    50 N); None: no limit. Gravity compensation is not limited."""
 
     @classmethod
     def paper(cls) -> SupportConfig:
@@ -107,6 +110,10 @@ def support_wrench(
     beta_t = torch.as_tensor(beta, dtype=pos.dtype).reshape(-1, 1)
     kp, kd = beta_t * (cfg.kp_cfg / cfg.m_ref), beta_t * (cfg.kd_cfg / cfg.m_ref)
     force = inertia.mass * _spd(target_pos - pos, target_linvel - linvel, kp, kd, dt)
+    if cfg.max_force is not None:  # the limit applies to the full-gain force, then beta scales it
+        full = force / beta_t.clamp(min=1e-12)
+        scale = (cfg.max_force / full.norm(dim=-1, keepdim=True).clamp(min=1e-12)).clamp(max=1.0)
+        force = force * scale
     if cfg.gravity_compensation:
         force = force + beta_t * torch.tensor([0.0, 0.0, inertia.mass * gravity], dtype=pos.dtype)
     e_rot = quat_to_rotvec(quat_mul(target_quat, quat_conj(quat)))
