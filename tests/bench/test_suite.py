@@ -81,6 +81,13 @@ def test_each_method_switches_exactly_its_mechanism() -> None:
     assert (rd.task, rd.task_pos, rd.task_rot) == (5.0, 20.0, 5.0) and ru.task == 0
     assert all(getattr(rd, k).weight == 0 for k in ("joint_pos", "joint_vel", "wrist_vel", "wrist_angvel", "obj_pos"))
     assert rd.wrist_pos.weight == rd.tip_thumb.weight == 0.1
+    # the sensitivity sweep: one schedule constant at 0.5x / 1.5x of the budget's, the others unchanged
+    for field in ("t_decay", "t_early", "t_entropy_decay"):
+        for factor in (0.5, 1.5):
+            c = cfg[f"{field}_x{factor:g}"].curriculum
+            for other in ("t_decay", "t_early", "t_entropy_decay"):
+                want = getattr(u.curriculum, other) * (factor if other == field else 1.0)
+                assert getattr(c, other) == pytest.approx(want), (field, factor, other)
 
 
 def test_sweep_writes_one_json_per_entry_resumes_and_reports(tmp_path: Path) -> None:

@@ -4,9 +4,10 @@ All share the environment, the hand, the early stopping and the evaluation (as i
 `mechanism` line is printed in the report. `retarget` trains nothing: the expert's own actions in
 physics without support (the Retarget baseline).
 
-`dexmachina` is the DexMachina-style baseline (`_dexmachina`). Not here yet (issue 8): the
-ManipTrans-style residual policy on a hand-only imitator with its gravity / friction curricula; the
-`v_morph` ablation (needs a mixed-hand run) and the +-50 % sensitivity sweeps.
+`dexmachina` is the DexMachina-style baseline (`_dexmachina`); `t_decay_x0.5` ... `t_entropy_decay_x1.5`
+the appendix's +-50 % sensitivity sweep (`SENSITIVITY`), relative to the budget's schedule. Not here
+yet (issue 8): the ManipTrans-style residual policy on a hand-only imitator with its gravity /
+friction curricula; the `v_morph` ablation (needs a mixed-hand run).
 """
 
 from __future__ import annotations
@@ -90,6 +91,19 @@ def _no_anneal(cfg: TrainConfig) -> TrainConfig:
     return dataclasses.replace(cfg, curriculum=dataclasses.replace(c, anneal=False))
 
 
+SENSITIVITY = {"t_decay": "T_decay", "t_early": "T_early", "t_entropy_decay": "T_entropy_decay"}
+"""The appendix's sensitivity sweep: each of these `CurriculumConfig` fields at 0.5x and 1.5x."""
+
+
+def _scaled(field: str, factor: float) -> Method:
+    def make(cfg: TrainConfig) -> TrainConfig:
+        value = getattr(cfg.curriculum, field) * factor
+        return dataclasses.replace(cfg, curriculum=dataclasses.replace(cfg.curriculum, **{field: value}))
+
+    what = f"UniBYD with {SENSITIVITY[field]} x {factor:g} (the sensitivity sweep)"
+    return Method(f"{field}_x{factor:g}", what, make)
+
+
 METHODS: dict[str, Method] = {
     m.name: m
     for m in [
@@ -110,5 +124,6 @@ METHODS: dict[str, Method] = {
         Method("no_entropy", "UniBYD without the entropy bonus",
                lambda c: dataclasses.replace(c, curriculum=dataclasses.replace(c.curriculum, entropy_start=0.0))),
         Method("no_anneal", "UniBYD with the goal reward at fixed weights from the start (no annealing)", _no_anneal),
+        *(_scaled(field, factor) for field in SENSITIVITY for factor in (0.5, 1.5)),
     ]
 }  # fmt: skip
