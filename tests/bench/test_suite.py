@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from tests.conftest import shared_dir
 from unibyd.bench.methods import HAND_TERMS, METHODS
@@ -60,6 +62,7 @@ def test_each_method_switches_exactly_its_mechanism() -> None:
         "no_entropy": (True, True, False, True),
         "no_anneal": (True, True, True, True),
         "dexmachina": (True, False, False, False),
+        "maniptrans": (False, False, False, False),
     }
     for m, want in expect.items():
         assert (shadow[m], goal[m], entropy[m], bound[m]) == want, m
@@ -81,6 +84,9 @@ def test_each_method_switches_exactly_its_mechanism() -> None:
     assert (rd.task, rd.task_pos, rd.task_rot) == (5.0, 20.0, 5.0) and ru.task == 0
     assert all(getattr(rd, k).weight == 0 for k in ("joint_pos", "joint_vel", "wrist_vel", "wrist_angvel", "obj_pos"))
     assert rd.wrist_pos.weight == rd.tip_thumb.weight == 0.1
+    mt = cfg["maniptrans"].curriculum
+    assert (mt.t_gravity, mt.friction_start, mt.t_friction) == pytest.approx((0.4 * mt.t_decay, 3.0, 0.4 * mt.t_decay))
+    assert (u.curriculum.t_gravity, u.curriculum.friction_start) == (0.0, 1.0)
     # the sensitivity sweep: one schedule constant at 0.5x / 1.5x of the budget's, the others unchanged
     for field in ("t_decay", "t_early", "t_entropy_decay"):
         for factor in (0.5, 1.5):
@@ -168,3 +174,19 @@ def test_the_ray_executor_runs_each_entry_as_a_ray_task(tmp_path: Path) -> None:
         )
     finally:
         ray.shutdown()
+
+
+def test_maniptrans_trains_a_hand_only_imitator_then_a_residual_on_it(tmp_path: Path) -> None:
+    budget = dataclasses.replace(TINY, max_epochs=3, eval_every=0)
+    (row,) = run_sweep([LIFT], ["maniptrans"], 1, tmp_path, budget, Paths())
+    run = entry_path(tmp_path, LIFT, "maniptrans", 0).with_suffix("")
+    first = json.loads((run / "imitator" / "config.json").read_text())
+    assert first["inputs"]["hand_only"] and first["task"].endswith("/hand_only")
+    second = json.loads((run / "config.json").read_text())
+    assert second["resolved"]["base_policy"] == str(run / "imitator" / "checkpoint.pt")
+    assert second["resolved"]["curriculum"]["friction_start"] == 3.0
+    # a third of the epochs for the imitator, the rest for the residual; both count
+    assert row["imitator_env_steps"] == 1 * budget.num_envs * 32 and row["epochs"] == 2
+    assert row["env_steps"] == 3 * budget.num_envs * 32
+    state = torch.load(run / "checkpoint.pt", weights_only=False)
+    assert any(k.startswith("base.") for k in state["model"])  # the residual model holds its base

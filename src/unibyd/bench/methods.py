@@ -4,10 +4,10 @@ All share the environment, the hand, the early stopping and the evaluation (as i
 `mechanism` line is printed in the report. `retarget` trains nothing: the expert's own actions in
 physics without support (the Retarget baseline).
 
-`dexmachina` is the DexMachina-style baseline (`_dexmachina`); `t_decay_x0.5` ... `t_entropy_decay_x1.5`
-the appendix's +-50 % sensitivity sweep (`SENSITIVITY`), relative to the budget's schedule. Not here
-yet (issue 8): the ManipTrans-style residual policy on a hand-only imitator with its gravity /
-friction curricula; the `v_morph` ablation (needs a mixed-hand run).
+`maniptrans` and `dexmachina` are the ManipTrans- and DexMachina-style baselines (`_maniptrans`,
+`_dexmachina`); `t_decay_x0.5` ... `t_entropy_decay_x1.5` the appendix's +-50 % sensitivity sweep
+(`SENSITIVITY`), relative to the budget's schedule. Not here yet (issue 8): the `v_morph` ablation
+(needs a mixed-hand run).
 """
 
 from __future__ import annotations
@@ -25,6 +25,9 @@ class Method:
     name: str
     mechanism: str
     config: Callable[[TrainConfig], TrainConfig] | None  # None: no training (the Retarget baseline)
+    imitator: bool = False
+    """Two stages (ManipTrans): first a hand-only imitator (`base` on the task without its object) for
+    a third of the budget, then `config` (a residual policy on it) for the rest (`bench.runner`)."""
 
 
 def _base(cfg: TrainConfig) -> TrainConfig:
@@ -86,6 +89,19 @@ def _dexmachina(cfg: TrainConfig) -> TrainConfig:
     return dataclasses.replace(c, env=dataclasses.replace(c.env, reward=reward, shadow=shadow), curriculum=cur)
 
 
+def _maniptrans(cfg: TrainConfig) -> TrainConfig:
+    """ManipTrans-style, its second stage (`../shared/NOTES-peers.md`): `base` (imitation reward only:
+    no shadow engine, no goal reward; strict time alignment, as every method here) learning a
+    **residual** on the hand-only imitator of its first stage (`TrainConfig.base_policy`, set by the
+    runner), with ManipTrans's **gravity curriculum** (the object's weight from 0 to full) and
+    **friction curriculum** (3x down to 1x) over 0.4 `T_decay` (60 epochs of 32 steps at the paper's
+    150: ManipTrans's 1,920 steps)."""
+    c = _base(cfg)
+    ramp = 0.4 * cfg.curriculum.t_decay
+    cur = dataclasses.replace(c.curriculum, t_gravity=ramp, friction_start=3.0, t_friction=ramp)
+    return dataclasses.replace(c, curriculum=cur)
+
+
 def _no_anneal(cfg: TrainConfig) -> TrainConfig:
     c = cfg.curriculum
     return dataclasses.replace(cfg, curriculum=dataclasses.replace(c, anneal=False))
@@ -118,6 +134,9 @@ METHODS: dict[str, Method] = {
         Method("dexmachina", "DexMachina-style: decaying virtual object controller (support only, 50 N), "
                "product task reward exp(-20 d_pos) exp(-5 d_rot), small auxiliary wrist / fingertip / contact "
                "terms, no dense hand imitation, no goal reward", _dexmachina),
+        Method("maniptrans", "ManipTrans-style: a residual policy on a hand-only imitator trained first (a third of "
+               "the budget), imitation reward only, gravity (0 -> 1) and friction (3x -> 1x) curricula, no shadow "
+               "engine, no goal reward", _maniptrans, imitator=True),
         Method("only_rl", "UniBYD without the hand-imitation reward terms", _only_rl),
         Method("no_bound", "UniBYD without the bound loss",
                lambda c: dataclasses.replace(c, ppo=dataclasses.replace(c.ppo, c_bound=0.0))),

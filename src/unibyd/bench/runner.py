@@ -109,6 +109,12 @@ def train_config(method: str, seed: int, budget: Budget) -> TrainConfig:
     return make(cfg)
 
 
+def _imitator_budget(budget: Budget, share: float) -> Budget:
+    """`share` of the budget's epochs and minutes (at least one epoch)."""
+    minutes = None if budget.max_minutes is None else budget.max_minutes * share
+    return dataclasses.replace(budget, max_epochs=max(1, round(budget.max_epochs * share)), max_minutes=minutes)
+
+
 def time_to_goal(metrics: list[dict[str, Any]], goal: float = SR_GOAL) -> dict[str, float | None]:
     """Env steps and minutes at the first periodic evaluation with SR >= goal (None: never)."""
     for m in metrics:
@@ -122,7 +128,7 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
     from unibyd.rl.cli import Eval, Train
     from unibyd.rl.evaluate import EvalConfig
     from unibyd.rl.report import read_metrics
-    from unibyd.rl.runner import CHECKPOINT
+    from unibyd.rl.runner import BEST, CHECKPOINT
 
     path = entry_path(out, task, method, seed)
     if path.exists():
@@ -144,8 +150,20 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
         row |= result.as_dict() | {"epochs": 0, "env_steps": 0.0, "train_minutes": 0.0, "steps_to_sr": None,
                                    "minutes_to_sr": None}  # fmt: skip
     else:
-        train = dataclasses.replace(train, train=train_config(method, seed, budget),
-                                    resume=(run_dir / CHECKPOINT).exists())  # fmt: skip
+        cfg = train_config(method, seed, budget)
+        if METHODS[method].imitator:  # ManipTrans: a hand-only imitator first, a third of the budget
+            stage = _imitator_budget(budget, 1 / 3)
+            imitator = run_dir / "imitator"
+            if not (imitator / "done").exists():
+                first = dataclasses.replace(train, run_dir=imitator, hand_only=True, train=train_config("base", seed, stage),  # noqa: E501
+                                            resume=(imitator / CHECKPOINT).exists())  # fmt: skip
+                with contextlib.redirect_stdout(io.StringIO()):
+                    first.run()
+                atomic_write(imitator / "done", b"")
+            base = imitator / BEST if (imitator / BEST).exists() else imitator / CHECKPOINT
+            rest = _imitator_budget(budget, 2 / 3)
+            cfg = dataclasses.replace(cfg, base_policy=base, max_epochs=rest.max_epochs, max_minutes=rest.max_minutes)
+        train = dataclasses.replace(train, train=cfg, resume=(run_dir / CHECKPOINT).exists())
         with contextlib.redirect_stdout(io.StringIO()):
             train.run()
             Eval(run_dir=run_dir, eval=evaluation).run()
@@ -159,6 +177,14 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
             "train_minutes": last["time/elapsed"] / 60.0, **time_to_goal(metrics),
             "curve": [{k: m[k] for k in keys if k in m} for m in metrics if "eval/SR" in m],
         }  # fmt: skip
+        if METHODS[method].imitator:  # the imitator's steps and minutes count too
+            first_log = read_metrics(run_dir / "imitator") or [{"samples": 0.0, "time/elapsed": 0.0}]
+            steps, minutes = float(first_log[-1]["samples"]), first_log[-1]["time/elapsed"] / 60.0
+            row |= {"imitator_env_steps": steps, "imitator_minutes": minutes, "env_steps": row["env_steps"] + steps,
+                    "train_minutes": row["train_minutes"] + minutes}  # fmt: skip
+            if row["steps_to_sr"] is not None:
+                row["steps_to_sr"] += steps
+                row["minutes_to_sr"] += minutes
     row["seconds"] = time.perf_counter() - t0
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"  # where it ran (a Ray node, a pool process)
     atomic_write(path, json.dumps(row, indent=1).encode())

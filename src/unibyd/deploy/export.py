@@ -62,14 +62,15 @@ def _quiet() -> Iterator[None]:
 
 
 class PolicyMean(nn.Module):
-    """`obs (N, O) -> mu (N, A)`: the actor behind its observation normaliser."""
+    """`obs (N, O) -> mu (N, A)`: the policy's mean (the actor behind its observation normaliser; a
+    residual policy's base included)."""
 
     def __init__(self, model: ActorCritic) -> None:
         super().__init__()
-        self.normaliser, self.actor = model.normaliser, model.actor
+        self.model = model
 
     def forward(self, obs: Tensor) -> Tensor:
-        return self.actor(self.normaliser(obs))
+        return self.model.mean(obs)
 
 
 def metadata(run: LoadedRun) -> dict[str, str]:

@@ -39,6 +39,14 @@ class CurriculumConfig:
 
     t_decay: float = 150.0
     """Epochs over which the shadow engine (action blending and object support) fades out."""
+    t_gravity: float = 0.0
+    """Epochs over which the object's gravity ramps from 0 to 1 (ManipTrans: its first 1,920 steps,
+    60 epochs of 32); 0: full gravity from the start (UniBYD)."""
+    friction_start: float = 1.0
+    """Factor on the object's friction at epoch 0, down linearly to 1 over `t_friction` epochs
+    (ManipTrans: 3); 1: none (UniBYD)."""
+    t_friction: float = 0.0
+    """Epochs of the friction curriculum (0: none)."""
     t_hold: float = 0.0
     """Epochs at `beta = 1` before the fade starts (the paper: 0; DexMachina holds its virtual
     controller's gains for a waiting period); the fade still ends at `t_decay`."""
@@ -132,6 +140,10 @@ class Schedule:
     entropy: float
     training: bool = True
     """False: the evaluation protocol (policy alone, frame-0 starts, the fixed PE/OE test)."""
+    gravity: float = 1.0
+    """Share of the object's weight that acts on it (ManipTrans's gravity curriculum; 1: all)."""
+    friction: float = 1.0
+    """Factor on the object's friction (ManipTrans's friction curriculum; 1: as built)."""
 
     @classmethod
     def evaluation(cls) -> Schedule:
@@ -186,6 +198,10 @@ class Curriculum:
             scale=tighten_scale(self.env_steps, c.t_tighten, c.s_final),
             strict=in_imitation_phase(e, sr, c),
             entropy=entropy_coef(e, c.entropy_start, c.t_entropy_decay),
+            gravity=min(1.0, e / c.t_gravity) if c.t_gravity > 0 else 1.0,
+            friction=c.friction_start + (1.0 - c.friction_start) * min(1.0, e / c.t_friction)
+            if c.t_friction > 0
+            else 1.0,
         )
 
     def state_dict(self) -> dict[str, Any]:

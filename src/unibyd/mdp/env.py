@@ -25,6 +25,7 @@ import dataclasses
 import warnings
 from collections.abc import Callable, Sequence
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -36,7 +37,7 @@ from unibyd.mdp.observations import ObsBuilder, ObsConfig, ObsLayout
 from unibyd.mdp.shadow import ShadowConfig, support_share
 from unibyd.mdp.targets import HandTargets
 from unibyd.mdp.task import Task
-from unibyd.sim.backend import SimName, make_backend
+from unibyd.sim.backend import SimError, SimName, make_backend
 from unibyd.sim.quat import quat_angle
 from unibyd.sim.support import ObjectTarget
 
@@ -112,6 +113,16 @@ class _Group:
         self.frame = torch.zeros(n, dtype=torch.long)
         self.steps = torch.zeros(n, dtype=torch.long)
         self.supporting = False  # the backend's support is switched on
+        self.has_object = task.scene.object_qpos >= 0
+        # the gravity and friction curricula (ManipTrans's) act on the object through these
+        self.object_weight = (
+            float(task.scene.model.body_subtreemass[task.scene.object_body]) * float(-task.scene.model.opt.gravity[2])
+            if self.has_object
+            else 0.0
+        )
+        self.object_geoms = task.scene.object_geoms
+        self.friction0 = self._spec_friction(task) if self.has_object else None
+        self.lift_now = 0.0
 
     def start_frames(self, k: int, schedule: Schedule) -> Tensor:
         if not (schedule.training and self.cfg.random_start):
@@ -157,6 +168,7 @@ class _Group:
             target = ObjectTarget(e.obj_pos[nxt], e.obj_quat[nxt], e.obj_linvel[nxt], e.obj_angvel[nxt])
             self.backend.set_object_support(target, support)
             self.supporting = support > 0
+        self._physics_curricula(schedule)
         diverged = self.backend.step()
         self.frame, self.steps = nxt, self.steps + 1
         sim, f = self.backend.tensors, self.frame
@@ -164,15 +176,18 @@ class _Group:
         for side, h in sim.hands.items():
             for k, v in R.hand_rewards(h, _at(e.hands[side], f), self.roles[side], cfg.reward).items():
                 terms[k] = terms[k] + v if k in terms else v
-        terms |= R.object_rewards(
-            sim.obj_pos, sim.obj_quat, sim.obj_linvel, sim.obj_angvel,
-            e.obj_pos[f], e.obj_quat[f], e.obj_linvel[f], e.obj_angvel[f], cfg.reward,
-        )  # fmt: skip
+        if self.has_object:
+            terms |= R.object_rewards(
+                sim.obj_pos, sim.obj_quat, sim.obj_linvel, sim.obj_angvel,
+                e.obj_pos[f], e.obj_quat[f], e.obj_linvel[f], e.obj_angvel[f], cfg.reward,
+            )  # fmt: skip
         if mix > 0:
             terms["action"] = R.action_reward(policy, expert, self.actions.mask, mix, cfg.reward)
         imitation = torch.stack(list(terms.values())).sum(0)
-        pe = (sim.obj_pos - e.obj_pos[f]).norm(dim=-1)
-        oe = quat_angle(sim.obj_quat, e.obj_quat[f])
+        if self.has_object:
+            pe, oe = (sim.obj_pos - e.obj_pos[f]).norm(dim=-1), quat_angle(sim.obj_quat, e.obj_quat[f])
+        else:  # a hand-only task (ManipTrans's first stage): no object to be off its path
+            pe, oe = torch.zeros(self.n), torch.zeros(self.n)
         failures = self._failures(pe, oe, schedule) | {"diverged": diverged}
         failed = torch.stack(list(failures.values())).any(0)
         if schedule.training:
@@ -199,12 +214,39 @@ class _Group:
             obs, reward, terminated, truncated, success, final_obs, stored, expert, terms, pe, oe, diverged, failures
         )
 
+    @staticmethod
+    def _spec_friction(task: Task) -> np.ndarray:
+        """The object geoms' friction (G, 3) as built (the spec's: the model's may carry a curriculum)."""
+        spec = task.scene.spec
+        return np.array([spec.geom(task.scene.model.geom(int(g)).name).friction for g in task.scene.object_geoms])
+
+    def _physics_curricula(self, schedule: Schedule) -> None:
+        """ManipTrans's curricula on the object: gravity scaled by `schedule.gravity` (the rest of its
+        weight carried by an upward force at its centre of mass) and friction by `schedule.friction`
+        (the scene's model is changed in place: every env of the task, and an evaluation env sets it
+        back to 1 on its next step)."""
+        if not self.has_object:
+            return
+        lift = (1.0 - schedule.gravity) * self.object_weight
+        if lift != self.lift_now:
+            wrench = torch.zeros((self.n, 6))
+            wrench[:, 2] = lift
+            self.backend.set_object_wrench(wrench)
+            self.lift_now = lift
+        if self.friction0 is not None:
+            model = self.task.scene.model
+            want = self.friction0 * schedule.friction
+            if not np.array_equal(model.geom_friction[self.object_geoms], want):
+                if not self.backend.shares_model:
+                    raise SimError("the friction curriculum needs the cpu backend (it changes the model in place)")
+                model.geom_friction[self.object_geoms] = want
+
     def _failures(self, pe: Tensor, oe: Tensor, schedule: Schedule) -> dict[str, Tensor]:
         """Each failure criterion (N,) bool at this step; the episode fails where any holds."""
         if not schedule.training:
             return {"evaluation": T.evaluation_failure(pe, oe)}
         cfg, sim, f = self.cfg.termination, self.backend.tensors, self.frame
-        out = {"object": T.object_deviation(pe, oe, schedule.scale, cfg)}
+        out = {"object": T.object_deviation(pe, oe, schedule.scale, cfg)} if self.has_object else {}
         tips = torch.zeros(self.n, dtype=torch.bool)
         unintended = torch.zeros(self.n, dtype=torch.bool)
         n_contact = torch.zeros(self.n, dtype=torch.long)
@@ -221,8 +263,10 @@ class _Group:
                 expert_touch = eh.contacts[f] | (eh.tip_distance[f] < cfg.expert_touch)
                 unintended |= T.unintended_contact(touching, expert_touch)
         if schedule.strict:
-            out |= {"fingertip": tips, "unintended_contact": unintended}
-        else:
+            out["fingertip"] = tips
+            if self.has_object:
+                out["unintended_contact"] = unintended
+        elif self.has_object:
             out["too_few_contacts"] = T.too_few_contacts(n_contact, n_expert, self.n_min)
         started = self.steps >= cfg.t_min
         return {k: v & started for k, v in out.items()} | {"runaway": self._runaway(sim)}

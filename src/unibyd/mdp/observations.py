@@ -20,6 +20,9 @@ Per hand slot (`actions.SLOTS`: right, left; an absent hand's block is zeros wit
 Then the task block: `phase` (frame / last frame), the object relative to its start and its world
 velocities (9), and per look-ahead frame the expert object's offset and rotation vector (world, 6).
 
+A scene without an object (a hand-only task, ManipTrans's first stage) observes zeros in every part
+about the object (`OBJECT_PARTS`, `ObsLayout.hand_columns`).
+
 `present`, `morph`, `tip_mask` and `phase` are left out of running normalisation (`norm_mask` False):
 with one hand `v_morph` is a constant whose running variance is 0, and a mixed-hand batch must not
 have its descriptor rescaled by the mix of the batch.
@@ -40,6 +43,8 @@ from unibyd.sim.scene import Scene
 from unibyd.sim.tensors import SimTensors
 
 MORPH_SCALE = (5.0, float(D_MAX), 30.0)
+OBJECT_PARTS = ("object", "tips", "tip_force", "tip_touch", "object_future")
+"""The observation parts (per hand slot or task) about the object."""
 F_SLOTS = len(ROLES)
 
 
@@ -80,6 +85,16 @@ class ObsLayout:
             start += n
         return cls(parts, start, torch.tensor(mask, dtype=torch.bool))
 
+    def hand_columns(self) -> Tensor:
+        """(size,) bool: False on the parts about the object (its pose and velocities, the fingertips
+        relative to it, fingertip forces and touches, its future): what a hand-only task observes as
+        zeros and a residual policy's base never sees."""
+        out = torch.ones(self.size, dtype=torch.bool)
+        for name, sl in self.parts.items():
+            if name.split("/")[-1] in OBJECT_PARTS:
+                out[sl] = False
+        return out
+
 
 def to_frame(rot: Tensor, v: Tensor) -> Tensor:
     """World vectors `v` (N, ..., 3) in the frame of rotations `rot` (N, 3, 3): `R^T v`."""
@@ -109,6 +124,8 @@ class ObsBuilder:
         self.layout = ObsLayout.of(cfg)
         self.targets = targets
         self.origin = targets.obj_pos[0]
+        self.has_object = scene.object_qpos >= 0
+        self.hand_columns = self.layout.hand_columns()
         self.tip_slots: dict[str, Tensor] = {}
         self.joint_cols: dict[str, Tensor] = {}
         self.morph: dict[str, Tensor] = {}
@@ -182,4 +199,6 @@ class ObsBuilder:
             ],
             -1,
         )
+        if not self.has_object:  # a hand-only task: nothing about an object to observe
+            obs[:, ~self.hand_columns] = 0.0
         return obs

@@ -63,6 +63,10 @@ class Train(_Inputs):
     grip: GripConfig = dataclasses.field(default_factory=GripConfig)
     quiet: bool = False
     """No progress bar."""
+    hand_only: bool = False
+    """Train on the task without its object (the table stays): the hand follows the expert alone, no
+    object terms, failures or observations (ManipTrans's first stage, the imitator that
+    `--train.base-policy` learns a residual on)."""
     also: tuple[str, ...] = ()
     """More tasks for the same policy, one per entry: `HAND` (this demonstration retargeted to another
     hand) or `DEMO.npz:HAND`. One policy is trained across all of them (the paper's cross-embodiment
@@ -97,7 +101,10 @@ class Train(_Inputs):
         prepared = self._prepared(demo, hands, cfg)
         shape = prepared.shape(self.objects)
         name = f"{Path(self.demo).stem}/{'+'.join(h.name for h in hands.values())}"
-        return Task.build(name, hands, expert, shape, table_of(prepared, shape), self.physics, self.grip)
+        table = table_of(prepared, shape)
+        if self.hand_only:
+            return Task.build(f"{name}/hand_only", hands, expert, None, table, self.physics, self.grip)
+        return Task.build(name, hands, expert, shape, table, self.physics, self.grip)
 
     def run(self) -> None:
         from unibyd.fileio import atomic_write

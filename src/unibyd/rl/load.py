@@ -45,8 +45,8 @@ def load_run(run_dir: Path, checkpoint: Which = "best") -> LoadedRun:
     from unibyd.config_io import from_dict
     from unibyd.mdp.env import TaskVecEnv
     from unibyd.rl.cli import Train
-    from unibyd.rl.networks import ActorCritic, load_model
-    from unibyd.rl.runner import BEST, CHECKPOINT, TrainConfig
+    from unibyd.rl.networks import load_model
+    from unibyd.rl.runner import BEST, CHECKPOINT, TrainConfig, build_model
 
     config = run_dir / "config.json"
     if not config.exists():
@@ -60,7 +60,7 @@ def load_run(run_dir: Path, checkpoint: Which = "best") -> LoadedRun:
     inputs.quiet = True
     tasks = inputs.run_tasks()
     probe = TaskVecEnv(tasks[:1], 1, cfg.env, nthread=1)
-    model = ActorCritic(probe.obs_size, probe.action_size, probe.layout.norm_mask, cfg.network)
+    model = build_model(probe.layout, probe.action_size, cfg, load_base=False)  # the state dict has it all
     probe.close()
     state = torch.load(path, weights_only=False)
     load_model(model, state["model"], path)

@@ -115,9 +115,13 @@ class ActorCritic(nn.Module):
         with `NetworkConfig.clipped_log_prob`, else the Gaussian density."""
         return clipped_log_prob(dist, action) if self.clipped else dist.log_prob(action)
 
+    def mean(self, obs: Tensor) -> Tensor:
+        """The action mean `mu` (N, A) at raw observations (N, O) (the deterministic policy)."""
+        return self.actor(self.normaliser(obs))
+
     def distribution(self, obs: Tensor) -> tuple[Normal, Tensor]:
         """The action distribution and its mean `mu` (N, A) at raw observations (N, O)."""
-        mu = self.actor(self.normaliser(obs))
+        mu = self.mean(obs)
         return Normal(mu, self.log_std.exp().expand_as(mu)), mu
 
     def normalised_value(self, obs: Tensor) -> Tensor:
@@ -141,3 +145,24 @@ class ActorCritic(nn.Module):
         dist, mu = self.distribution(obs)
         action = mu if deterministic else dist.sample()
         return action, self.log_prob(dist, action).sum(-1), self.value(obs)
+
+
+class ResidualActorCritic(ActorCritic):
+    """ManipTrans's second stage: a frozen base policy (its hand-only imitator) plus a learned
+    residual, `mu(o) = mu_base(o_base) + mu_res(o)`, with the residual's own normaliser, critic and
+    standard deviation. `o_base` is the observation with the columns the base never saw (the object's,
+    `base_columns` False) set to zero, as in its hand-only training. The residual's last layer starts
+    at 0.01 gain: at first the policy is the imitator."""
+
+    base_columns: Tensor
+
+    def __init__(self, base: ActorCritic, base_columns: Tensor, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.base = base
+        self.base.requires_grad_(False)
+        self.register_buffer("base_columns", base_columns.clone().bool())
+
+    def mean(self, obs: Tensor) -> Tensor:
+        with torch.no_grad():
+            base = self.base.mean(torch.where(self.base_columns, obs, torch.zeros_like(obs)))
+        return base + self.actor(self.normaliser(obs))

@@ -30,14 +30,16 @@ from typing import Any
 
 import torch
 
+from unibyd.config_io import from_dict
 from unibyd.fileio import atomic_write
 from unibyd.mdp.actions import exploration_std
 from unibyd.mdp.curriculum import Curriculum, CurriculumConfig
 from unibyd.mdp.env import EnvConfig, TaskVecEnv
+from unibyd.mdp.observations import ObsLayout
 from unibyd.mdp.task import Task
 from unibyd.rl.distributed import Collective, Local
 from unibyd.rl.early_stop import EarlyStopConfig, should_stop
-from unibyd.rl.networks import ActorCritic, NetworkConfig, load_model
+from unibyd.rl.networks import ActorCritic, NetworkConfig, ResidualActorCritic, load_model
 from unibyd.rl.ppo import PPOConfig, ppo_update
 from unibyd.rl.run_log import RunLog
 from unibyd.rl.storage import Rollout, gae
@@ -67,6 +69,10 @@ class TrainConfig:
     """Epochs between checkpoints (and at the end)."""
     nthread: int | None = None
     """Simulation threads (default: all cores)."""
+    base_policy: Path | None = None
+    """ManipTrans's second stage: the checkpoint of a hand-only imitator (trained on the task without
+    its object, `unibyd train --hand-only`) that the policy learns a residual on
+    (`networks.ResidualActorCritic`); None: a plain policy."""
     sim: SimName = "cpu"
     """Simulation backend: `cpu` (native MuJoCo) or `warp` (MuJoCo Warp, the `warp` extra; a GPU when
     there is one)."""
@@ -80,6 +86,29 @@ class TrainConfig:
     tensorboard: bool = True
     """Also log every metric to TensorBoard (`RUN/tb/`, x axis: env steps) when the `tensorboard`
     package is installed (`pip install 'unibyd[tensorboard]'`); without it a note is printed once."""
+
+
+def build_model(layout: ObsLayout, action_size: int, cfg: TrainConfig, load_base: bool = True) -> ActorCritic:
+    """The run's policy: an `ActorCritic`, or with `cfg.base_policy` a `ResidualActorCritic` on that
+    checkpoint's policy (its weights loaded when `load_base`; else only its shape, from its file
+    when it is there, else `cfg.network`, for a state dict that holds the base already)."""
+    init_std = exploration_std(cfg.env.action)
+    if cfg.base_policy is None:
+        return ActorCritic(layout.size, action_size, layout.norm_mask, cfg.network, init_std)
+    path = Path(cfg.base_policy)
+    state = torch.load(path, weights_only=False) if path.exists() else None
+    if state is None and load_base:
+        raise FileNotFoundError(f"no base policy checkpoint at {path}")
+    network = cfg.network
+    if state is not None and "config" in state:
+        network = from_dict(NetworkConfig, state["config"]["network"])
+    base = ActorCritic(layout.size, action_size, layout.norm_mask, network)
+    if load_base and state is not None:
+        load_model(base, state["model"], path)
+    base.eval()
+    return ResidualActorCritic(
+        base, layout.hand_columns(), layout.size, action_size, layout.norm_mask, cfg.network, init_std
+    )
 
 
 class Trainer:
@@ -102,10 +131,7 @@ class Trainer:
         self.is_writer = is_writer and comm.is_writer and run_dir is not None
         env_cfg = dataclasses.replace(cfg.env, seed=cfg.seed + 7919 * comm.rank)
         self.env = TaskVecEnv(tasks, cfg.num_envs, env_cfg, sim=cfg.sim, nthread=cfg.nthread)
-        self.model = ActorCritic(
-            self.env.obs_size, self.env.action_size, self.env.layout.norm_mask, cfg.network,
-            exploration_std(cfg.env.action),
-        )  # fmt: skip
+        self.model = build_model(self.env.layout, self.env.action_size, cfg)
         if isinstance(comm, Collective):
             comm.broadcast(self.model)  # one initial model everywhere
         self.optimiser = torch.optim.Adam(self.model.parameters(), lr=cfg.ppo.lr)

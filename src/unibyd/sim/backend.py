@@ -42,6 +42,10 @@ class SimError(UniBYDError, RuntimeError):
 class Backend(abc.ABC):
     """N envs of one scene. Arrays are (N, ...) torch tensors; states are float64, the rest float32."""
 
+    shares_model: bool = False
+    """Steps `scene.model` itself, so changing the model's parameters (a friction curriculum) takes
+    effect at the next step (the CPU backend); False: it holds a copy (Warp)."""
+
     def __init__(
         self, scene: Scene, num_envs: int, max_qvel: float = MAX_QVEL, support: SupportConfig = SupportConfig()
     ) -> None:

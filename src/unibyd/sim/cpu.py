@@ -33,6 +33,8 @@ def _numpy(x: torch.Tensor | np.ndarray) -> np.ndarray:
 class CpuBackend(Backend):
     """`num_envs` envs of `scene` on `nthread` threads (default: the CPU cores this process may use)."""
 
+    shares_model = True
+
     def __init__(
         self,
         scene: Scene,
