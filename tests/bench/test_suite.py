@@ -30,7 +30,11 @@ def test_full_suite_has_the_papers_groups_and_categories() -> None:
         assert len(cats) >= least, group
     assert {t.group for t in tier_tasks("dev")} == {"2-finger", "3-finger", "5-finger", "5-finger two hands"}
     assert all(t.synthetic and "/" not in t.hand for t in tier_tasks("smoke"))  # no files needed
-    assert [t.hand for t in select(tasks, hands=("inspire",))] == [GROUP_HANDS["5-finger"][0]] * len(GRAB_CATEGORIES)
+    one_hand = [t for t in select(tasks, hands=("inspire",)) if t.group != "mixed hands"]
+    assert [t.hand for t in one_hand] == [GROUP_HANDS["5-finger"][0]] * len(GRAB_CATEGORIES)
+    mixed = select(tasks, groups=("mixed hands",))
+    assert mixed and all(len(t.hands) >= 2 for t in mixed)
+    assert mixed[0].name == "lift/parallel_gripper+three_finger"
 
 
 def test_grab_sequences_of_the_suite_exist() -> None:
@@ -190,3 +194,15 @@ def test_maniptrans_trains_a_hand_only_imitator_then_a_residual_on_it(tmp_path: 
     assert row["env_steps"] == 3 * budget.num_envs * 32
     state = torch.load(run / "checkpoint.pt", weights_only=False)
     assert any(k.startswith("base.") for k in state["model"])  # the residual model holds its base
+
+
+def test_the_vmorph_ablation_trains_one_policy_across_hands_without_the_descriptor(tmp_path: Path) -> None:
+    from unibyd.bench.suite import MIXED
+
+    task = MIXED[0]  # the synthetic lift on the built-in gripper and three-finger hand
+    budget = dataclasses.replace(TINY, max_epochs=1, eval_every=0)
+    rows = run_sweep([task], ["retarget", "no_vmorph"], 1, tmp_path, budget, Paths())
+    assert [r["task"] for r in rows] == [task.name] * 2
+    info = json.loads((entry_path(tmp_path, task, "no_vmorph", 0).with_suffix("") / "config.json").read_text())
+    assert info["task"] == "lift/parallel_gripper_right + lift/three_finger_right"
+    assert info["resolved"]["env"]["obs"]["morph"] is False

@@ -111,3 +111,18 @@ def test_exploration_noise_is_set_in_physical_units() -> None:
         assert torch.allclose(std[s + 6 : s + width], torch.tensor(0.1))
     slow = exploration_std(ActionConfig(wrist_speed=1.0))  # the same m/s is a larger share of a slower range
     assert torch.allclose(slow[:3], torch.tensor(0.1))
+
+
+def test_without_vmorph_the_descriptor_reads_zero(lift_gripper) -> None:
+    """The appendix's ablation: `ObsConfig(morph=False)` zeros `v_morph`, nothing else."""
+    from unibyd.mdp.env import EnvConfig
+
+    frames = torch.tensor([0, 30])
+    on = TaskVecEnv([lift_gripper], 2, nthread=1).reset_at(frames)
+    env = TaskVecEnv([lift_gripper], 2, EnvConfig(obs=ObsConfig(morph=False)), nthread=1)
+    off = env.reset_at(frames)
+    morph = env.layout.parts["right/morph"]
+    assert float(on[:, morph].abs().min()) > 0 and float(off[:, morph].abs().max()) == 0.0
+    rest = torch.ones(env.obs_size, dtype=torch.bool)
+    rest[morph] = False
+    assert torch.equal(on[:, rest], off[:, rest])

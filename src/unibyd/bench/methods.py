@@ -6,8 +6,8 @@ physics without support (the Retarget baseline).
 
 `maniptrans` and `dexmachina` are the ManipTrans- and DexMachina-style baselines (`_maniptrans`,
 `_dexmachina`); `t_decay_x0.5` ... `t_entropy_decay_x1.5` the appendix's +-50 % sensitivity sweep
-(`SENSITIVITY`), relative to the budget's schedule. Not here yet (issue 8): the `v_morph` ablation
-(needs a mixed-hand run).
+(`SENSITIVITY`), relative to the budget's schedule; `no_vmorph` the `v_morph` ablation (on the suite's
+`mixed hands` tasks: with one hand `v_morph` is a constant).
 """
 
 from __future__ import annotations
@@ -102,6 +102,11 @@ def _maniptrans(cfg: TrainConfig) -> TrainConfig:
     return dataclasses.replace(c, curriculum=cur)
 
 
+def _no_vmorph(cfg: TrainConfig) -> TrainConfig:
+    obs = dataclasses.replace(cfg.env.obs, morph=False)
+    return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, obs=obs))
+
+
 def _no_anneal(cfg: TrainConfig) -> TrainConfig:
     c = cfg.curriculum
     return dataclasses.replace(cfg, curriculum=dataclasses.replace(c, anneal=False))
@@ -143,6 +148,7 @@ METHODS: dict[str, Method] = {
         Method("no_entropy", "UniBYD without the entropy bonus",
                lambda c: dataclasses.replace(c, curriculum=dataclasses.replace(c.curriculum, entropy_start=0.0))),
         Method("no_anneal", "UniBYD with the goal reward at fixed weights from the start (no annealing)", _no_anneal),
+        Method("no_vmorph", "UniBYD without v_morph in the observation (zeros; for tasks mixing hands)", _no_vmorph),
         *(_scaled(field, factor) for field in SENSITIVITY for factor in (0.5, 1.5)),
     ]
 }  # fmt: skip

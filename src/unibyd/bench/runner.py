@@ -84,12 +84,13 @@ def _demo_file(out: Path, task: TaskSpec, paths: Paths) -> Path:
     return path
 
 
-def _hand_source(task: TaskSpec, paths: Paths) -> str:
-    if "/" not in task.hand:
-        return task.hand  # a built-in hand
+def _hand_source(task: TaskSpec, paths: Paths, hand: str | None = None) -> str:
+    hand = task.hand if hand is None else hand
+    if "/" not in hand:
+        return hand  # a built-in hand
     if paths.hands is None:
         raise BenchError(f"task {task.name} needs the robot hands folder: pass --hands DIR")
-    return str(paths.hands / task.hand)
+    return str(paths.hands / hand)
 
 
 def train_config(method: str, seed: int, budget: Budget) -> TrainConfig:
@@ -135,7 +136,8 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
         return json.loads(path.read_text())
     run_dir = path.with_suffix("")
     t0 = time.perf_counter()
-    train = Train(demo=_demo_file(out, task, paths), hand=_hand_source(task, paths), objects=paths.objects,
+    first, *more = (_hand_source(task, paths, h) for h in task.hands)  # several: one policy across them
+    train = Train(demo=_demo_file(out, task, paths), hand=first, also=tuple(more), objects=paths.objects,
                   fps=30.0, run_dir=run_dir, quiet=True)  # fmt: skip
     row: dict[str, Any] = {"task": task.name, "category": task.category, "group": task.group, "hand": task.hand,
                            "demo": task.demo, "method": method, "mechanism": METHODS[method].mechanism,
@@ -145,9 +147,10 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
         from unibyd.mdp.env import TaskVecEnv
         from unibyd.rl.evaluate import evaluate
 
-        task_ = train.run_task()
-        result = evaluate(None, lambda n: TaskVecEnv([task_], n, nthread=budget.nthread), evaluation)
-        row |= result.as_dict() | {"epochs": 0, "env_steps": 0.0, "train_minutes": 0.0, "steps_to_sr": None,
+        results = [evaluate(None, lambda n, t=t: TaskVecEnv([t], n, nthread=budget.nthread), evaluation).as_dict()
+                   for t in train.run_tasks()]  # fmt: skip
+        mean = {k: sum(r[k] for r in results) / len(results) for k in results[0]}
+        row |= mean | {"epochs": 0, "env_steps": 0.0, "train_minutes": 0.0, "steps_to_sr": None,
                                    "minutes_to_sr": None}  # fmt: skip
     else:
         cfg = train_config(method, seed, budget)

@@ -13,7 +13,9 @@ Tiers:
   unibyd and 3 seeds, 15 minutes each: sized from the trainer's measured time to SR (Panda
   `cubesmall_lift`: UniBYD 100 % at 11.6-13.7 min on one core), 24 trained entries x 15 min on two
   workers = 3 hours here;
-- `full`: every task x hand of the groups, for a cluster or a GPU.
+- `full`: every task x hand of the groups, for a cluster or a GPU, and the `mixed hands` tasks (one
+  policy across several hands: `unibyd bench --tier full --groups "mixed hands" --methods unibyd
+  no_vmorph` is the `v_morph` ablation).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal
 
-Group = Literal["2-finger", "3-finger", "5-finger", "4-finger", "5-finger two hands"]
+Group = Literal["2-finger", "3-finger", "5-finger", "4-finger", "5-finger two hands", "mixed hands"]
 Tier = Literal["smoke", "dev", "full"]
 
 
@@ -37,9 +39,14 @@ class TaskSpec:
     group: Group
 
     @property
+    def hands(self) -> list[str]:
+        """The hand sources: several joined by `+` train one policy across them (the `v_morph` ablation)."""
+        return self.hand.split("+")
+
+    @property
     def name(self) -> str:
-        hand = self.hand.rsplit("/", 1)[-1].removesuffix(".urdf").removesuffix(".xml")
-        return f"{self.demo.split(':', 1)[1]}/{hand}"
+        short = [h.rsplit("/", 1)[-1].removesuffix(".urdf").removesuffix(".xml") for h in self.hands]
+        return f"{self.demo.split(':', 1)[1]}/{'+'.join(short)}"
 
     @property
     def synthetic(self) -> bool:
@@ -84,7 +91,15 @@ def full_suite() -> list[TaskSpec]:
         for hand in GROUP_HANDS["5-finger two hands"]
         for cat in TWO_HAND_CATEGORIES
     ]
-    return out
+    return out + list(MIXED)
+
+
+MIXED: tuple[TaskSpec, ...] = (
+    TaskSpec("lift", "synth:lift", "parallel_gripper+three_finger", "mixed hands"),
+    TaskSpec("lift", "grab:cubesmall_lift", "+".join(GROUP_HANDS[g][0] for g in ("2-finger", "3-finger", "5-finger")),
+             "mixed hands"),
+)  # fmt: skip
+"""One policy across several hands: where `v_morph` varies (the `no_vmorph` ablation's tasks)."""
 
 
 SMOKE: tuple[TaskSpec, ...] = (TaskSpec("lift", "synth:lift", "parallel_gripper", "2-finger"),)

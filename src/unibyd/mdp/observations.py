@@ -56,6 +56,8 @@ class ObsConfig:
     """Look-ahead frames of expert targets (1 = the next frame, the step's target)."""
     d_max: int = D_MAX
     """`D_max`: joint slots of `s_joint_pad`."""
+    morph: bool = True
+    """Observe `v_morph` (False: zeros there, the appendix's ablation "without v_morph")."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -167,7 +169,8 @@ class ObsBuilder:
             obs[:, p[f"{side}/present"]] = 1.0
             obs[:, p[f"{side}/base"]] = torch.cat([h.wrist_pos - self.origin, wq, h.wrist_linvel, h.wrist_angvel], -1)
             obs[:, p[f"{side}/joint"]] = joint_features(q, qd, cfg.d_max)
-            obs[:, p[f"{side}/morph"]] = self.morph[side]
+            if cfg.morph:
+                obs[:, p[f"{side}/morph"]] = self.morph[side]
             obj_q = canonical(quat_mul(quat_conj(h.wrist_quat), sim.obj_quat))
             local = to_frame(rot, torch.stack([sim.obj_pos - h.wrist_pos, sim.obj_linvel, sim.obj_angvel], 1))
             obs[:, p[f"{side}/object"]] = torch.cat([local[:, 0], obj_q, local[:, 1], local[:, 2]], -1)
