@@ -63,7 +63,7 @@ def _worker(rank: int, port: int, out: str) -> None:
     model = _model()
     _train(model, [_batch(rank, u) for u in range(UPDATES)], Collective(), shards=1)
     torch.save(model.state_dict(), Path(out) / f"rank{rank}.pt")
-    dist.destroy_process_group()
+    Collective().close()
 
 
 def test_two_ranks_equal_one_process_on_the_concatenated_batch(tmp_path) -> None:

@@ -125,7 +125,10 @@ class Train(_Inputs):
             info = {"task": " + ".join(t.name for t in tasks), "inputs": to_json_dict(self),
                     "resolved": to_json_dict(cfg), "processes": comm.world}  # fmt: skip
             atomic_write(self.run_dir / "config.json", json.dumps(info, indent=1).encode())
-        logs = trainer.run(progress=not self.quiet and comm.is_writer)
+        try:
+            logs = trainer.run(progress=not self.quiet and comm.is_writer)
+        finally:
+            comm.close()
         if logs and comm.is_writer:
             last = logs[-1]
             print(

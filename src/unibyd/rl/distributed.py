@@ -46,6 +46,9 @@ class Local:
     def grads(self, model: nn.Module) -> None:
         """Average the gradients of `model` across ranks."""
 
+    def close(self) -> None:
+        """Leave the process group (every rank together)."""
+
 
 class Collective(Local):
     """The default `torch.distributed` process group (gloo on CPU, NCCL with CUDA)."""
@@ -89,6 +92,13 @@ class Collective(Local):
             n = p.numel()
             p.grad.copy_(flat[start : start + n].view_as(p))  # type: ignore[union-attr]
             start += n
+
+    def close(self) -> None:
+        # all ranks finish their last collective before any tears the group down: a rank leaving
+        # early takes the TCP store with it and gloo aborts the others ("terminate called ...")
+        if self.dist.is_initialized():
+            self.dist.barrier()
+            self.dist.destroy_process_group()
 
     def broadcast(self, model: nn.Module) -> None:
         """Rank 0's parameters and buffers on every rank."""
