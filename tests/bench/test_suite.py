@@ -206,3 +206,22 @@ def test_the_vmorph_ablation_trains_one_policy_across_hands_without_the_descript
     info = json.loads((entry_path(tmp_path, task, "no_vmorph", 0).with_suffix("") / "config.json").read_text())
     assert info["task"] == "lift/parallel_gripper_right + lift/three_finger_right"
     assert info["resolved"]["env"]["obs"]["morph"] is False
+
+
+def test_report_videos_show_the_policy_at_each_snapshot_epoch(tmp_path: Path) -> None:
+    """`unibyd bench report --videos`: the paper's epoch figure from the snapshots a budget keeps."""
+    import imageio.v3 as iio
+
+    budget = dataclasses.replace(TINY, snapshots=(1, 2), eval_every=0)
+    run_sweep([LIFT], ["base"], 1, tmp_path, budget, Paths())
+    run = entry_path(tmp_path, LIFT, "base", 0).with_suffix("")
+    assert sorted(p.name for p in (run / "snapshots").iterdir()) == ["epoch1.pt", "epoch2.pt"]
+    assert torch.load(run / "snapshots" / "epoch1.pt", weights_only=False)["epoch"] == 1
+    text = write_report(tmp_path, videos=True).read_text()
+    png = tmp_path / "figures" / "lift__parallel_gripper__base__seed0_epochs.png"
+    assert str(png.relative_to(tmp_path)) in text
+    assert iio.imread(png).shape == (2 * 240, 4 * 320, 3)  # a row per epoch, four moments each
+    gif = iio.imread(png.with_suffix(".gif"))
+    assert gif.shape[0] >= 2 and gif.shape[2] == 2 * 320  # the two epochs side by side
+    labels = png.with_suffix(".txt").read_text().splitlines()
+    assert [x.split(":")[0] for x in labels] == ["epoch 1", "epoch 2"]

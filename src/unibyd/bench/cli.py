@@ -80,8 +80,11 @@ class BenchReport:
 
     out: Annotated[Path, tyro.conf.Positional] = Path("runs/bench")
     """The folder `unibyd bench --out` wrote."""
+    videos: bool = False
+    """Also render each trained entry's rollouts at its snapshot epochs (`OUT/figures/`: a grid PNG and
+    a GIF per entry, like the paper's epoch 100 / 200 / 400 figure)."""
 
     def run(self) -> None:
         from unibyd.bench.report import write_report
 
-        print(write_report(self.out).read_text())
+        print(write_report(self.out, videos=self.videos).read_text())

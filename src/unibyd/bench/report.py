@@ -144,8 +144,28 @@ def plot_curves(rows: list[dict[str, Any]], path: Path) -> Path | None:
     return atomic_write(path, buf.getvalue())
 
 
-def write_report(out: Path) -> Path:
-    """Tables (markdown + CSV) and curves of the sweep in `out`; returns `out/results.md`."""
+def epoch_figures(out: Path, rows: list[dict[str, Any]]) -> list[tuple[str, Path]]:
+    """The epoch figure (`bench.epochs`) of every trained entry with snapshots, into `out/figures/`;
+    (entry label, PNG path) each. Figures newer than their run's last checkpoint are kept."""
+    from unibyd.bench.epochs import epoch_figure, snapshot_paths
+
+    made = []
+    for r in rows:
+        run_dir = out / "runs" / r["task"].replace("/", "__") / r["method"] / f"seed{r['seed']}"
+        snaps = snapshot_paths(run_dir)
+        if not snaps:
+            continue
+        stem = out / "figures" / f"{r['task'].replace('/', '__')}__{r['method']}__seed{r['seed']}_epochs"
+        png = stem.with_suffix(".png")
+        if not png.exists() or png.stat().st_mtime < max(p.stat().st_mtime for _, p in snaps):
+            epoch_figure(run_dir, stem)
+        made.append((f"{r['task']} · {r['method']} · seed {r['seed']}", png))
+    return made
+
+
+def write_report(out: Path, videos: bool = False) -> Path:
+    """Tables (markdown + CSV) and curves of the sweep in `out`, and with `videos` the rollouts at the
+    snapshot epochs (`epoch_figures`); returns `out/results.md`."""
     rows = load_rows(out)
     if not rows:
         raise BenchError(f"no benchmark results under {out / 'runs'}")
@@ -160,4 +180,8 @@ def write_report(out: Path) -> Path:
             f"{markdown(gh, gb)}\n## By task\n\n{markdown(th, tb)}")  # fmt: skip
     if curves is not None:
         text += "\n![evaluation SR over env steps and minutes](curves.png)\n"
+    figures = epoch_figures(out, rows) if videos else []
+    if figures:
+        text += "\n## Rollouts at the snapshot epochs (evaluation trial 0; GIF beside each PNG)\n\n"
+        text += "\n".join(f"{label}:\n\n![{label}]({png.relative_to(out)})\n" for label, png in figures)
     return atomic_write(out / "results.md", text.encode())

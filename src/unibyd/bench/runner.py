@@ -45,13 +45,17 @@ class Budget:
     """Shadow-engine fade-out [epochs] (None: the paper's 150); short budgets need shorter."""
     torch_threads: int | None = 1
     nthread: int | None = 1
+    snapshots: tuple[int, ...] = (100, 200, 400)
+    """Epochs whose policies are kept for the epoch figure (`unibyd bench report --videos`; the
+    paper's figure: 100, 200, 400)."""
 
     @classmethod
     def smoke(cls) -> Budget:
         """`make demo`'s epochs, `T_decay` / `T_early` and trials (synthetic gripper lift: 97 % evaluation
         SR in 100 epochs, ~3 min), but the entropy decays over `T_decay` (60) here, over its default 150
         in `make demo` (`train_config`)."""
-        return cls(max_epochs=100, max_minutes=None, num_envs=64, eval_every=10, trials=100, t_decay=60.0)
+        return cls(max_epochs=100, max_minutes=None, num_envs=64, eval_every=10, trials=100, t_decay=60.0,
+                   snapshots=(25, 50, 100))  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,7 +107,7 @@ def train_config(method: str, seed: int, budget: Budget) -> TrainConfig:
     cfg = dataclasses.replace(
         cfg, curriculum=cur, seed=seed, max_epochs=budget.max_epochs, max_minutes=budget.max_minutes,
         num_envs=budget.num_envs, eval_every=budget.eval_every, torch_threads=budget.torch_threads,
-        nthread=budget.nthread,
+        nthread=budget.nthread, snapshot_epochs=budget.snapshots,
     )  # fmt: skip
     make = METHODS[method].config
     assert make is not None

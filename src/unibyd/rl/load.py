@@ -37,9 +37,10 @@ class LoadedRun:
     epoch: int
 
 
-def load_run(run_dir: Path, checkpoint: Which = "best") -> LoadedRun:
+def load_run(run_dir: Path, checkpoint: Which = "best", path: Path | None = None) -> LoadedRun:
     """Read the run in `run_dir` at its `best` checkpoint (the highest periodic evaluation SR; the last
-    one where none was kept) or its `last`. Raises `RunError` naming what is missing."""
+    one where none was kept), its `last`, or the checkpoint file `path` (a snapshot). Raises
+    `RunError` naming what is missing."""
     import torch
 
     from unibyd.config_io import from_dict
@@ -51,7 +52,8 @@ def load_run(run_dir: Path, checkpoint: Which = "best") -> LoadedRun:
     config = run_dir / "config.json"
     if not config.exists():
         raise RunError(f"{run_dir} is not a run folder (no config.json)")
-    path = run_dir / BEST if checkpoint == "best" and (run_dir / BEST).exists() else run_dir / CHECKPOINT
+    if path is None:
+        path = run_dir / BEST if checkpoint == "best" and (run_dir / BEST).exists() else run_dir / CHECKPOINT
     if not path.exists():
         raise RunError(f"{run_dir} holds no checkpoint yet ({path.name} missing)")
     info = json.loads(config.read_text())

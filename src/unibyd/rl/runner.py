@@ -47,6 +47,7 @@ from unibyd.sim.backend import SimName
 
 CHECKPOINT = "checkpoint.pt"
 BEST = "best.pt"
+SNAPSHOTS = "snapshots"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,6 +82,9 @@ class TrainConfig:
     eval_every: int = 25
     """Epochs between evaluations (the paper's protocol, `rl.evaluate`); 0: never. The best
     evaluation SR's model is kept as `best.pt` (training SR is inflated while beta > 0)."""
+    snapshot_epochs: tuple[int, ...] = ()
+    """Also keep the checkpoint of these epochs (`RUN/snapshots/epoch<e>.pt`): rollouts at chosen epochs
+    (the benchmark's epoch figure, `unibyd bench report --videos`)."""
     eval_trials: int = 16
     """Perturbed trials per task and evaluation."""
     tensorboard: bool = True
@@ -269,6 +273,8 @@ class Trainer:
             bar.update()
             if self.epoch % self.cfg.checkpoint_every == 0:
                 self.save()
+            if self.epoch in self.cfg.snapshot_epochs and self.is_writer and self.run_dir is not None:
+                self.save(self.run_dir / SNAPSHOTS / f"epoch{self.epoch}.pt")
             if should_stop(self.history, self.epoch, self.cfg.early_stop):
                 break
             if self.comm.any(self.cfg.max_minutes is not None and self.elapsed >= 60.0 * self.cfg.max_minutes):

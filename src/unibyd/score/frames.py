@@ -6,13 +6,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import numpy.typing as npt
 
 from unibyd.mdp.task import Task
-from unibyd.viz.demo_video import offscreen_renderer, path_camera
 from unibyd.viz.render import save_png
+from unibyd.viz.rollout_frames import render_rollout_frames
 
 N_FRAMES = 4
 
@@ -28,20 +27,7 @@ def render_frames(
     task: Task, qpos: np.ndarray, size: tuple[int, int] = (512, 384), n: int = N_FRAMES
 ) -> list[npt.NDArray[np.uint8]]:
     """RGB images (H, W, 3) of the scene at `n` moments of a rollout `qpos` (K, nq)."""
-    model = task.scene.model
-    model.vis.global_.offwidth, model.vis.global_.offheight = max(size[0], 640), max(size[1], 480)
-    data = mujoco.MjData(model)
-    path = task.expert.obj_pos
-    extent = float(np.linalg.norm(path.max(axis=0) - path.min(axis=0)))
-    cam = path_camera(path, 120.0, -25.0, distance=0.35 + 1.2 * extent)  # closer than a replay video's
-    out = []
-    with offscreen_renderer(model, size) as renderer:
-        for t in moments(len(qpos), n):
-            data.qpos[:] = qpos[t]
-            mujoco.mj_kinematics(model, data)
-            renderer.update_scene(data, cam)
-            out.append(renderer.render().copy())
-    return out
+    return render_rollout_frames(task, qpos, moments(len(qpos), n), size)
 
 
 def save_frames(frames: list[npt.NDArray[np.uint8]], folder: Path) -> list[Path]:
