@@ -153,15 +153,20 @@ def main() -> None:
             if nthread == 1
             else float("nan")
         )
-        backend = make_backend(scene, n, nthread=nthread)
-        backend.reset(np.arange(n), states)
-        backend.set_ctrl(ctrl)
-        r_backend = _rate(backend.step, args.steps, n)
-        backend.reset(np.arange(n), states)
-        backend.set_object_support(target, 1.0)
-        r_support = _rate(backend.step, args.steps, n)
+        r_backend, r_support = _backend_rates(make_backend(scene, n, nthread=nthread), states, ctrl, target, args.steps)
         print(f"{nthread:7d} {r_raw:12.0f} {r_loop:12.0f} {r_backend:10.0f} {r_backend / r_raw:6.2f} {r_support:10.0f}")
         raw.pool.close()
+
+
+def _backend_rates(backend, states: np.ndarray, ctrl: np.ndarray, target, steps: int) -> tuple[float, float]:
+    """Env steps/s of `backend.step()` holding the expert's targets, without and with full support."""
+    n = len(states)
+    backend.reset(np.arange(n), states)
+    backend.set_ctrl(ctrl)
+    plain = _rate(backend.step, steps, n)
+    backend.reset(np.arange(n), states)
+    backend.set_object_support(target, 1.0)
+    return plain, _rate(backend.step, steps, n)
 
 
 def _starts(scene, expert, shape, n: int):
@@ -189,12 +194,7 @@ def _warp(scene, expert, shape, source: str, args) -> None:
     for n in args.envs:
         states, ctrl, target = _starts(scene, expert, shape, n)
         warp = WarpBackend(scene, n, device=args.device)
-        warp.reset(np.arange(n), states)
-        warp.set_ctrl(ctrl)
-        r_warp = _rate(warp.step, args.steps, n)
-        warp.reset(np.arange(n), states)
-        warp.set_object_support(target, 1.0)
-        r_support = _rate(warp.step, args.steps, n)
+        r_warp, r_support = _backend_rates(warp, states, ctrl, target, args.steps)
         cpu = CpuBackend(scene, n)
         cpu.reset(np.arange(n), states)
         cpu.set_ctrl(ctrl)

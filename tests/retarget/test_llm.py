@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import json
-import threading
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from typing import ClassVar
 
 import pytest
 
+from tests.chat_mock import ChatMock
 from tests.retarget.conftest import hand
 from unibyd.human.synth.tasks import synthesize
 from unibyd.retarget.llm import ChatClient, LLMError, llm_roles, parse_json_reply
@@ -16,42 +14,18 @@ from unibyd.retarget.pipeline import RetargetConfig, retarget_demo
 from unibyd.retarget.prompts import JUDGE_PROMPT, MAPPING_PROMPT, VALIDATION_PROMPT
 
 
-class _Mock(BaseHTTPRequestHandler):
-    replies: ClassVar[dict[str, list[str]]] = {}
-    requests: ClassVar[list[dict]] = []
-
-    def do_POST(self) -> None:
-        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
-        type(self).requests.append(body)
-        text = body["messages"][0]["content"][0]["text"]
-        kind = (
-            "map"
-            if text.startswith(MAPPING_PROMPT[:200])
-            else "validate"
-            if text.startswith(VALIDATION_PROMPT[:200])
-            else "judge"
-        )
-        queue = type(self).replies[kind]
-        answer = queue.pop(0) if len(queue) > 1 else queue[0]
-        payload = json.dumps({"choices": [{"message": {"role": "assistant", "content": answer}}]}).encode()
-        self.send_response(200)
-        self.send_header("Content-Type", "application/json")
-        self.send_header("Content-Length", str(len(payload)))
-        self.end_headers()
-        self.wfile.write(payload)
-
-    def log_message(self, format: str, *args: object) -> None:
-        pass
+def _kind(text: str) -> str:
+    """Which role asked: the mapper, the validator or the judge (by the paper's prompt it sends)."""
+    if text.startswith(MAPPING_PROMPT[:200]):
+        return "map"
+    return "validate" if text.startswith(VALIDATION_PROMPT[:200]) else "judge"
 
 
 @pytest.fixture()
 def server():
-    _Mock.requests = []
-    srv = ThreadingHTTPServer(("127.0.0.1", 0), _Mock)
-    thread = threading.Thread(target=srv.serve_forever, daemon=True)
-    thread.start()
-    yield f"http://127.0.0.1:{srv.server_address[1]}/v1"
-    srv.shutdown()
+    mock = ChatMock(route=_kind)
+    yield mock
+    mock.close()
 
 
 MAPPING = json.dumps({"jaw_a": "thumb_tip", "jaw_b": "index_tip+middle_tip", "palm": "wrist"})
@@ -65,7 +39,7 @@ def test_parse_json_reply_is_robust() -> None:
 
 
 def test_llm_loop_regenerates_then_accepts(server) -> None:
-    _Mock.replies = {
+    server.replies = {
         "map": [f"Here is the table:\n```json\n{MAPPING}\n```"],
         "validate": [
             "not json at all",
@@ -82,26 +56,26 @@ def test_llm_loop_regenerates_then_accepts(server) -> None:
             json.dumps({"verdict": "ACCEPT", "failed_criteria": ["None"], "reasoning_summary": "Success."}),
         ],
     }
-    roles = llm_roles(ChatClient(server, model="mock-vl"))
+    roles = llm_roles(ChatClient(server.url, model="mock-vl"))
     h = hand("parallel_gripper")
     _, report = retarget_demo(synthesize("lift", seed=0), {"right": h}, RetargetConfig(fps=10.0), roles=roles)
     r = report.hands[0]
     assert r.accepted is True and len(r.rounds) == 2
     assert list(r.rounds[0]["verdict"]["failed_criteria"]) == ["Grasp Stability"]
     assert json.loads(r.mapping)["mapping"]["tip_index"] == "index_tip+middle_tip"
-    judged = [q for q in _Mock.requests if q["messages"][0]["content"][0]["text"].startswith(JUDGE_PROMPT[:200])]
+    judged = [q for q in server.requests if q["messages"][0]["content"][0]["text"].startswith(JUDGE_PROMPT[:200])]
     assert len(judged) == 2 and all(q["model"] == "mock-vl" for q in judged)
     images = [p for p in judged[0]["messages"][0]["content"] if p["type"] == "image_url"]
     labels = [p["text"] for p in judged[0]["messages"][0]["content"] if p["type"] == "text"][1:]
     assert len(images) == 4 and all(p["image_url"]["url"].startswith("data:image/png;base64,") for p in images)
     assert labels == ["View: Front", "View: Back", "View: Left", "View: Right"]
     # the malformed validation reply was asked again, not taken as a verdict
-    assert sum(q["messages"][0]["content"][0]["text"].startswith(VALIDATION_PROMPT[:200]) for q in _Mock.requests) >= 2
+    assert sum(q["messages"][0]["content"][0]["text"].startswith(VALIDATION_PROMPT[:200]) for q in server.requests) >= 2
 
 
 def test_llm_that_never_answers_in_format_raises(server) -> None:
-    _Mock.replies = {"map": ["I cannot do that."], "validate": ["?"], "judge": ["?"]}
-    roles = llm_roles(ChatClient(server, retries=2))
+    server.replies = {"map": ["I cannot do that."], "validate": ["?"], "judge": ["?"]}
+    roles = llm_roles(ChatClient(server.url, retries=2))
     with pytest.raises(LLMError, match="outside the required JSON"):
         retarget_demo(
             synthesize("lift", seed=0), {"right": hand("parallel_gripper")}, RetargetConfig(fps=10.0), roles=roles
