@@ -194,8 +194,9 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
                 row["minutes_to_sr"] += minutes
     row["seconds"] = time.perf_counter() - t0
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"  # where it ran (a Ray node, a pool process)
-    atomic_write(path, json.dumps(row, indent=1).encode())
-    return row
+    payload = json.dumps(row, indent=1)
+    atomic_write(path, payload.encode())
+    return json.loads(payload)  # what a resumed sweep reads back (tuples become lists)
 
 
 Executor = Literal["local", "ray"]
