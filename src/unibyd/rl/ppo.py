@@ -144,7 +144,9 @@ def ppo_update(
         for start in range(0, part - mb + 1, mb):
             idx = torch.cat([order[start : start + mb] + k * part for k in range(shards)])
             adv = batch["advantages"][idx]
-            if cfg.normalise_advantages:
+            if cfg.normalise_advantages and comm.world == 1:
+                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            elif cfg.normalise_advantages:  # the whole minibatch's statistics, from every rank's sums
                 a = adv.double()
                 s = comm.sum(torch.stack([a.sum(), (a * a).sum(), torch.tensor(float(len(a)), dtype=torch.float64)]))
                 mean, var = s[0] / s[2], (s[1] - s[0] ** 2 / s[2]) / (s[2] - 1)  # the unbiased variance, like std()
