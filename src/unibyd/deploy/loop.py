@@ -175,7 +175,7 @@ class RuntimeLoop:
                 break
             pe, oe = self.monitor.errors(self.twin.tensors, t)
             max_pe, max_oe = max(max_pe, pe), max(max_oe, oe)
-            failure = self.monitor.check(self.twin.tensors, self.twin.penetration(), t)
+            failure = self.monitor.check(self.twin.tensors, self.twin.penetration(), t, (pe, oe))
             if failure is not None:
                 outcome, detail = failure
                 break

@@ -24,8 +24,10 @@ import math
 import numpy as np
 import torch
 
+from unibyd.bench.metrics import POS_TOL_M, ROT_TOL_RAD
 from unibyd.mdp.task import Task
 from unibyd.sim.quat import quat_angle
+from unibyd.sim.state import hand_dofs
 from unibyd.sim.tensors import SimTensors
 
 FAILURES = ("hand_object_collision", "object_drop", "joint_limit", "table_collision")
@@ -52,10 +54,10 @@ class SafetyConfig:
     finger_rate: float = 8.0
     """Fastest change of a finger target, in control ranges per second (a rate limiter on the
     commands, not a failure)."""
-    pos_tol: float = 0.03
-    """Object position error that ends a trial [m] (the evaluation's)."""
-    rot_tol: float = math.radians(30.0)
-    """Object orientation error that ends a trial [rad]."""
+    pos_tol: float = POS_TOL_M
+    """Object position error that ends a trial [m] (the evaluation's, 3 cm)."""
+    rot_tol: float = ROT_TOL_RAD
+    """Object orientation error that ends a trial [rad] (the evaluation's, 30 deg)."""
     lift_height: float = 0.01
     """The expert's object this far above its start height [m] means a grasp is established."""
 
@@ -72,9 +74,8 @@ class Monitor:
         self.limited: dict[str, torch.Tensor] = {}
         self.prismatic: dict[str, torch.Tensor] = {}
         self.box: dict[str, tuple[torch.Tensor, torch.Tensor]] = {}
-        for side, adr in task.scene.hand_qpos.items():
-            joint_of = {int(a): j for j, a in enumerate(m.jnt_qposadr)}
-            ids = [joint_of[int(a)] for a in adr[6:]]
+        for side, dofs in hand_dofs(task.scene).items():
+            ids = m.dof_jntid[dofs[6:]]  # the finger joints (1-dof each), hand-model order
             self.ranges[side] = torch.as_tensor(m.jnt_range[ids], dtype=torch.float32)
             self.limited[side] = torch.as_tensor(m.jnt_limited[ids].astype(bool))
             self.prismatic[side] = torch.as_tensor(m.jnt_type[ids] == 2)
@@ -104,15 +105,19 @@ class Monitor:
                 return f"{side} wrist at {np.round(p.numpy(), 3).tolist()} outside the workspace"
         return None
 
-    def check(self, sim: SimTensors, penetration: dict[str, tuple[float, float]], frame: int) -> tuple[str, str] | None:
-        """(category, description) of the first failure at this measured state, or None."""
+    def check(
+        self, sim: SimTensors, penetration: dict[str, tuple[float, float]], frame: int,
+        errors: tuple[float, float] | None = None,
+    ) -> tuple[str, str] | None:  # fmt: skip
+        """(category, description) of the first failure at this measured state, or None; `errors`: the
+        object's (`errors(sim, frame)`) when the caller has them already."""
         why = self.limits(sim)
         if why:
             return "joint_limit", why
         for side, (_, table) in penetration.items():
             if table > self.cfg.table_penetration:
                 return "table_collision", f"{side} hand {table * 1000:.1f} mm into the table"
-        pe, oe = self.errors(sim, frame)
+        pe, oe = errors if errors is not None else self.errors(sim, frame)
         if pe > self.cfg.pos_tol or oe > self.cfg.rot_tol:
             kind = "object_drop" if bool(self.lifted[: frame + 1].any()) else "hand_object_collision"
             return kind, f"object {pe * 100:.1f} cm / {math.degrees(oe):.0f} deg off the expert at frame {frame}"
