@@ -79,7 +79,7 @@ class SimRobot(Robot):
         self._dofs = hand_dofs(scene)
         self._acts = hand_actuators(scene)
         self._ctrl = torch.zeros((1, scene.model.nu), dtype=torch.float32)
-        self._obj_dof = int(scene.model.jnt_dofadr[scene.model.joint("object_free").id])
+        self._obj_dof = scene.object_dof
         self.stopped: str | None = None
         self.sent = 0
 

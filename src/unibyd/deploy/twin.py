@@ -41,7 +41,7 @@ class Twin:
         self._buffer = torch.zeros((1, self.layout.width), dtype=torch.float32)
         self.tensors: SimTensors = self.layout.views(self._buffer, scene)
         self._dofs = hand_dofs(scene)
-        self._obj_dof = int(self.model.jnt_dofadr[self.model.joint("object_free").id])
+        self._obj_dof = scene.object_dof
         self._state = np.empty(self.state_layout.nstate)
         self._previous: Reading | None = None
 

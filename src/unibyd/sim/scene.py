@@ -58,6 +58,11 @@ class Scene:
         """Body id of the object; -1 without one."""
         return int(self.model.body("object").id) if self.object_qpos >= 0 else -1
 
+    @property
+    def object_dof(self) -> int:
+        """Address of the object's free joint in qvel (linear, then body-frame angular velocity); -1 without one."""
+        return int(self.model.jnt_dofadr[self.model.joint("object_free").id]) if self.object_qpos >= 0 else -1
+
     def set_pose(self, data: mujoco.MjData, hand_qpos: dict[str, np.ndarray], obj_pos=None, obj_quat=None) -> None:
         """Write hand configurations (side -> hand-model qpos) and the object pose into `data`."""
         for side, q in hand_qpos.items():

@@ -65,7 +65,7 @@ def expert_state(scene: Scene, expert: ExpertTrajectory, t: int) -> np.ndarray:
         a = scene.object_qpos
         data.qpos[a : a + 3] = expert.obj_pos[t]
         data.qpos[a + 3 : a + 7] = expert.obj_quat[t]
-        dof = model.jnt_dofadr[model.joint("object_free").id]
+        dof = scene.object_dof
         rot = np.empty(9)
         mujoco.mju_quat2Mat(rot, expert.obj_quat[t])
         data.qvel[dof : dof + 3] = expert.obj_linvel[t]

@@ -134,7 +134,7 @@ class ObjectSupport:
         if scene.object_qpos < 0:
             raise ValueError("the scene has no object to support")
         lay = StateLayout.of(scene.model)
-        dof = int(scene.model.jnt_dofadr[scene.model.joint("object_free").id])
+        dof = scene.object_dof
         self.pos = slice(lay.qpos.start + scene.object_qpos, lay.qpos.start + scene.object_qpos + 3)
         self.quat = slice(self.pos.stop, self.pos.stop + 4)
         self.linvel = slice(lay.qvel.start + dof, lay.qvel.start + dof + 3)
