@@ -208,9 +208,10 @@ def run_sweep(
     ray_address: str | None = None,
 ) -> list[dict[str, Any]]:  # fmt: skip
     """Every (task, method, seed) entry, in completion order; started seed by seed (a sweep cut short
-    has every task and method of its first seeds rather than all seeds of its first tasks). `executor` `local`: here, `workers` > 1
-    in that many processes; `ray`: one Ray task per entry on the cluster at `ray_address` (None:
-    `$RAY_ADDRESS`, else a local Ray instance), each asking for the CPUs its budget uses."""
+    has every task and method of its first seeds rather than all seeds of its first tasks).
+    `executor` `local`: here, `workers` > 1 in that many processes; `ray`: one Ray task per entry on
+    the cluster at `ray_address` (None: `$RAY_ADDRESS`, else a local Ray instance), each asking for
+    the CPUs its budget uses."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise BenchError(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")

@@ -19,8 +19,7 @@ import torch
 
 from unibyd.mdp.task import Task
 from unibyd.sim.cpu import CpuBackend
-from unibyd.sim.quat import quat_to_matrix
-from unibyd.sim.state import hand_actuators, hand_dofs
+from unibyd.sim.state import free_joint_velocity, hand_actuators, hand_dofs
 
 
 @dataclasses.dataclass
@@ -103,9 +102,7 @@ class SimRobot(Robot):
         a = scene.object_qpos
         obj_vel = None
         if self.velocities:
-            dof = self._obj_dof
-            rot = quat_to_matrix(torch.as_tensor(q[a + 3 : a + 7])[None])[0].numpy()
-            obj_vel = np.concatenate([v[dof : dof + 3], rot @ v[dof + 3 : dof + 6]])  # free joint: body-frame spin
+            obj_vel = free_joint_velocity(q[a + 3 : a + 7], v[self._obj_dof : self._obj_dof + 6])
         return Reading(float(s[lay.time]), hands, q[a : a + 3].copy(), q[a + 3 : a + 7].copy(), obj_vel)
 
     def send(self, targets: dict[str, np.ndarray]) -> None:

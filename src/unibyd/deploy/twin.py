@@ -19,8 +19,8 @@ import torch
 from unibyd.deploy.robot import Reading
 from unibyd.mdp.observations import ObsBuilder, ObsConfig
 from unibyd.mdp.task import Task
-from unibyd.sim.quat import quat_conj, quat_mul, quat_to_matrix, quat_to_rotvec
-from unibyd.sim.state import FULLPHYSICS, StateLayout, hand_dofs
+from unibyd.sim.quat import quat_conj, quat_mul, quat_to_rotvec
+from unibyd.sim.state import FULLPHYSICS, StateLayout, free_joint_qvel, hand_dofs
 from unibyd.sim.tensors import SimTensors, TensorLayout
 
 
@@ -84,8 +84,7 @@ class Twin:
         a, dof = scene.object_qpos, self._obj_dof
         quat = np.asarray(reading.obj_quat, dtype=np.float64)
         d.qpos[a : a + 3], d.qpos[a + 3 : a + 7] = reading.obj_pos, quat / np.linalg.norm(quat)
-        rot = quat_to_matrix(_t(d.qpos[a + 3 : a + 7])[None])[0].numpy()
-        d.qvel[dof : dof + 3], d.qvel[dof + 3 : dof + 6] = obj_vel[:3], rot.T @ obj_vel[3:]
+        d.qvel[dof : dof + 6] = free_joint_qvel(d.qpos[a + 3 : a + 7], obj_vel[:3], obj_vel[3:])
         if ctrl is not None:
             d.ctrl[:] = ctrl
         mujoco.mj_forward(m, d)

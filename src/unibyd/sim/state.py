@@ -66,13 +66,27 @@ def expert_state(scene: Scene, expert: ExpertTrajectory, t: int) -> np.ndarray:
         data.qpos[a : a + 3] = expert.obj_pos[t]
         data.qpos[a + 3 : a + 7] = expert.obj_quat[t]
         dof = scene.object_dof
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, expert.obj_quat[t])
-        data.qvel[dof : dof + 3] = expert.obj_linvel[t]
-        data.qvel[dof + 3 : dof + 6] = rot.reshape(3, 3).T @ expert.obj_angvel[t]  # free joint: body frame
+        data.qvel[dof : dof + 6] = free_joint_qvel(expert.obj_quat[t], expert.obj_linvel[t], expert.obj_angvel[t])
     out = np.empty(mujoco.mj_stateSize(model, FULLPHYSICS))
     mujoco.mj_getState(model, data, out, FULLPHYSICS)
     return out
+
+
+def free_joint_qvel(quat: np.ndarray, linvel: np.ndarray, angvel: np.ndarray) -> np.ndarray:
+    """(6,) free-joint qvel of a body at orientation `quat` (4,) (w, x, y, z) moving at `linvel` (3,)
+    [m/s] and spinning at `angvel` (3,) [rad/s], both world frame: MuJoCo's free joint holds the spin
+    in the body frame."""
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, np.asarray(quat, dtype=np.float64) / np.linalg.norm(quat))
+    return np.concatenate([linvel, rot.reshape(3, 3).T @ np.asarray(angvel, dtype=np.float64)])
+
+
+def free_joint_velocity(quat: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+    """(6,) world-frame linear [m/s] and angular [rad/s] velocity from a free joint's qvel (6,) at
+    orientation `quat` (4,): the inverse of `free_joint_qvel`."""
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, np.asarray(quat, dtype=np.float64) / np.linalg.norm(quat))
+    return np.concatenate([qvel[:3], rot.reshape(3, 3) @ np.asarray(qvel[3:6], dtype=np.float64)])
 
 
 def hand_dofs(scene: Scene) -> dict[str, np.ndarray]:
