@@ -13,7 +13,7 @@ import torch
 
 from tests.conftest import shared_dir
 from unibyd.bench.methods import HAND_TERMS, METHODS
-from unibyd.bench.report import group_table, load_rows, write_report
+from unibyd.bench.report import group_table, load_rows, task_table, write_report
 from unibyd.bench.runner import Budget, Paths, entry_path, run_sweep, train_config
 from unibyd.bench.suite import GRAB_CATEGORIES, GROUP_HANDS, TaskSpec, full_suite, select, tier_tasks
 from unibyd.errors import BenchError
@@ -137,6 +137,26 @@ def test_group_table_is_the_mean_over_tasks_then_over_seeds(tmp_path: Path) -> N
     assert body[0][1] == f"{np.mean(per_seed):.1f} ± {np.std(per_seed):.1f}" == "50.0 ± 25.0"
     assert body[0][2] == "1.5 ± 0.5"
     assert body[0][4] == "1e+03 (1/4 runs)"
+
+
+def test_reports_follow_the_papers_group_order_and_put_a_demo_across_hands_together(tmp_path: Path) -> None:
+    """Groups in Table 1's order (2-, 3-, 5-finger, two hands) whatever order the runs came in; in the
+    per-task table one demonstration's hands are side by side, in group order, methods in registry order."""
+    runs = [("lift/barrett", "lift", "3-finger", "base"), ("pour/panda", "pour", "2-finger", "base"),
+            ("lift/panda", "lift", "2-finger", "unibyd"), ("lift/panda", "lift", "2-finger", "base"),
+            ("lift/two", "lift", "5-finger two hands", "base")]  # fmt: skip
+    for task, demo, group, method in runs:
+        row = {"task": task, "demo": demo, "group": group, "method": method, "seed": 0, "SR": 1.0, "PE_cm": 1.0,
+               "OE_deg": 10.0, "steps_to_sr": None, "mechanism": "m"}  # fmt: skip
+        path = tmp_path / "runs" / task.replace("/", "__") / method / "seed0.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(row))
+    header, _ = group_table(load_rows(tmp_path))
+    assert [h.removesuffix(" SR [%]") for h in header if h.endswith("SR [%]")] == [
+        "2-finger", "3-finger", "5-finger two hands"]  # fmt: skip
+    _, body = task_table(load_rows(tmp_path))
+    assert [(r[0], r[1]) for r in body] == [("lift/panda", "base"), ("lift/panda", "unibyd"), ("lift/barrett", "base"),
+                                            ("lift/two", "base"), ("pour/panda", "base")]  # fmt: skip
 
 
 def test_reports_show_as_where_it_was_computed(tmp_path: Path) -> None:

@@ -45,10 +45,12 @@ def as_cell(rows: list[dict[str, Any]]) -> str:
 
 
 def _ordered(values: list[str]) -> list[str]:
-    """Distinct values, methods in the registry's order, anything else as first seen."""
+    """Distinct values: methods in the registry's order, hand groups in the paper's (`GROUP_ORDER`),
+    anything else as first seen."""
     from unibyd.bench.methods import METHODS
+    from unibyd.bench.suite import GROUP_ORDER
 
-    order = list(METHODS)
+    order = [*METHODS, *GROUP_ORDER]
     seen = list(dict.fromkeys(values))
     return sorted(seen, key=lambda v: (order.index(v) if v in order else len(order), seen.index(v)))
 
@@ -92,8 +94,13 @@ def task_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
         by[(r["task"], r["method"])].append(r)
     header = ["task", "method", "seeds", *(label for _, _, label in METRICS), "AS (0-10)"]
     body = []
-    methods = _ordered([m for _, m in by])
-    for (task, method), rs in sorted(by.items(), key=lambda kv: (kv[0][0], methods.index(kv[0][1]))):
+    methods, groups = _ordered([m for _, m in by]), _ordered([r["group"] for r in rows])
+
+    def key(kv: tuple[tuple[str, str], list[dict[str, Any]]]) -> tuple[str, int, str, int]:
+        (task, method), rs = kv  # one demo's tasks together, its hands in group order, then methods
+        return rs[0].get("demo", task), groups.index(rs[0]["group"]), task, methods.index(method)
+
+    for (task, method), rs in sorted(by.items(), key=key):
         line = [task, method, str(len(rs))]
         for key, scale, _ in METRICS:
             line.append("{:.1f} ± {:.1f}".format(*mean_std([scale * r[key] for r in rs])))

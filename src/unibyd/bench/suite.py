@@ -25,6 +25,8 @@ from typing import Literal
 
 Group = Literal["2-finger", "3-finger", "5-finger", "4-finger", "5-finger two hands", "mixed hands"]
 Tier = Literal["smoke", "dev", "full"]
+GROUP_ORDER: tuple[Group, ...] = ("2-finger", "3-finger", "5-finger", "5-finger two hands", "4-finger", "mixed hands")
+"""The paper's Table 1 column order, then the extra rows."""
 
 
 @dataclasses.dataclass(frozen=True)
