@@ -167,6 +167,23 @@ class ObjectShape:
         axis_pt[..., 2] = np.clip(p[..., 2], -size[1], size[1])
         return np.linalg.norm(p - axis_pt, axis=-1) - size[0]
 
+    def surface_normals(
+        self, local: FloatArray, h: float = 1e-3, exact_within: float = 0.05
+    ) -> tuple[FloatArray, FloatArray]:
+        """Signed distance (...) [m] and unit outward normal (..., 3) at points (..., 3) in the object
+        frame: the normal is the central-difference gradient of the signed distance with step `h` [m]
+        (the nearest face's normal off an edge, their blend within `h` of it)."""
+        p = np.asarray(local, dtype=np.float64)
+        d = self.signed_distance(p, exact_within)
+        grad = np.stack(
+            [
+                self.signed_distance(p + h * e, exact_within) - self.signed_distance(p - h * e, exact_within)
+                for e in np.eye(3)
+            ],
+            axis=-1,
+        )
+        return d, grad / np.maximum(np.linalg.norm(grad, axis=-1, keepdims=True), 1e-12)
+
 
 def _find_mesh(geometry: ObjectGeometry, dirs: Sequence[Path]) -> Path:
     name = geometry.name

@@ -50,17 +50,6 @@ class GripConfig:
     """Damping of the least-squares step [m^2]."""
 
 
-def _normals(shape: ObjectShape, local: np.ndarray, h: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
-    """Signed distance (...) [m] and unit outward normal (..., 3) at object-frame points (..., 3)."""
-    flat = local.reshape(-1, 3)
-    d = shape.signed_distance(flat, exact_within=0.05)
-    grad = np.stack(
-        [shape.signed_distance(flat + h * e, 0.05) - shape.signed_distance(flat - h * e, 0.05) for e in np.eye(3)], -1
-    )
-    normal = grad / np.maximum(np.linalg.norm(grad, axis=-1, keepdims=True), 1e-12)
-    return d.reshape(local.shape[:-1]), normal.reshape(local.shape)
-
-
 def _stiffness(hand: HandModel, joints: list[int]) -> np.ndarray:
     """Position-servo gain [N m/rad or N/m] driving each joint (inf where no actuator drives it)."""
     m = hand.model
@@ -92,7 +81,7 @@ def grip_qpos(
     jac = kin.jacobian(pose, q, body, tips)[..., 6:]  # (T, F, 3, V)
     local = to_local(tips.numpy(), obj_pos, obj_quat)
     dist, normal_local = np.zeros(touching.shape), np.zeros((*touching.shape, 3))
-    dist[touching], normal_local[touching] = _normals(shape, local[touching])  # only where it is used
+    dist[touching], normal_local[touching] = shape.surface_normals(local[touching])  # only where it is used
     normal = np.einsum("tij,tfj->tfi", matrices(obj_quat), normal_local)
     dx = -normal * (np.maximum(dist, 0.0) + cfg.depth)[..., None] * touching[..., None]  # (T, F, 3)
     # one least-squares step for all touching tips together (fingers coupled by a mimic joint or a

@@ -206,7 +206,7 @@ def _candidate(
     contacts = tuple(f for f, d in zip(FINGERS, tips, strict=True) if d <= cfg.contact_tol)
     score = len(contacts) + (3.0 if "thumb" in contacts else 0.0)
     if "thumb" in contacts and len(contacts) > 1:
-        normals = _normals(shape.shape, kp[list(TIPS)])
+        _, normals = shape.shape.surface_normals(kp[list(TIPS)], h=1e-4, exact_within=np.inf)
         others = [normals[FINGERS.index(f)] for f in contacts if f != "thumb"]
         score += 2.0 * max(0.0, -min(float(normals[0] @ n) for n in others))
     return Grasp(wrist, from_matrices(rot), pose.copy(), contacts, tips, score)
@@ -244,11 +244,3 @@ def _close_finger(
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if margin(np.array([mid]))[0] > 0 else (lo, mid)
     return float(lo)
-
-
-def _normals(shape: ObjectShape, points: FloatArray, h: float = 1e-4) -> FloatArray:
-    """Outward surface normals (N, 3) near `points` (N, 3): the normalised gradient of the signed distance."""
-    grad = np.stack(
-        [shape.signed_distance(points + h * e) - shape.signed_distance(points - h * e) for e in np.eye(3)], axis=-1
-    )
-    return grad / np.maximum(np.linalg.norm(grad, axis=-1, keepdims=True), 1e-12)
