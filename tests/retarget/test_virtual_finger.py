@@ -10,7 +10,16 @@ from unibyd.human.objects import ObjectGeometry, ObjectShape
 from unibyd.human.skeleton import FINGER_KEYPOINTS
 from unibyd.retarget.loop import tip_link_distance
 from unibyd.retarget.mapping import default_mapping
-from unibyd.retarget.pipeline import RetargetConfig, human_targets, object_sdf, retarget_demo, virtual_finger_weights
+from unibyd.retarget.pipeline import (
+    RetargetConfig,
+    grasp_distance,
+    human_targets,
+    object_sdf,
+    retarget_demo,
+    surface_targets,
+    thumb_opposition,
+    virtual_finger_weights,
+)
 
 
 def test_weights_follow_the_formula() -> None:
@@ -81,3 +90,68 @@ def test_grab_pinch_keeps_the_panda_jaw_on_the_cube(grab, object_dirs, shared_ha
         if vf == "contact":
             assert report.hands[0].accepted and "default" in report.hands[0].mapping
     assert far["contact"] < 0.02 < 0.03 < far["mean"]  # measured: mean 34 mm
+
+
+BOX = ObjectShape(ObjectGeometry(name="box", kind="box", size=(0.02,) * 3))  # the GRAB small cube's size
+
+
+def test_surface_normals_of_a_box_and_a_sphere() -> None:
+    pts = np.array([[0.025, 0.003, -0.004], [0.001, -0.015, 0.0], [0.0, 0.0, -0.03]])
+    d, n = BOX.surface_normals(pts)
+    np.testing.assert_allclose(d, [0.005, -0.005, 0.01], atol=1e-12)
+    np.testing.assert_allclose(n, [[1, 0, 0], [0, -1, 0], [0, 0, -1]], atol=1e-9)
+    ball = ObjectShape(ObjectGeometry(name="ball", kind="sphere", size=(0.03,)))
+    p = np.array([[0.01, 0.02, -0.02]])
+    d, n = ball.surface_normals(p)
+    np.testing.assert_allclose(d, [0.03 - 0.03], atol=1e-12)
+    np.testing.assert_allclose(n, p / np.linalg.norm(p), atol=1e-4)  # central differences, h = 1 mm
+
+
+def test_opposition_to_the_thumb_and_the_grasp_distance() -> None:
+    """GRAB `cubesmall_lift` at frame 160 (30 Hz), cube frame [mm]: the thumb on the -z face, the index
+    on the +x face 1 mm off, the middle on the +z face 3 mm off. Opposition is 1 / 0 for middle /
+    index; with `vf_opposition` 2 cm the index counts 1 cm farther, so a jaw following index + middle
+    follows the middle (by distance alone: the index)."""
+    tips = 1e-3 * np.array([[[15, 12, -25], [21, 6, 2], [10, 11, 23], [3, 13, 21], [-34, 10, 5]]], dtype=float)
+    o = thumb_opposition(BOX, tips, near=0.02)
+    np.testing.assert_allclose(o[0, :3], [-1.0, 0.0, 1.0], atol=1e-6)  # the thumb opposes itself: -1
+    far = tips.copy()
+    far[0, 0] = [0.0, 0.0, -0.05]  # thumb 3 cm below the cube: no grasp, nothing penalised
+    np.testing.assert_allclose(thumb_opposition(BOX, far, near=0.02), 1.0)
+    d = grasp_distance(BOX, tips, RetargetConfig())
+    np.testing.assert_allclose(d[0, 1:3], [0.001 + 0.01, 0.003], atol=1e-6)
+    w_opp = virtual_finger_weights(d[:, 1:3], 0.01)[0]
+    w_dist = virtual_finger_weights(grasp_distance(BOX, tips, RetargetConfig(vf_opposition=0.0))[:, 1:3], 0.01)[0]
+    assert w_opp[1] > 0.6 > w_opp[0] and w_dist[0] > 0.5 > w_dist[1]
+
+
+def test_fingertip_targets_inside_the_object_move_onto_its_surface() -> None:
+    """Inside points move along the normal of their nearest face onto it; outside points stay; the
+    object's pose is applied (cube turned 90 deg about z and moved)."""
+    quat = np.array([[np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]])
+    pos = np.array([[0.5, -0.2, 1.0]])
+    from unibyd.human.rotations import to_world
+
+    local = np.array([[[0.014, 0.009, 0.016], [0.0, 0.0, -0.03], [0.019, 0.0, 0.0]]])
+    out = surface_targets(BOX, to_world(local, pos, quat), pos, quat)
+    want = np.array([[[0.014, 0.009, 0.02], [0.0, 0.0, -0.03], [0.02, 0.0, 0.0]]])
+    np.testing.assert_allclose(out, to_world(want, pos, quat), atol=1e-9)
+
+
+def test_grab_grasps_put_the_panda_jaws_on_opposite_faces(grab, object_dirs, shared_hand) -> None:
+    """GRAB `cubesmall_lift` at 30 Hz: in the frames where both jaws' human fingers touch the cube, the
+    jaws' nearest surface normals oppose (the jaws squeeze two opposite faces) in more frames with the
+    opposition-weighted virtual finger and surface targets than by distance alone, where the jaw
+    followed the index onto a face beside the thumb's (measured: 61 % of the frames against 46 %)."""
+    demo, panda = grab("cubesmall_lift"), shared_hand("panda")
+    share = {}
+    for opposed in (True, False):
+        cfg = RetargetConfig(fps=30.0, search=False, vf_opposition=0.02 if opposed else 0.0, surface_tips=opposed)
+        expert, _ = retarget_demo(demo, {"right": panda}, cfg, object_dirs=object_dirs)
+        eh = expert.hand("right")
+        sdf = object_sdf(demo.shape(object_dirs), cfg.sdf_step)
+        held = np.all(eh.contacts, axis=1)
+        _, normal = tip_link_distance(panda, eh.qpos[held], sdf, expert.obj_pos[held], expert.obj_quat[held])
+        share[opposed] = float(np.mean(np.einsum("ti,ti->t", normal[:, 0], normal[:, 1]) < -0.9))
+    print(share)
+    assert share[True] > share[False] + 0.1

@@ -39,6 +39,11 @@ class _Inputs:
     virtual_finger: Literal["contact", "mean"] = "contact"
     """A finger following several human fingers (a gripper jaw: index + middle) follows them weighted
     toward the one nearest the object (`contact`) or their plain mean."""
+    vf_opposition: float = RetargetConfig.vf_opposition
+    """With `contact`: how much farther [m] a finger counts when it does not oppose the thumb
+    (`RetargetConfig.vf_opposition`; 0: distance alone)."""
+    surface_tips: bool = RetargetConfig.surface_tips
+    """Move human fingertip targets inside the object onto its surface first."""
     search: bool = True
     """Search the mapping with the propose / validate / retarget / judge loop."""
     judge: Literal["rules", "llm"] = "rules"
@@ -69,7 +74,8 @@ class _Inputs:
             hands["left"] = load_hand(self.hand_left) if self.hand_left else load_hand(self.hand, mirror=True)
         cfg = RetargetConfig(
             fps=self.fps, crop=self.crop, scale=self.scale, contact=self.contact, search=self.search,
-            virtual_finger=self.virtual_finger, ik=IKConfig(solver=self.solver, attract_weight=self.attract),
+            virtual_finger=self.virtual_finger, vf_opposition=self.vf_opposition, surface_tips=self.surface_tips,
+            ik=IKConfig(solver=self.solver, attract_weight=self.attract),
         )  # fmt: skip
         roles = None
         if self.judge == "llm":

@@ -28,7 +28,7 @@ from unibyd.human.demo import HandTrack, HumanDemo, Side
 from unibyd.human.kinematics import angular_velocity, linear_velocity
 from unibyd.human.objects import ObjectShape
 from unibyd.human.prepare import prepare_demo
-from unibyd.human.rotations import from_matrices, matrices, to_local
+from unibyd.human.rotations import from_matrices, matrices, to_local, to_world
 from unibyd.human.segment import analyse_contacts
 from unibyd.human.skeleton import FINGER_KEYPOINTS, FINGERS, TIPS
 from unibyd.retarget.contact import SdfGrid, TorchSdf, hand_surface_points
@@ -85,6 +85,22 @@ class RetargetConfig:
     the cube while the human lifts it."""
     vf_temperature: float = 0.01
     """Distance scale of the `contact` weights [m] (see `virtual_finger_weights`)."""
+    vf_opposition: float = 0.02
+    """With `contact`: while the human thumb touches the object (within `vf_thumb_near`), a finger
+    counts `vf_opposition (1 - o) / 2` [m] farther from the object, `o = -n_finger . n_thumb` its surface
+    normal against the thumb's (`thumb_opposition`): 1 cm for a finger on a face beside the thumb's, 2 cm
+    on the thumb's own side, nothing opposite it; so a jaw follows the fingers that oppose the thumb.
+    On GRAB `cubesmall_lift` (frame 160 at 30 Hz) the human holds the cube with the thumb on one face,
+    the middle and ring fingers on the opposite one and the index on a side face 1 mm off, nearer than
+    the middle (3 mm): by distance alone the Panda's second jaw went to the side face, its jaws closed on
+    the cube's edge and the expert dropped it at every lift. 0: distance alone."""
+    vf_thumb_near: float = 0.02
+    """The thumb tip within this distance of the object [m] is a grasp whose opposition counts."""
+    surface_tips: bool = True
+    """Fingertip targets inside the object (a mocap finger pad sinks a few mm into it) are moved out
+    along the surface normal onto the surface (`surface_targets`), so the contact terms push a robot
+    fingertip out through the face the human touched, not through whichever face is nearest to the
+    robot's pad. Off: the human's points as they are."""
     search: bool = True
     """Run the propose -> validate -> retarget -> judge loop (`retarget.loop`) for a mapping; off:
     the morphology-derived mapping as it is."""
@@ -175,6 +191,39 @@ def virtual_finger_weights(distance: np.ndarray, temperature: float) -> np.ndarr
     return w / w.sum(axis=1, keepdims=True)
 
 
+def thumb_opposition(shape: ObjectShape, local_tips: np.ndarray, near: float) -> np.ndarray:
+    """How each human fingertip opposes the thumb, (T, 5) in [-1, 1]: `-n_g . n_thumb` of the outward
+    surface normals at the fingertips (object-frame points (T, 5, 3), `FINGERS` order) — 1 on the face
+    opposite the thumb's, 0 on a face beside it, -1 on its side; 1 in frames where the thumb tip is
+    farther than `near` [m] from the object (no grasp to oppose)."""
+    dist, normal = shape.surface_normals(local_tips)
+    out = -(normal * normal[:, :1]).sum(axis=-1)
+    out[dist[:, 0] > near] = 1.0
+    return out
+
+
+def grasp_distance(
+    shape: ObjectShape, local_tips: np.ndarray, config: RetargetConfig, distance: np.ndarray | None = None
+) -> np.ndarray:
+    """Effective distances (T, 5) [m] of the human fingertips (object-frame points (T, 5, 3), `FINGERS`
+    order) to the object for `virtual_finger_weights`: the signed distance (`distance` if given), at
+    least 0, plus `vf_opposition (1 - o) / 2` with `o` the finger's opposition to the thumb."""
+    d = shape.signed_distance(local_tips, exact_within=0.02) if distance is None else distance
+    d = np.maximum(d, 0.0)
+    if config.vf_opposition > 0:
+        d = d + config.vf_opposition * (1.0 - thumb_opposition(shape, local_tips, config.vf_thumb_near)) / 2.0
+    return d
+
+
+def surface_targets(shape: ObjectShape, points: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray) -> np.ndarray:
+    """World points (T, K, 3) with those inside the object moved onto its surface along the outward
+    normal, `p + (-d) n` (object pose (T, 3), (T, 4)); points outside are unchanged."""
+    local = to_local(points, obj_pos, obj_quat)
+    dist, normal = shape.surface_normals(local)
+    inside = dist < 0
+    return to_world(np.where(inside[..., None], local - dist[..., None] * normal, local), obj_pos, obj_quat)
+
+
 def human_targets(
     mapping: Mapping, joints: np.ndarray, scale: float, about: str, tip_distance: np.ndarray | None = None,
     temperature: float = 0.01,
@@ -182,8 +231,8 @@ def human_targets(
     """(targets (T, K, 3), unscaled (T, K, 3)) of the mapping's links from keypoints (T, 21, 3).
 
     A link that follows several human keypoints (a virtual finger) takes their mean, or with
-    `tip_distance` (T, 5) [m], each human finger's fingertip-object distance in `FINGERS` order, the
-    mean weighted by `virtual_finger_weights` of the fingers the keypoints belong to."""
+    `tip_distance` (T, 5) [m], each human finger's (effective) fingertip-object distance in `FINGERS`
+    order, the mean weighted by `virtual_finger_weights` of the fingers the keypoints belong to."""
     links = []
     for lk in mapping.links:
         pts = joints[:, list(lk.human)]
@@ -254,10 +303,13 @@ def retarget_track(
     scale = config.scale if config.scale is not None else hand_scale(hand, mapping, track.joints)
     if config.virtual_finger != "contact" or shape is None:
         tip_distance = None  # plain means
-    elif tip_distance is None and any(len(lk.human) > 1 for lk in mapping.links):
+    elif any(len(lk.human) > 1 for lk in mapping.links):
         local = to_local(track.joints[:, list(TIPS)], demo.obj_pos, demo.obj_quat)
-        tip_distance = shape.signed_distance(local, exact_within=0.02)
+        tip_distance = grasp_distance(shape, local, config, tip_distance)
     targets, raw = human_targets(mapping, track.joints, scale, config.scale_about, tip_distance, config.vf_temperature)
+    if config.surface_tips and shape is not None:
+        tips = mapping.tips
+        targets[:, tips] = surface_targets(shape, targets[:, tips], demo.obj_pos, demo.obj_quat)
     m = hand.model
     sid = [m.site(lk.site).id for lk in mapping.links]
     # Kabsch init on the palm and finger bases (rigid in the palm); tips only help when those are too few
