@@ -191,37 +191,43 @@ def virtual_finger_weights(distance: np.ndarray, temperature: float) -> np.ndarr
     return w / w.sum(axis=1, keepdims=True)
 
 
-def thumb_opposition(shape: ObjectShape, local_tips: np.ndarray, near: float) -> np.ndarray:
+def _grid_normals(sdf: TorchSdf, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance (...) [m] (+inf off the grid) and unit outward normal (..., 3) of the collision
+    shape's distance grid at object-frame points (..., 3)."""
+    d, grad = sdf.query(torch.as_tensor(local, dtype=sdf.origin.dtype))
+    n = grad / grad.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    return d.numpy(), n.numpy()
+
+
+def thumb_opposition(sdf: TorchSdf, local_tips: np.ndarray, near: float) -> np.ndarray:
     """How each human fingertip opposes the thumb, (T, 5) in [-1, 1]: `-n_g . n_thumb` of the outward
-    surface normals at the fingertips (object-frame points (T, 5, 3), `FINGERS` order) — 1 on the face
-    opposite the thumb's, 0 on a face beside it, -1 on its side; 1 in frames where the thumb tip is
-    farther than `near` [m] from the object (no grasp to oppose)."""
-    dist, normal = shape.surface_normals(local_tips)
+    surface normals at the fingertips (object-frame points (T, 5, 3), `FINGERS` order; the object's
+    distance grid `sdf`) — 1 on the face opposite the thumb's, 0 on a face beside it, -1 on its side;
+    1 in frames where the thumb tip is farther than `near` [m] from the object (no grasp to oppose)
+    and for fingertips off the grid."""
+    dist, normal = _grid_normals(sdf, local_tips)
     out = -(normal * normal[:, :1]).sum(axis=-1)
-    out[dist[:, 0] > near] = 1.0
+    out[(dist[:, :1] > near) | ~np.isfinite(dist[:, :1]) | ~np.isfinite(dist)] = 1.0
     return out
 
 
-def grasp_distance(
-    shape: ObjectShape, local_tips: np.ndarray, config: RetargetConfig, distance: np.ndarray | None = None
-) -> np.ndarray:
+def grasp_distance(sdf: TorchSdf, local_tips: np.ndarray, distance: np.ndarray, config: RetargetConfig) -> np.ndarray:
     """Effective distances (T, 5) [m] of the human fingertips (object-frame points (T, 5, 3), `FINGERS`
-    order) to the object for `virtual_finger_weights`: the signed distance (`distance` if given), at
+    order) to the object for `virtual_finger_weights`: their signed distances `distance` (T, 5), at
     least 0, plus `vf_opposition (1 - o) / 2` with `o` the finger's opposition to the thumb."""
-    d = shape.signed_distance(local_tips, exact_within=0.02) if distance is None else distance
-    d = np.maximum(d, 0.0)
+    d = np.maximum(distance, 0.0)
     if config.vf_opposition > 0:
-        d = d + config.vf_opposition * (1.0 - thumb_opposition(shape, local_tips, config.vf_thumb_near)) / 2.0
+        d = d + config.vf_opposition * (1.0 - thumb_opposition(sdf, local_tips, config.vf_thumb_near)) / 2.0
     return d
 
 
-def surface_targets(shape: ObjectShape, points: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray) -> np.ndarray:
-    """World points (T, K, 3) with those inside the object moved onto its surface along the outward
-    normal, `p + (-d) n` (object pose (T, 3), (T, 4)); points outside are unchanged."""
+def surface_targets(sdf: TorchSdf, points: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray) -> np.ndarray:
+    """World points (T, K, 3) with those inside the object (its distance grid `sdf`) moved onto its
+    surface along the outward normal, `p + (-d) n` (object pose (T, 3), (T, 4)); others unchanged."""
     local = to_local(points, obj_pos, obj_quat)
-    dist, normal = shape.surface_normals(local)
-    inside = dist < 0
-    return to_world(np.where(inside[..., None], local - dist[..., None] * normal, local), obj_pos, obj_quat)
+    dist, normal = _grid_normals(sdf, local)
+    inside = (dist < 0)[..., None]
+    return to_world(np.where(inside, local - np.where(inside, dist[..., None], 0.0) * normal, local), obj_pos, obj_quat)
 
 
 def human_targets(
@@ -305,11 +311,15 @@ def retarget_track(
         tip_distance = None  # plain means
     elif any(len(lk.human) > 1 for lk in mapping.links):
         local = to_local(track.joints[:, list(TIPS)], demo.obj_pos, demo.obj_quat)
-        tip_distance = grasp_distance(shape, local, config, tip_distance)
+        if tip_distance is None:
+            tip_distance = shape.signed_distance(local, exact_within=0.02)
+        tip_distance = grasp_distance(object_sdf(shape, config.sdf_step), local, tip_distance, config)
     targets, raw = human_targets(mapping, track.joints, scale, config.scale_about, tip_distance, config.vf_temperature)
     if config.surface_tips and shape is not None:
         tips = mapping.tips
-        targets[:, tips] = surface_targets(shape, targets[:, tips], demo.obj_pos, demo.obj_quat)
+        targets[:, tips] = surface_targets(
+            object_sdf(shape, config.sdf_step), targets[:, tips], demo.obj_pos, demo.obj_quat
+        )
     m = hand.model
     sid = [m.site(lk.site).id for lk in mapping.links]
     # Kabsch init on the palm and finger bases (rigid in the palm); tips only help when those are too few
