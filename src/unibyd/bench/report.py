@@ -96,11 +96,11 @@ def task_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     body = []
     methods, groups = _ordered([m for _, m in by]), _ordered([r["group"] for r in rows])
 
-    def key(kv: tuple[tuple[str, str], list[dict[str, Any]]]) -> tuple[str, int, str, int]:
+    def order(kv: tuple[tuple[str, str], list[dict[str, Any]]]) -> tuple[str, int, str, int]:
         (task, method), rs = kv  # one demo's tasks together, its hands in group order, then methods
         return rs[0].get("demo", task), groups.index(rs[0]["group"]), task, methods.index(method)
 
-    for (task, method), rs in sorted(by.items(), key=key):
+    for (task, method), rs in sorted(by.items(), key=order):
         line = [task, method, str(len(rs))]
         for key, scale, _ in METRICS:
             line.append("{:.1f} ± {:.1f}".format(*mean_std([scale * r[key] for r in rs])))
