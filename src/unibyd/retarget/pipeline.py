@@ -307,19 +307,18 @@ def retarget_track(
         )
     kin = HandKinematics(hand)
     scale = config.scale if config.scale is not None else hand_scale(hand, mapping, track.joints)
-    if config.virtual_finger != "contact" or shape is None:
+    sdf = object_sdf(shape, config.sdf_step) if shape is not None else None
+    if config.virtual_finger != "contact" or shape is None or sdf is None:
         tip_distance = None  # plain means
     elif any(len(lk.human) > 1 for lk in mapping.links):
         local = to_local(track.joints[:, list(TIPS)], demo.obj_pos, demo.obj_quat)
         if tip_distance is None:
             tip_distance = shape.signed_distance(local, exact_within=0.02)
-        tip_distance = grasp_distance(object_sdf(shape, config.sdf_step), local, tip_distance, config)
+        tip_distance = grasp_distance(sdf, local, tip_distance, config)
     targets, raw = human_targets(mapping, track.joints, scale, config.scale_about, tip_distance, config.vf_temperature)
-    if config.surface_tips and shape is not None:
+    if config.surface_tips and sdf is not None:
         tips = mapping.tips
-        targets[:, tips] = surface_targets(
-            object_sdf(shape, config.sdf_step), targets[:, tips], demo.obj_pos, demo.obj_quat
-        )
+        targets[:, tips] = surface_targets(sdf, targets[:, tips], demo.obj_pos, demo.obj_quat)
     m = hand.model
     sid = [m.site(lk.site).id for lk in mapping.links]
     # Kabsch init on the palm and finger bases (rigid in the palm); tips only help when those are too few
@@ -329,7 +328,7 @@ def retarget_track(
     if config.contact:
         body, local = hand_surface_points(hand, config.points_per_body)
         contact = Contact(
-            sdf=object_sdf(shape, config.sdf_step) if shape is not None else None,
+            sdf=sdf,
             obj_pos=torch.as_tensor(demo.obj_pos),
             obj_rot=torch.as_tensor(matrices(demo.obj_quat)),
             table=table_of(demo, shape).terms,
