@@ -120,7 +120,7 @@ def test_opposition_to_the_thumb_and_the_grasp_distance() -> None:
     far[0, 0] = [0.0, 0.0, -0.05]  # thumb 3 cm below the cube: no grasp, nothing penalised
     np.testing.assert_allclose(thumb_opposition(sdf, far, near=0.02), 1.0)
     dist = BOX.signed_distance(tips)
-    d = grasp_distance(sdf, tips, dist, RetargetConfig())
+    d = grasp_distance(sdf, tips, dist, RetargetConfig(vf_opposition=0.02))
     np.testing.assert_allclose(d[0, 1:3], [0.001 + 0.01, 0.003], atol=1e-5)
     w_opp = virtual_finger_weights(d[:, 1:3], 0.01)[0]
     w_dist = virtual_finger_weights(grasp_distance(sdf, tips, dist, RetargetConfig(vf_opposition=0.0))[:, 1:3], 0.01)[0]

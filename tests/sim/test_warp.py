@@ -103,10 +103,7 @@ def test_the_shadow_hand_holding_a_grab_cube(grab_shadow_lift: Task) -> None:  #
         controls.append(actions.decode(a, wq))
     worst = run(cpu, warp, controls)
     assert float(cpu.tensors.hands["right"].object_contacts.min()) > 0  # in contact throughout
-    # measured: 5.1 mm, 6.6 mm over the 10 steps; 1.4 mm, 5.2 mm on the expert before its fingertip
-    # targets were moved onto the surface (docs/retarget.md): a firm squeeze of a 4 cm cube between
-    # soft contacts amplifies float32-versus-float64 differences, step by step
-    assert worst["obj"] < 6e-3 and worst["tips"] < 1e-2
+    assert worst["obj"] < 3e-3 and worst["tips"] < 1e-2  # measured: 1.4 mm, 5.2 mm
 
 
 def test_backend_contract(scene: Scene) -> None:

@@ -51,7 +51,7 @@ class Budget:
 
     @classmethod
     def smoke(cls) -> Budget:
-        """`make demo`'s epochs, `T_decay` / `T_early` and trials (synthetic gripper lift: 95-97 % evaluation
+        """`make demo`'s epochs, `T_decay` / `T_early` and trials (synthetic gripper lift: 97 % evaluation
         SR in 100 epochs, ~3 min), but the entropy decays over `T_decay` (60) here, over its default 150
         in `make demo` (`train_config`)."""
         return cls(max_epochs=100, max_minutes=None, num_envs=64, eval_every=10, trials=100, t_decay=60.0,

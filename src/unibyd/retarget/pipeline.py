@@ -85,22 +85,26 @@ class RetargetConfig:
     the cube while the human lifts it."""
     vf_temperature: float = 0.01
     """Distance scale of the `contact` weights [m] (see `virtual_finger_weights`)."""
-    vf_opposition: float = 0.02
-    """With `contact`: while the human thumb touches the object (within `vf_thumb_near`), a finger
+    vf_opposition: float = 0.0
+    """With `contact`, e.g. 0.02: while the human thumb touches the object (within `vf_thumb_near`), a finger
     counts `vf_opposition (1 - o) / 2` [m] farther from the object, `o = -n_finger . n_thumb` its surface
     normal against the thumb's (`thumb_opposition`): 1 cm for a finger on a face beside the thumb's, 2 cm
     on the thumb's own side, nothing opposite it; so a jaw follows the fingers that oppose the thumb.
     On GRAB `cubesmall_lift` (frame 160 at 30 Hz) the human holds the cube with the thumb on one face,
     the middle and ring fingers on the opposite one and the index on a side face 1 mm off, nearer than
     the middle (3 mm): by distance alone the Panda's second jaw went to the side face, its jaws closed on
-    the cube's edge and the expert dropped it at every lift. 0: distance alone."""
+    the cube's edge and the expert dropped it at every lift. 0 (default): distance alone. Off by default:
+    with 0.02 and `surface_tips` the expert holds the cube longer in physics (172 against 104 steps from
+    every 10th start frame) but on the `dev` tier's Panda task `base` and UniBYD both stayed at 0 %
+    evaluation SR through epoch 400 (`base` on the default expert: 100 % at epoch 225), and `make demo`
+    gave 95 % against 97 % (docs/retarget.md)."""
     vf_thumb_near: float = 0.02
     """The thumb tip within this distance of the object [m] is a grasp whose opposition counts."""
-    surface_tips: bool = True
+    surface_tips: bool = False
     """Fingertip targets inside the object (a mocap finger pad sinks a few mm into it) are moved out
     along the surface normal onto the surface (`surface_targets`), so the contact terms push a robot
     fingertip out through the face the human touched, not through whichever face is nearest to the
-    robot's pad. Off: the human's points as they are."""
+    robot's pad. Off (default; see `vf_opposition`): the human's points as they are."""
     search: bool = True
     """Run the propose -> validate -> retarget -> judge loop (`retarget.loop`) for a mapping; off:
     the morphology-derived mapping as it is."""
