@@ -311,14 +311,17 @@ def retarget_track(
         )
     kin = HandKinematics(hand)
     scale = config.scale if config.scale is not None else hand_scale(hand, mapping, track.joints)
-    sdf = object_sdf(shape, config.sdf_step) if shape is not None else None
-    if config.virtual_finger != "contact" or shape is None or sdf is None:
+    # the object's distance grid, built (or read from its cache) only where something reads it
+    wanted = config.contact or config.surface_tips or config.vf_opposition > 0
+    sdf = object_sdf(shape, config.sdf_step) if shape is not None and wanted else None
+    if config.virtual_finger != "contact" or shape is None:
         tip_distance = None  # plain means
     elif any(len(lk.human) > 1 for lk in mapping.links):
         local = to_local(track.joints[:, list(TIPS)], demo.obj_pos, demo.obj_quat)
         if tip_distance is None:
             tip_distance = shape.signed_distance(local, exact_within=0.02)
-        tip_distance = grasp_distance(sdf, local, tip_distance, config)
+        if sdf is not None:
+            tip_distance = grasp_distance(sdf, local, tip_distance, config)
     targets, raw = human_targets(mapping, track.joints, scale, config.scale_about, tip_distance, config.vf_temperature)
     if config.surface_tips and sdf is not None:
         tips = mapping.tips
