@@ -62,6 +62,7 @@ def test_each_method_switches_exactly_its_mechanism() -> None:
         "gr_lsc": (False, True, True, True),
         "unibyd": (True, True, True, True),
         "only_rl": (True, True, True, True),
+        "linear_support": (True, True, True, True),
         "no_bound": (True, True, True, False),
         "no_entropy": (True, True, False, True),
         "no_anneal": (True, True, True, True),
@@ -83,6 +84,9 @@ def test_each_method_switches_exactly_its_mechanism() -> None:
     d = cfg["dexmachina"]
     assert not d.env.shadow.blend and d.env.shadow.support and u.env.shadow.blend
     assert d.env.shadow.support_decay == "exponential" and d.env.shadow.gains.max_force == 50.0
+    # the paper's literal support decay: UniBYD's default is exponential in gain, `linear_support` is K beta
+    assert u.env.shadow.support_decay == "exponential" and cfg["linear_support"].env.shadow.support_decay == "linear"
+    assert cfg["linear_support"].env.shadow.gains == u.env.shadow.gains
     assert d.curriculum.t_hold == pytest.approx(0.2 * d.curriculum.t_decay) and u.curriculum.t_hold == 0
     rd = d.env.reward
     assert (rd.task, rd.task_pos, rd.task_rot) == (5.0, 20.0, 5.0) and ru.task == 0

@@ -80,7 +80,10 @@ def test_the_policy_improves_during_the_blending_phase(lift_gripper: Task) -> No
 
 
 def test_support_share_by_hand() -> None:
-    linear, exponential = ShadowConfig(), ShadowConfig(support_decay="exponential", support_floor=1e-3)
+    linear, exponential = (
+        ShadowConfig(support_decay="linear"),
+        ShadowConfig(support_decay="exponential", support_floor=1e-3),
+    )
     assert [support_share(b, linear) for b in (1.0, 0.5, 0.0)] == [1.0, 0.5, 0.0]
     assert support_share(1.0, exponential) == 1.0
     assert support_share(0.5, exponential) == pytest.approx(1e-3**0.5)

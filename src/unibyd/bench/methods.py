@@ -102,6 +102,11 @@ def _maniptrans(cfg: TrainConfig) -> TrainConfig:
     return dataclasses.replace(c, curriculum=cur)
 
 
+def _linear_support(cfg: TrainConfig) -> TrainConfig:
+    shadow = dataclasses.replace(cfg.env.shadow, support_decay="linear")
+    return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, shadow=shadow))
+
+
 def _no_vmorph(cfg: TrainConfig) -> TrainConfig:
     obs = dataclasses.replace(cfg.env.obs, morph=False)
     return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, obs=obs))
@@ -143,6 +148,8 @@ METHODS: dict[str, Method] = {
                "the budget), imitation reward only, gravity (0 -> 1) and friction (3x -> 1x) curricula, no shadow "
                "engine, no goal reward", _maniptrans, imitator=True),
         Method("only_rl", "UniBYD without the hand-imitation reward terms", _only_rl),
+        Method("linear_support", "UniBYD with the paper's literal support decay (gains K beta, not exponential)",
+               _linear_support),
         Method("no_bound", "UniBYD without the bound loss",
                lambda c: dataclasses.replace(c, ppo=dataclasses.replace(c.ppo, c_bound=0.0))),
         Method("no_entropy", "UniBYD without the entropy bonus",

@@ -49,10 +49,11 @@ class ShadowConfig:
     """The action PPO stores and updates on (see the module docstring)."""
     gains: SupportConfig = SupportConfig()
     """Object support gains (mass-normalised PD, `sim.support`)."""
-    support_decay: Literal["linear", "exponential"] = "linear"
-    """How the support's share follows `beta` (`support_share`): `linear` (the paper: gains `K beta`)
-    or `exponential` (gains `K floor^(1 - beta)`, evenly spread in log-gain, as DexMachina decays its
-    virtual controller)."""
+    support_decay: Literal["linear", "exponential"] = "exponential"
+    """How the support's share follows `beta` (`support_share`): `exponential` (default: gains
+    `K floor^(1 - beta)`, evenly spread in log-gain, as DexMachina decays its virtual controller) or
+    `linear` (the paper's literal `K beta`; the bench method `linear_support`). Why not the paper's:
+    see `support_share` and docs/train.md ("The support's decay")."""
     support_floor: float = 1e-3
     """With `exponential`: the share as `beta -> 0+` (0 at `beta = 0`)."""
 
@@ -65,7 +66,9 @@ def support_share(beta: float, cfg: ShadowConfig) -> float:
     restoring acceleration at `beta = 0.07`: the object stays held until the last few epochs and the
     hand-over is a cliff at `beta -> 0` (measured, GRAB cubesmall_lift / Panda: training SR 0.63 at
     beta 0.07, 0.0 at beta 0). With `exponential` and floor 1e-3, 1 cm meets 0.85 g at beta 0.5 and
-    0.15 g at beta 0.25."""
+    0.15 g at beta 0.25: the object falls where the policy's grasp does not hold it while the action
+    blend still keeps the hand on the expert's path — the paper's "late hybrid stage", in which "the
+    expert action ... can no longer fully mask the accumulated errors"."""
     if beta <= 0.0:
         return 0.0
     if cfg.support_decay == "linear":
