@@ -23,6 +23,9 @@ from unibyd.fileio import atomic_write
 from unibyd.score.adaptation import read_as
 
 METRICS = (("SR", 100.0, "SR [%]"), ("PE_cm", 1.0, "PE [cm]"), ("OE_deg", 1.0, "OE [deg]"))
+TASK_METRICS = (METRICS[0], ("SR_2cm", 100.0, "SR at 2 cm [%]"), *METRICS[1:])
+"""The per-task table adds SR at ManipTrans's 2 cm gate (a policy can pass the paper's 3 cm test
+while carrying the object 2-3 cm behind the demo)."""
 
 
 def load_rows(out: Path) -> list[dict[str, Any]]:
@@ -88,11 +91,12 @@ def group_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]
 
 
 def task_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
-    """The same task across methods (and hands): SR / PE / OE mean ± std over seeds."""
+    """The same task across methods (and hands): SR, SR at 2 cm, PE, OE mean ± std over seeds (`—` where
+    an entry lacks the value: JSONs written before SR at 2 cm was recorded)."""
     by: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         by[(r["task"], r["method"])].append(r)
-    header = ["task", "method", "seeds", *(label for _, _, label in METRICS), "AS (0-10)"]
+    header = ["task", "method", "seeds", *(label for _, _, label in TASK_METRICS), "AS (0-10)"]
     body = []
     methods, groups = _ordered([m for _, m in by]), _ordered([r["group"] for r in rows])
 
@@ -102,8 +106,11 @@ def task_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
 
     for (task, method), rs in sorted(by.items(), key=order):
         line = [task, method, str(len(rs))]
-        for key, scale, _ in METRICS:
-            line.append("{:.1f} ± {:.1f}".format(*mean_std([scale * r[key] for r in rs])))
+        for key, scale, _ in TASK_METRICS:
+            if all(key in r for r in rs):
+                line.append("{:.1f} ± {:.1f}".format(*mean_std([scale * r[key] for r in rs])))
+            else:
+                line.append("—")
         line.append(as_cell(rs))
         body.append(line)
     return header, body
