@@ -24,8 +24,8 @@ from unibyd.score.adaptation import read_as
 
 METRICS = (("SR", 100.0, "SR [%]"), ("PE_cm", 1.0, "PE [cm]"), ("OE_deg", 1.0, "OE [deg]"))
 TASK_METRICS = (METRICS[0], ("SR_2cm", 100.0, "SR at 2 cm [%]"), *METRICS[1:])
-"""The per-task table adds SR at ManipTrans's 2 cm gate (a policy can pass the paper's 3 cm test
-while carrying the object 2-3 cm behind the demo)."""
+"""The per-task table adds SR at ManipTrans's 2 cm gate (a policy can pass the paper's 3 cm test in
+every trial with an object error above 2 cm at some step of each)."""
 
 
 def load_rows(out: Path) -> list[dict[str, Any]]:
