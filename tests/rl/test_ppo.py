@@ -104,23 +104,3 @@ def test_behaviour_cloning_losses_by_hand() -> None:
     ]
     assert float(behaviour_cloning_loss(dist, expert, mask, "nll")) == pytest.approx(sum(nll) / 2, rel=1e-6)
     assert float(behaviour_cloning_loss(dist, expert, mask, "mse")) == pytest.approx((0.01 + 1.0 + 0.04) / 2, rel=1e-6)
-
-
-def test_nll_mu_pulls_the_mean_like_nll_and_leaves_sigma() -> None:
-    # d/dmu of -log N(a; mu, s) is (mu - a) / s^2 for both; d/dlog s is 1 - (a - mu)^2 / s^2 for nll, 0 for nll_mu
-    mu0, log_std0, expert = (
-        torch.tensor([[0.0, 1.0]]),
-        torch.tensor([math.log(0.1), math.log(0.5)]),
-        torch.tensor([[0.1, 0.0]]),
-    )
-    grads = {}
-    for kind in ("nll", "nll_mu"):
-        mu, log_std = mu0.clone().requires_grad_(), log_std0.clone().requires_grad_()
-        loss = behaviour_cloning_loss(Normal(mu, log_std.exp().expand_as(mu)), expert, torch.ones_like(mu), kind)
-        loss.backward()
-        assert mu.grad is not None
-        grads[kind] = (mu.grad[0].clone(), torch.zeros(2) if log_std.grad is None else log_std.grad.clone())
-    assert grads["nll_mu"][0].tolist() == pytest.approx([(0.0 - 0.1) / 0.01, (1.0 - 0.0) / 0.25], rel=1e-5)
-    assert grads["nll"][0].tolist() == pytest.approx(grads["nll_mu"][0].tolist(), rel=1e-6)
-    assert grads["nll"][1].tolist() == pytest.approx([1 - 0.01 / 0.01, 1 - 1.0 / 0.25], abs=1e-5)
-    assert grads["nll_mu"][1].tolist() == [0.0, 0.0]

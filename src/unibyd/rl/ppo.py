@@ -57,12 +57,10 @@ class PPOConfig:
     DAPG's decaying demonstration term (Rajeswaran et al. 2018). Measured (synthetic gripper lift,
     64 envs, 10 gradient steps per epoch): without it the policy's mean never learned the expert's
     action (mean |mu - a^E| 0.055 against |a^E| 0.056 after 20 epochs), and no run took over."""
-    bc_loss: Literal["nll", "nll_mu", "mse"] = "nll"
+    bc_loss: Literal["nll", "mse"] = "nll"
     """`nll`: `-log pi(a^E | o)` over the real action dimensions (its pull on the mean scales with
-    1 / sigma^2 and it also narrows sigma towards the imitation error); `nll_mu`: the same with sigma
-    held fixed (detached), so it pulls the mean alike but leaves sigma to the surrogate and the
-    entropy bonus; `mse`: `|mu - a^E|^2`, whose gradient with actions near 0.05 is drowned by the
-    surrogate's (measured: no learning)."""
+    1 / sigma^2 and it also narrows sigma towards the imitation error); `mse`: `|mu - a^E|^2`, whose
+    gradient with actions near 0.05 is drowned by the surrogate's (measured: no learning)."""
     kl_target: float | None = 0.016
     """Adaptive learning rate (rl_games's legacy schedule; ManipTrans uses 0.008): after each
     minibatch, lr / 1.5 when the KL to the rollout's policy exceeds 2x this, x 1.5 when below half of
@@ -88,13 +86,11 @@ def bound_loss(mu: Tensor, mu_bound: float) -> Tensor:
     return ((mu - mu_bound).clamp(min=0) ** 2 + (-mu - mu_bound).clamp(min=0) ** 2).sum(-1).mean()
 
 
-def behaviour_cloning_loss(dist: Normal, expert: Tensor, mask: Tensor, kind: Literal["nll", "nll_mu", "mse"]) -> Tensor:
-    """Mean over the batch of `-sum_j log pi(a^E_j | o)` (`nll`; `nll_mu` with sigma detached) or
-    `sum_j (mu_j - a^E_j)^2` (`mse`), over the `mask`ed action dimensions; `expert`, `mask` (N, A)."""
+def behaviour_cloning_loss(dist: Normal, expert: Tensor, mask: Tensor, kind: Literal["nll", "mse"]) -> Tensor:
+    """Mean over the batch of `-sum_j log pi(a^E_j | o)` (`nll`) or `sum_j (mu_j - a^E_j)^2` (`mse`),
+    over the `mask`ed action dimensions; `expert`, `mask` (N, A)."""
     if kind == "nll":
         return -(dist.log_prob(expert) * mask).sum(-1).mean()
-    if kind == "nll_mu":
-        return -(Normal(dist.mean, dist.stddev.detach()).log_prob(expert) * mask).sum(-1).mean()
     return (((dist.mean - expert) ** 2) * mask).sum(-1).mean()
 
 
