@@ -44,6 +44,9 @@ class _Inputs:
     (`RetargetConfig.vf_opposition`; 0: distance alone)."""
     surface_tips: bool = RetargetConfig.surface_tips
     """Move human fingertip targets inside the object onto its surface first."""
+    refine_grasps: bool = RetargetConfig.refine_grasps
+    """Re-pose the held segments by a search in physics until the expert's own actions keep the
+    object on its path (`RetargetConfig.refine_grasps`; one-hand demos)."""
     search: bool = True
     """Search the mapping with the propose / validate / retarget / judge loop."""
     judge: Literal["rules", "llm"] = "rules"
@@ -75,7 +78,7 @@ class _Inputs:
         cfg = RetargetConfig(
             fps=self.fps, crop=self.crop, scale=self.scale, contact=self.contact, search=self.search,
             virtual_finger=self.virtual_finger, vf_opposition=self.vf_opposition, surface_tips=self.surface_tips,
-            ik=IKConfig(solver=self.solver, attract_weight=self.attract),
+            refine_grasps=self.refine_grasps, ik=IKConfig(solver=self.solver, attract_weight=self.attract),
         )  # fmt: skip
         roles = None
         if self.judge == "llm":

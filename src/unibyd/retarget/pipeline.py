@@ -45,6 +45,7 @@ from unibyd.retarget.mapping import (
     human_finger,
     human_groups,
 )
+from unibyd.retarget.refine import RefineConfig, refine_expert
 from unibyd.sim.scene import build_scene
 from unibyd.sim.table import Table, table_of
 
@@ -105,6 +106,11 @@ class RetargetConfig:
     along the surface normal onto the surface (`surface_targets`), so the contact terms push a robot
     fingertip out through the face the human touched, not through whichever face is nearest to the
     robot's pad. Off (default; see `vf_opposition`): the human's points as they are."""
+    refine_grasps: bool = False
+    """After the IK, re-pose each held segment by a search in physics until the expert's own actions
+    keep the object on its path (`retarget.refine`, settings in `refine`); one-hand demos. Off by
+    default (see docs/retarget.md for what it measured)."""
+    refine: RefineConfig = dataclasses.field(default_factory=RefineConfig)
     search: bool = True
     """Run the propose -> validate -> retarget -> judge loop (`retarget.loop`) for a mapping; off:
     the morphology-derived mapping as it is."""
@@ -363,12 +369,9 @@ def attract_bodies(hand: HandModel, mapping: Mapping, human_contact: np.ndarray)
     return out
 
 
-def hand_outputs(
-    hand: HandModel, side: str, p: np.ndarray, rot: np.ndarray, q: np.ndarray, mapping: Mapping, raw: np.ndarray,
-    human_contact: np.ndarray, shape: ObjectShape | None, demo: HumanDemo,
-) -> ExpertHand:  # fmt: skip
-    kin = HandKinematics(hand)
-    qpos = kin.qpos(p, rot, q)
+def pose_outputs(hand: HandModel, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per row of the hand model's `qpos` (T, nq): the actuator targets that hold it (T, nu), clipped
+    to the control ranges, and the fingertip sites' positions (T, F, 3) [m]."""
     m = hand.model
     data = mujoco.MjData(m)
     ctrl = np.zeros((len(qpos), m.nu))
@@ -382,6 +385,15 @@ def hand_outputs(
     lo, hi = m.actuator_ctrlrange.T
     lim = m.actuator_ctrllimited.astype(bool)
     ctrl[:, lim] = np.clip(ctrl[:, lim], lo[lim], hi[lim])
+    return ctrl, tips
+
+
+def hand_outputs(
+    hand: HandModel, side: str, p: np.ndarray, rot: np.ndarray, q: np.ndarray, mapping: Mapping, raw: np.ndarray,
+    human_contact: np.ndarray, shape: ObjectShape | None, demo: HumanDemo,
+) -> ExpertHand:  # fmt: skip
+    qpos = HandKinematics(hand).qpos(p, rot, q)
+    ctrl, tips = pose_outputs(hand, qpos)
     roles = hand.fingertip_roles
     tip_link = {lk.site: i for i, lk in enumerate(mapping.links)}
     human_tips = np.stack(
@@ -530,6 +542,13 @@ def retarget_demo(
         obj_quat=prepared.obj_quat, obj_linvel=linear_velocity(prepared.obj_pos, fps),
         obj_angvel=angular_velocity(prepared.obj_quat, fps),
     )  # fmt: skip
+    refined: list[dict[str, Any]] = []
+    if cfg.refine_grasps and shape is not None and len(out_hands) == 1:
+        expert, segments = refine_expert(expert, hands, shape, table_of(prepared, shape), cfg.refine)
+        refined = [dataclasses.asdict(r) for r in segments]
+        tip_err = np.linalg.norm(expert.hands[0].fingertips - expert.hands[0].human_tips, axis=-1).mean(axis=1)
+        reports[0].fingertip_err_mm = 1e3 * float(tip_err.mean())
+        reports[0].fingertip_err_p95_mm = 1e3 * float(np.percentile(tip_err, 95))
     seconds = time.perf_counter() - start
     pen = measure_penetration(expert, {h.side: hands[h.side] for h in out_hands}, shape, table_of(prepared, shape))
     for r in reports:
@@ -537,7 +556,7 @@ def retarget_demo(
     report = RetargetReport(prepared.num_frames, seconds, reports)
     expert.meta = {
         "key": key, "demo": demo.source, "demo_path": str(demo.path or ""), "window": prepared.meta.get("window"),
-        "config": dataclasses.asdict(cfg), "report": [dataclasses.asdict(r) for r in reports],
+        "config": dataclasses.asdict(cfg), "report": [dataclasses.asdict(r) for r in reports], "refined": refined,
     }  # fmt: skip
     if path is not None:
         expert.save(path)
