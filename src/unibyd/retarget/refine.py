@@ -177,7 +177,6 @@ def refine_expert(
     report per segment; `table` (`sim.table.Table`), `physics` (`PhysicsConfig`, its control rate
     set to the expert's) and `grip` (`GripConfig`) as the task scene has them. A two-hand expert
     comes back unchanged."""
-    from unibyd.retarget.pipeline import pose_outputs
     from unibyd.sim.grip import GripConfig
     from unibyd.sim.physics import PhysicsConfig
     from unibyd.sim.scene import build_scene
@@ -214,11 +213,4 @@ def refine_expert(
         return expert, reports
     w = _ramp_weights(segments, expert.num_steps, round(cfg.ramp * expert.fps))
     offsets = np.einsum("st,sk->tk", w, np.array(chosen)) / np.maximum(w.sum(axis=0), 1.0)[:, None]
-    p, rot, q = _apply(kin, eh, np.arange(expert.num_steps), offsets)
-    qpos = kin.qpos(p, rot, q)
-    ctrl, tips = pose_outputs(hand, qpos)
-    dist = shape.signed_distance(to_local(tips, expert.obj_pos, expert.obj_quat), exact_within=0.02)
-    refined = dataclasses.replace(
-        eh, wrist_pos=p, wrist_quat=from_matrices(rot), qpos=qpos, ctrl=ctrl, fingertips=tips, tip_distance=dist
-    )
-    return dataclasses.replace(expert, hands=(refined,)), reports
+    return _posed(hand, kin, eh, expert, shape, np.arange(expert.num_steps), offsets), reports
