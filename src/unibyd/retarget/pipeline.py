@@ -411,6 +411,13 @@ def hand_outputs(
     )  # fmt: skip
 
 
+def fingertip_error_mm(eh: ExpertHand) -> tuple[float, float]:
+    """Mean and 95th percentile over frames of the per-frame mean distance [mm] from each robot
+    fingertip to the human fingertip it follows (world frame, unscaled)."""
+    err = np.linalg.norm(eh.fingertips - eh.human_tips, axis=-1).mean(axis=1)
+    return 1e3 * float(err.mean()), 1e3 * float(np.percentile(err, 95))
+
+
 def measure_penetration(
     expert: ExpertTrajectory, hands: dict[str, HandModel], shape: ObjectShape | None, table: Table | None
 ) -> dict[str, tuple[float, float]]:
@@ -517,14 +524,12 @@ def retarget_demo(
         pose = kin.forward(torch.as_tensor(p), torch.as_tensor(rot), torch.as_tensor(q))
         x = kin.points(pose, torch.as_tensor(m.site_bodyid[sid]), torch.as_tensor(m.site_pos[sid])).numpy()
         kp_err = np.linalg.norm(x - targets, axis=-1)
-        tip_err = np.linalg.norm(eh.fingertips - eh.human_tips, axis=-1).mean(axis=1)
         reports.append(
             HandReport(
                 track.side,
                 hand.name,
                 scale,
-                1e3 * float(tip_err.mean()),
-                1e3 * float(np.percentile(tip_err, 95)),
+                *fingertip_error_mm(eh),
                 1e3 * float(kp_err.mean()),
                 0.0,
                 0.0,
@@ -542,15 +547,14 @@ def retarget_demo(
         obj_quat=prepared.obj_quat, obj_linvel=linear_velocity(prepared.obj_pos, fps),
         obj_angvel=angular_velocity(prepared.obj_quat, fps),
     )  # fmt: skip
+    table = table_of(prepared, shape)
     refined: list[dict[str, Any]] = []
     if cfg.refine_grasps and shape is not None and len(out_hands) == 1:
-        expert, segments = refine_expert(expert, hands, shape, table_of(prepared, shape), cfg.refine)
+        expert, segments = refine_expert(expert, hands, shape, table, cfg.refine)
         refined = [dataclasses.asdict(r) for r in segments]
-        tip_err = np.linalg.norm(expert.hands[0].fingertips - expert.hands[0].human_tips, axis=-1).mean(axis=1)
-        reports[0].fingertip_err_mm = 1e3 * float(tip_err.mean())
-        reports[0].fingertip_err_p95_mm = 1e3 * float(np.percentile(tip_err, 95))
+        reports[0].fingertip_err_mm, reports[0].fingertip_err_p95_mm = fingertip_error_mm(expert.hands[0])
     seconds = time.perf_counter() - start
-    pen = measure_penetration(expert, {h.side: hands[h.side] for h in out_hands}, shape, table_of(prepared, shape))
+    pen = measure_penetration(expert, {h.side: hands[h.side] for h in out_hands}, shape, table)
     for r in reports:
         r.max_penetration_mm, r.max_table_penetration_mm = 1e3 * pen[r.side][0], 1e3 * pen[r.side][1]
     report = RetargetReport(prepared.num_frames, seconds, reports)
