@@ -124,6 +124,12 @@ class Contact:
             radii.append(torch.linalg.norm(pts - centre, dim=-1).max())
         self.group_centre = torch.stack(centres) if centres else self.local.new_zeros((0, 3))
         self.group_radius = torch.stack(radii) if radii else self.local.new_zeros(0)
+        # the same chunks padded to CHUNK points (padding: the chunk's centre, masked by group_valid)
+        self.group_padded = self.group_centre[:, None].repeat(1, CHUNK, 1)
+        self.group_valid = torch.zeros((len(counts), CHUNK), dtype=torch.bool)
+        for i, (start, count) in enumerate(zip(self.group_start.tolist(), counts.tolist(), strict=True)):
+            self.group_padded[i, :count] = self.group_points[start : start + count]
+            self.group_valid[i, :count] = True
         # the points of every body that is ever attracted, padded to one row each (others: empty)
         nb = int(self.body.max()) + 1 if len(self.body) else 0
         nb = max(nb, self.attract.shape[1] if self.attract is not None else 0)
@@ -140,6 +146,8 @@ class Contact:
 
 CHUNK = 48
 """Most collision points in one culling chunk."""
+CULL_SLACK = 0.003
+"""Added to a chunk's bounding radius [m] when its centre's grid distance decides that it is clear."""
 
 
 def _split(points: Tensor, rows: Tensor) -> list[Tensor]:
@@ -189,7 +197,9 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
     Penetration rows: depth > 0 (violated). Attraction rows (`Contact.attract`): the nearest point of
     a body that should touch the object, depth < 0 (it is farther than the margin).
 
-    Bodies whose bounding sphere is clear of the object and the table are skipped whole."""
+    Chunks of points whose bounding sphere is clear of the object (by the object's distance at the
+    sphere's centre) and of the table are skipped whole; the others are moved with one batched
+    product per (frame, chunk) pair."""
     c = prob.contact
     assert c is not None
     margin = prob.cfg.penetration_margin
@@ -198,61 +208,58 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
     reach = c.group_radius + margin
     out_b, out_k, out_local, out_depth, out_n = [], [], [], [], []
 
-    def emit(bi: Tensor, ki: Tensor, close: Callable[[Tensor, Tensor], Tensor], depth_of: Callable) -> None:
-        """Points of the (frame, body) pairs `bi, ki` that `close(frames, x)` keeps, then their depth."""
-        if not len(bi):
-            return
-        counts = c.group_count[ki]
-        pair = torch.repeat_interleave(torch.arange(len(bi)), counts)
-        first = torch.repeat_interleave(torch.cumsum(counts, 0) - counts, counts)
-        point = c.group_start[ki][pair] + torch.arange(len(pair)) - first  # rows of group_points
-        fb, kb = bi[pair], ki[pair]
-        local = c.group_points[point]
-        x = pos[fb, kb] + torch.einsum("aij,aj->ai", rot[fb, kb], local)
-        keep = close(fb, x)
-        fb, kb, local, x = fb[keep], kb[keep], local[keep], x[keep]
-        if not len(fb):
-            return
-        d, n = depth_of(fb, x)
-        hit = d < margin
-        out_b.append(fb[hit])
-        out_k.append(c.group_body[kb[hit]])
-        out_local.append(local[hit])
-        out_depth.append(margin - d[hit])
-        out_n.append(n[hit])
+    def emit(bi: Tensor, ki: Tensor, d: Tensor, n: Callable[[Tensor, Tensor], Tensor]) -> None:
+        """Rows of the points of the (frame, chunk) pairs `bi, ki` (N,) whose distances `d` (N, CHUNK)
+        are below the margin; `n(pair, slot)` gives their world normals."""
+        pair, slot = torch.nonzero((d < margin) & c.group_valid[ki], as_tuple=True)
+        out_b.append(bi[pair])
+        out_k.append(c.group_body[ki[pair]])
+        out_local.append(c.group_padded[ki[pair], slot])
+        out_depth.append(margin - d[pair, slot])
+        out_n.append(n(pair, slot))
+
+    def moved(bi: Tensor, ki: Tensor, r: Tensor, t: Tensor) -> Tensor:
+        """The chunks' points (N, CHUNK, 3) under rotations `r` (N, 3, 3) and translations `t` (N, 3)."""
+        return torch.baddbmm(t[:, None, :], c.group_padded[ki], r.transpose(1, 2))
 
     if c.sdf is not None:
         sdf = c.sdf
-        obj = c.obj_pos[frames]
-        near = torch.linalg.norm(centre - obj[:, None], dim=-1) < reach + c.radius
+        obj, obj_rot = c.obj_pos[frames], c.obj_rot[frames]  # (B, 3), (B, 3, 3)
+        # the sphere test on the object's distance field (1-Lipschitz; slack for the interpolation
+        # and for the grid's far values, upper bounds within about a millimetre), or on its
+        # bounding sphere where the centre is off the grid
+        dc, _ = sdf.query(torch.einsum("bji,blj->bli", obj_rot, centre - obj[:, None]))
+        far_test = torch.linalg.norm(centre - obj[:, None], dim=-1) < reach + c.radius
+        near = torch.where(torch.isfinite(dc), dc < reach + sdf.step + CULL_SLACK, far_test)
         bi, ki = torch.nonzero(near, as_tuple=True)
+        if len(bi):
+            ro = obj_rot[bi].transpose(1, 2)  # world -> object frame
+            r = ro @ rot[bi, ki]
+            t = torch.einsum("nij,nj->ni", ro, pos[bi, ki] - obj[bi])
+            d, grad = sdf.query(moved(bi, ki, r, t))  # (N, CHUNK), (N, CHUNK, 3)
 
-        def object_close(fb: Tensor, x: Tensor) -> Tensor:
-            return torch.linalg.norm(x - obj[fb], dim=-1) < c.radius + margin + 0.005
+            def object_normal(pair: Tensor, slot: Tensor) -> Tensor:
+                nw = torch.einsum("aij,aj->ai", obj_rot[bi[pair]], grad[pair, slot])
+                return nw / torch.linalg.norm(nw, dim=-1, keepdim=True).clamp_min(1e-9)
 
-        def object_depth(fb: Tensor, x: Tensor) -> tuple[Tensor, Tensor]:
-            r = c.obj_rot[frames][fb]  # (Q, 3, 3)
-            d, grad = sdf.query(torch.einsum("qji,qj->qi", r, x - obj[fb]))
-            n = torch.einsum("qij,qj->qi", r, grad)
-            return d, n / torch.linalg.norm(n, dim=-1, keepdim=True).clamp_min(1e-9)
-
-        emit(bi, ki, object_close, object_depth)
+            emit(bi, ki, d, object_normal)
         if c.attract is not None and prob.cfg.attract_weight > 0:
+
+            def object_depth(fb: Tensor, x: Tensor) -> tuple[Tensor, Tensor]:
+                r = obj_rot[fb]  # (Q, 3, 3)
+                d, grad = sdf.query(torch.einsum("qji,qj->qi", r, x - obj[fb]))
+                n = torch.einsum("qij,qj->qi", r, grad)
+                return d, n / torch.linalg.norm(n, dim=-1, keepdim=True).clamp_min(1e-9)
+
             _attraction(prob, pose, frames, object_depth, (out_b, out_k, out_local, out_depth, out_n))
     if c.table is not None:
         table = c.table
         near = _table_distance(centre, table, grow=reach) < reach
         bi, ki = torch.nonzero(near, as_tuple=True)
-
-        def table_close(fb: Tensor, x: Tensor) -> Tensor:
-            return _table_distance(x, table) < margin
-
-        def table_depth(fb: Tensor, x: Tensor) -> tuple[Tensor, Tensor]:
-            n = torch.zeros_like(x)
-            n[:, 2] = 1.0
-            return _table_distance(x, table), n
-
-        emit(bi, ki, table_close, table_depth)
+        if len(bi):
+            d = _table_distance(moved(bi, ki, rot[bi, ki], pos[bi, ki]), table)
+            up = pose.pos.new_tensor([0.0, 0.0, 1.0])
+            emit(bi, ki, d, lambda pair, slot: up.expand(len(pair), 3))
     if not out_b:
         e = torch.zeros(0, dtype=torch.long)
         z = pose.pos.new_zeros((0, 3))
@@ -379,17 +386,23 @@ def _lm_batch(
     active = torch.ones(nb_all, dtype=torch.bool)
     eye = torch.eye(n, dtype=p.dtype)
     p, rot, q = p.clone(), rot.clone(), q.clone()
+    pose, pen = kin.forward(p, rot, q), None
+    if prob.contact is not None:
+        pen = _penetration(prob, pose, frames)
+    sub = torch.arange(nb_all)  # the frames that `pose` and `pen` describe
     it = 0
     for it in range(1, (iters or cfg.max_iters) + 1):  # noqa: B007  (returned)
         idx = torch.nonzero(active, as_tuple=True)[0]
+        if len(idx) < len(sub):  # frames frozen since: drop them from the pose and the contact rows
+            keep = active[sub]
+            pose, pen = _pose_rows(pose, keep), _pen_rows(pen, keep)
+            sub = idx
         fr = frames[idx]
         pa, ra, qa = p[idx], rot[idx], q[idx]
-        pose = kin.forward(pa, ra, qa)
         # Jacobi sweep: smoothness targets from the current solutions of the neighbours
         gp, grot, gq = all_p.clone(), all_rot.clone(), all_q.clone()
         gp[frames], grot[frames], gq[frames] = p, rot, q
         nb = _neighbours(gp, grot, gq, fr)
-        pen = _penetration(prob, pose, fr) if prob.contact is not None else None
         ca = _cost(prob, pose, pa, ra, qa, fr, nb, pen)
         h, g = _normal_equations(prob, pose, pa, ra, qa, fr, nb, pen)
         la = lam[idx]
@@ -399,7 +412,9 @@ def _lm_batch(
         p_new = pa + step[:, :3]
         rot_new = exp_so3(step[:, 3:6]) @ ra
         q_new = kin.clamp(qa + step[:, 6:])
-        cost_new = _cost(prob, kin.forward(p_new, rot_new, q_new), p_new, rot_new, q_new, fr, nb)
+        pose_new = kin.forward(p_new, rot_new, q_new)
+        pen_new = _penetration(prob, pose_new, fr) if prob.contact is not None else None
+        cost_new = _cost(prob, pose_new, p_new, rot_new, q_new, fr, nb, pen_new)
         better = cost_new < ca
         gain = torch.where(better, (ca - cost_new) / ca.clamp_min(1e-12), torch.zeros_like(ca))
         la = torch.where(better, la / 3.0, la * 4.0).clamp(1e-7, 1e7)
@@ -408,11 +423,41 @@ def _lm_batch(
         rot[idx] = torch.where(better[:, None, None], rot_new, ra)
         cost[idx] = torch.where(better, cost_new, ca)
         lam[idx] = la
+        pose, pen = _pose_where(better, pose_new, pose), _pen_where(better, pen_new, pen)
         settled = ((gain < cfg.tol) & better) | (la >= 1e6)
         active[idx[settled]] = False
         if float(active.double().mean()) <= 0.01:
             break
     return p, rot, q, cost, it
+
+
+def _pose_rows(pose: Pose, keep: Tensor) -> Pose:
+    """The configurations of `pose` where `keep` (B,) is set."""
+    return Pose(pose.rot[keep], pose.pos[keep], pose.axis[keep], pose.anchor[keep], pose.qj[keep])
+
+
+def _pose_where(take: Tensor, new: Pose, old: Pose) -> Pose:
+    """Per configuration `new` where `take` (B,) is set, else `old`."""
+    pick = lambda a, b: torch.where(take.view(-1, *([1] * (a.dim() - 1))), a, b)
+    fields = lambda x: (x.rot, x.pos, x.axis, x.anchor, x.qj)
+    return Pose(*(pick(a, b) for a, b in zip(fields(new), fields(old), strict=True)))
+
+
+def _pen_rows(pen: Pen | None, keep: Tensor) -> Pen | None:
+    """The contact rows of the frames where `keep` (B,) is set, their frame indices renumbered."""
+    if pen is None:
+        return None
+    rows = keep[pen[0]]
+    renumber = torch.cumsum(keep.long(), 0) - 1
+    return (renumber[pen[0][rows]], *(t[rows] for t in pen[1:]))  # type: ignore[return-value]
+
+
+def _pen_where(take: Tensor, new: Pen | None, old: Pen | None) -> Pen | None:
+    """The contact rows of `new` for the frames where `take` (B,) is set, of `old` elsewhere."""
+    if new is None or old is None:
+        return None
+    a, b = take[new[0]], ~take[old[0]]
+    return tuple(torch.cat([x[a], y[b]]) for x, y in zip(new, old, strict=True))  # type: ignore[return-value]
 
 
 def _gram_by_frame(row: Tensor, frame: Tensor, nframes: int) -> Tensor:

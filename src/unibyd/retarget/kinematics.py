@@ -209,11 +209,21 @@ class HandKinematics:
         jac[..., :3] = torch.eye(3, dtype=x.dtype)
         jac[..., 3:6] = -skew(x - pose.pos[:, self.root, None])
         if self.nj:
-            lever = x[:, :, None, :] - pose.anchor[:, None, :, :]  # (B, P, nj, 3)
-            axis = pose.axis[:, None].expand_as(lever)
-            col = torch.where(self.is_slide[None, None, :, None], axis, torch.cross(axis, lever, dim=-1))
-            col = col * self.ancestor[body][None, :, :, None]
-            flat = col.permute(0, 1, 3, 2).reshape(bsz, npt * 3, self.nj)  # (B, P*3, nj)
+            # column j of point p: a_j x (x_p - anchor_j) for a hinge, a_j for a slide, 0 unless
+            # joint j moves p's body; built as (B, P, 3, nj) by components (no (B, P, nj, 3) lever)
+            a = pose.axis.transpose(1, 2)[:, None]  # (B, 1, 3, nj)
+            a_x_anchor = torch.linalg.cross(pose.axis, pose.anchor).transpose(1, 2)[:, None]  # (B, 1, 3, nj)
+            xs = x[..., None]  # (B, P, 3, 1)
+            a_x_x = torch.stack(
+                [
+                    a[:, :, 1] * xs[:, :, 2] - a[:, :, 2] * xs[:, :, 1],
+                    a[:, :, 2] * xs[:, :, 0] - a[:, :, 0] * xs[:, :, 2],
+                    a[:, :, 0] * xs[:, :, 1] - a[:, :, 1] * xs[:, :, 0],
+                ],
+                dim=2,
+            )  # (B, P, 3, nj)
+            col = torch.where(self.is_slide, a, a_x_x - a_x_anchor) * self.ancestor[body][None, :, None, :]
+            flat = col.reshape(bsz, npt * 3, self.nj)
             jac[..., 6:] = torch.bmm(flat, self.joint_derivative(q)).reshape(bsz, npt, 3, self.nv)
         return jac
 
