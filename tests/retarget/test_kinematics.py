@@ -56,7 +56,8 @@ def test_jacobian_matches_finite_differences(source: str) -> None:
     pose = kin.forward(p, rot, q)
     x = kin.points(pose, body, local)
     jac = kin.jacobian(pose, q, body, x)[0]
-    jv, jw = kin.body_jacobians(pose, q)
+    bodies = torch.arange(1, m.nbody)
+    jv, jw = kin.body_jacobians(pose, q, torch.zeros_like(bodies), bodies)
     eps = 1e-6
     for i in range(6 + kin.nv):
         dp, drot, dq = p.clone(), rot.clone(), q.clone()
@@ -71,11 +72,11 @@ def test_jacobian_matches_finite_differences(source: str) -> None:
         pose2 = kin.forward(dp, drot, dq)
         fd = (kin.points(pose2, body, local)[0] - x[0]) / eps
         np.testing.assert_allclose(jac[..., i].numpy(), fd.numpy(), atol=2e-6)
-        np.testing.assert_allclose(jv[0, 1:, :, i].numpy(), ((pose2.pos - pose.pos) / eps)[0, 1:].numpy(), atol=2e-6)
+        np.testing.assert_allclose(jv[..., i].numpy(), ((pose2.pos - pose.pos) / eps)[0, 1:].numpy(), atol=2e-6)
         # angular: vee of dR R^T
         dr = (pose2.rot[0] - pose.rot[0]) / eps @ pose.rot[0].transpose(-1, -2)
         omega = torch.stack([dr[:, 2, 1], dr[:, 0, 2], dr[:, 1, 0]], -1)
-        np.testing.assert_allclose(jw[0, 1:, :, i].numpy(), omega[1:].numpy(), atol=1e-5)  # body 0: the world
+        np.testing.assert_allclose(jw[..., i].numpy(), omega[1:].numpy(), atol=1e-5)  # body 0: the world
 
 
 def test_rotation_representations() -> None:

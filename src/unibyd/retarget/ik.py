@@ -460,19 +460,6 @@ def _pen_where(take: Tensor, new: Pen | None, old: Pen | None) -> Pen | None:
     return tuple(torch.cat([x[a], y[b]]) for x, y in zip(new, old, strict=True))  # type: ignore[return-value]
 
 
-def _gram_by_frame(row: Tensor, frame: Tensor, nframes: int) -> Tensor:
-    """`sum_a row_a row_a^T` per frame (nframes, n, n) for rows (A, n) tagged with `frame` (A,):
-    rows padded into one block per frame and multiplied in one batched product (an outer product
-    per row would allocate A x n x n)."""
-    order = torch.argsort(frame, stable=True)
-    frame, row = frame[order], row[order]
-    counts = torch.bincount(frame, minlength=nframes)
-    slot = torch.arange(len(frame)) - torch.repeat_interleave(torch.cumsum(counts, 0) - counts, counts)
-    block = row.new_zeros((nframes, int(counts.max()), row.shape[1]))
-    block[frame, slot] = row
-    return torch.bmm(block.transpose(1, 2), block)
-
-
 def _normal_equations(
     prob: _Problem,
     pose: Pose,
@@ -504,17 +491,18 @@ def _normal_equations(
     if prob.contact is not None:
         bi, bodies, local, depth, normal, weight = pen if pen is not None else _penetration(prob, pose, frames)
         if len(bi):
-            uf, ui = torch.unique(bi, return_inverse=True)  # only the frames with active points
-            sub = Pose(pose.rot[uf], pose.pos[uf], pose.axis[uf], pose.anchor[uf], pose.qj[uf])
-            jv, jw_ = kin.body_jacobians(sub, q[uf])
-            xp = pose.pos[bi, bodies] + torch.einsum("aij,aj->ai", pose.rot[bi, bodies], local)
-            lever = xp - pose.pos[bi, bodies]
-            # d(n . x) = n . (Jv dtheta + (Jw dtheta) x r) = n . Jv dtheta + (r x n) . Jw dtheta
-            row = torch.einsum("ai,ain->an", normal, jv[ui, bodies]) + torch.einsum(
-                "ai,ain->an", torch.cross(lever, normal, dim=-1), jw_[ui, bodies]
-            )
-            h[uf] += _gram_by_frame(row * weight.sqrt()[:, None], ui, len(uf))
-            g.index_add_(0, bi, -weight[:, None] * row * depth[:, None])
+            # row a: d(n . x) = n . (Jv dtheta + (Jw dtheta) x r) = w_a . J6 dtheta with w_a = (n, r x n)
+            # and J6 = (Jv; Jw) of its body; the rows of one (frame, body) are summed as 6 x 6 blocks
+            # first, so that each pair costs one J6^T M J6 however many of its points are active
+            lever = torch.einsum("aij,aj->ai", pose.rot[bi, bodies], local)  # x - body origin
+            w6 = torch.cat([normal, torch.linalg.cross(lever, normal)], dim=-1)  # (A, 6)
+            pair, pi = torch.unique(bi * kin.nbody + bodies, return_inverse=True)
+            m6 = w6.new_zeros((len(pair), 6, 6)).index_add_(0, pi, weight[:, None, None] * w6[:, :, None] * w6[:, None])
+            g6 = w6.new_zeros((len(pair), 6)).index_add_(0, pi, (weight * depth)[:, None] * w6)
+            pf, pb = pair // kin.nbody, pair % kin.nbody
+            j6 = torch.cat(kin.body_jacobians(pose, q, pf, pb), dim=1)  # (U, 6, n)
+            h.index_add_(0, pf, torch.bmm(j6.transpose(1, 2), torch.bmm(m6, j6)))
+            g.index_add_(0, pf, -torch.einsum("uk,ukn->un", g6, j6))
     # joints at a limit that the descent direction pushes further out stay there this step (active
     # set); clamping alone would shorten the whole step and stall LM
     gq = g[:, 6:]

@@ -227,20 +227,25 @@ class HandKinematics:
             jac[..., 6:] = torch.bmm(flat, self.joint_derivative(q)).reshape(bsz, npt, 3, self.nv)
         return jac
 
-    def body_jacobians(self, pose: Pose, q: Tensor) -> tuple[Tensor, Tensor]:
-        """Linear Jacobian of every body origin and angular Jacobian of every body, both
-        (B, nbody, 3, 6 + V). A point `x` on body b moves as `Jv[b] + (r x n)`-style shifts:
-        `d x = Jv[b] dtheta - (x - o_b) x (Jw[b] dtheta)`."""
-        bsz = pose.pos.shape[0]
-        allb = torch.arange(self.nbody)
-        jv = self.jacobian(pose, q, allb, pose.pos)
-        jw = pose.pos.new_zeros((bsz, self.nbody, 3, 6 + self.nv))
-        jw[..., 3:6] = torch.eye(3, dtype=pose.pos.dtype)
+    def body_jacobians(self, pose: Pose, q: Tensor, frame: Tensor, body: Tensor) -> tuple[Tensor, Tensor]:
+        """Linear Jacobian of the origin and angular Jacobian of body `body[u]` in configuration
+        `frame[u]` of `pose`, both (U, 3, 6 + V). A point `x` fixed on the body moves as
+        `d x = Jv dtheta + (Jw dtheta) x (x - o)`."""
+        x = pose.pos[frame, body]  # (U, 3)
+        n = 6 + self.nv
+        eye = torch.eye(3, dtype=x.dtype)
+        jv, jw = x.new_zeros((len(x), 3, n)), x.new_zeros((len(x), 3, n))
+        jv[..., :3] = eye
+        jv[..., 3:6] = -skew(x - pose.pos[frame, self.root])
+        jw[..., 3:6] = eye
         if self.nj:
-            col = torch.where(self.is_slide[None, :, None], torch.zeros_like(pose.axis), pose.axis)  # (B, nj, 3)
-            col = col[:, None] * self.ancestor[None, :, :, None]  # (B, nbody, nj, 3)
-            flat = col.permute(0, 1, 3, 2).reshape(bsz, self.nbody * 3, self.nj)
-            jw[..., 6:] = torch.bmm(flat, self.joint_derivative(q)).reshape(bsz, self.nbody, 3, self.nv)
+            a = pose.axis[frame]  # (U, nj, 3)
+            moves = self.ancestor[body][..., None]  # (U, nj, 1)
+            lin = torch.where(self.is_slide[:, None], a, torch.linalg.cross(a, x[:, None] - pose.anchor[frame]))
+            ang = torch.where(self.is_slide[:, None], torch.zeros_like(a), a)
+            deriv = self.joint_derivative(q)[frame]  # (U, nj, V)
+            jv[..., 6:] = torch.bmm((lin * moves).transpose(1, 2), deriv)
+            jw[..., 6:] = torch.bmm((ang * moves).transpose(1, 2), deriv)
         return jv, jw
 
     # ------------------------------------------------------------------ wrist joints of the hand model
