@@ -31,6 +31,7 @@ from typing import Literal
 import numpy as np
 import torch
 
+from unibyd.retarget.collide import MjContacts
 from unibyd.retarget.contact import TorchSdf
 from unibyd.retarget.kinematics import HandKinematics, Pose, exp_so3, rotation_from_6d, rotation_to_6d, skew
 
@@ -87,6 +88,13 @@ class IKConfig:
     wreck the rest of the pose)."""
     batch_frames: int = 512
     """Frames optimised together."""
+    repair_iters: int = 25
+    """LM iterations of the repair stage (0: none; LM only): after the contact stage, the frames where
+    MuJoCo's collision of the hand's convex geoms with the object's pieces and the table finds a
+    penetration deeper than `repair_depth` are solved again with MuJoCo's contacts as extra rows (a
+    thin object part can cross a link between two of the distance-field points; `retarget.collide`)."""
+    repair_depth: float = 0.001
+    """Penetration [m] by MuJoCo's collision above which a frame is repaired."""
 
 
 @dataclasses.dataclass
@@ -101,6 +109,7 @@ class Contact:
     local: Tensor  # (P, 3) their body-frame positions
     radius: float  # object bounding radius [m] (cull points farther than this from its origin)
     attract: Tensor | None = None  # (T, L) bool: body l should touch the object at frame t
+    collide: MjContacts | None = None  # MuJoCo's contacts, for the repair stage (`IKConfig.repair_iters`)
 
     def __post_init__(self) -> None:
         """Layout for culling: the points of each body split into spatially compact chunks of at
@@ -179,6 +188,7 @@ class _Problem:
     targets: Tensor  # (T, K, 3)
     contact: Contact | None
     cfg: IKConfig
+    collide: bool = False  # add MuJoCo's contacts (`Contact.collide`) to the rows
 
     def __post_init__(self) -> None:
         lo, hi = self.kin.lower, self.kin.upper
@@ -222,9 +232,10 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
         """The chunks' points (N, CHUNK, 3) under rotations `r` (N, 3, 3) and translations `t` (N, 3)."""
         return torch.baddbmm(t[:, None, :], c.group_padded[ki], r.transpose(1, 2))
 
-    if c.sdf is not None:
-        sdf = c.sdf
-        obj, obj_rot = c.obj_pos[frames], c.obj_rot[frames]  # (B, 3), (B, 3, 3)
+    mujoco_rows = prob.collide and c.collide is not None  # they replace the distance-field rows
+    sdf = c.sdf
+    obj, obj_rot = c.obj_pos[frames], c.obj_rot[frames]  # (B, 3), (B, 3, 3)
+    if sdf is not None and not mujoco_rows:
         # the sphere test on the object's distance field (1-Lipschitz; slack for the interpolation
         # and for the grid's far values, upper bounds within about a millimetre), or on its
         # bounding sphere where the centre is off the grid
@@ -243,16 +254,17 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
                 return nw / torch.linalg.norm(nw, dim=-1, keepdim=True).clamp_min(1e-9)
 
             emit(bi, ki, d, object_normal)
-        if c.attract is not None and prob.cfg.attract_weight > 0:
+    if sdf is not None and c.attract is not None and prob.cfg.attract_weight > 0:
+        grid = sdf
 
-            def object_depth(fb: Tensor, x: Tensor) -> tuple[Tensor, Tensor]:
-                r = obj_rot[fb]  # (Q, 3, 3)
-                d, grad = sdf.query(torch.einsum("qji,qj->qi", r, x - obj[fb]))
-                n = torch.einsum("qij,qj->qi", r, grad)
-                return d, n / torch.linalg.norm(n, dim=-1, keepdim=True).clamp_min(1e-9)
+        def object_depth(fb: Tensor, x: Tensor) -> tuple[Tensor, Tensor]:
+            r = obj_rot[fb]  # (Q, 3, 3)
+            d, grad = grid.query(torch.einsum("qji,qj->qi", r, x - obj[fb]))
+            n = torch.einsum("qij,qj->qi", r, grad)
+            return d, n / torch.linalg.norm(n, dim=-1, keepdim=True).clamp_min(1e-9)
 
-            _attraction(prob, pose, frames, object_depth, (out_b, out_k, out_local, out_depth, out_n))
-    if c.table is not None:
+        _attraction(prob, pose, frames, object_depth, (out_b, out_k, out_local, out_depth, out_n))
+    if c.table is not None and not mujoco_rows:
         table = c.table
         near = _table_distance(centre, table, grow=reach) < reach
         bi, ki = torch.nonzero(near, as_tuple=True)
@@ -260,6 +272,10 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
             d = _table_distance(moved(bi, ki, rot[bi, ki], pos[bi, ki]), table)
             up = pose.pos.new_tensor([0.0, 0.0, 1.0])
             emit(bi, ki, d, lambda pair, slot: up.expand(len(pair), 3))
+    if mujoco_rows:
+        assert c.collide is not None
+        for out, rows in zip((out_b, out_k, out_local, out_depth, out_n), c.collide.rows(pose, frames), strict=True):
+            out.append(rows)
     if not out_b:
         e = torch.zeros(0, dtype=torch.long)
         z = pose.pos.new_zeros((0, 3))
@@ -653,6 +669,18 @@ def solve(
             iters += it
             if progress is not None:
                 progress(len(frames))
+    if contact is not None and contact.collide is not None and cfg.solver == "lm" and cfg.repair_iters > 0:
+        with torch.no_grad():
+            everything = torch.arange(nframes)
+            deep = contact.collide.depth(kin.forward(p, rot, q), everything) > cfg.repair_depth
+            bad = everything[torch.as_tensor(deep)]
+            repair = dataclasses.replace(prob, collide=True)
+            for start in range(0, len(bad), cfg.batch_frames):
+                sub = bad[start : start + cfg.batch_frames]
+                pb, rb, qb, cb, it = _lm_batch(repair, p[sub], rot[sub], q[sub], sub, p, rot, q, cfg.repair_iters)
+                p, rot, q = p.clone(), rot.clone(), q.clone()
+                p[sub], rot[sub], q[sub], cost[sub] = pb, rb, qb, cb
+                iters += it
     return IKResult(p.numpy(), rot.numpy(), q.numpy(), cost.numpy(), iters)
 
 

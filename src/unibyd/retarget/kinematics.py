@@ -260,6 +260,14 @@ class HandKinematics:
         euler = Rotation.from_matrix(local).as_euler("XYZ")
         return np.concatenate([t, np.unwrap(euler, axis=0)], axis=1)
 
+    def pose_qpos(self, pose: Pose) -> np.ndarray:
+        """Full hand-model `qpos` (B, nq) of the configurations of `pose`."""
+        out = np.tile(self.hand.home_qpos(), (pose.pos.shape[0], 1))
+        root_p, root_r = pose.pos[:, self.root].double().numpy(), pose.rot[:, self.root].double().numpy()
+        out[:, self.wrist_qpos_adr] = self.wrist_qpos(root_p, root_r)
+        out[:, self.qpos_adr.numpy()] = pose.qj.double().numpy()
+        return out
+
     def qpos(self, p: np.ndarray, rot: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Full hand-model `qpos` (T, nq): wrist joints, finger joints (followers included)."""
         out = np.tile(self.hand.home_qpos(), (len(p), 1))

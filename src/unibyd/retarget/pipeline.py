@@ -31,6 +31,7 @@ from unibyd.human.prepare import prepare_demo
 from unibyd.human.rotations import from_matrices, matrices, to_local, to_world
 from unibyd.human.segment import analyse_contacts
 from unibyd.human.skeleton import FINGER_KEYPOINTS, FINGERS, TIPS
+from unibyd.retarget.collide import MjContacts
 from unibyd.retarget.contact import SdfGrid, TorchSdf, hand_surface_points
 from unibyd.retarget.expert import ExpertHand, ExpertTrajectory
 from unibyd.retarget.ik import Contact, IKConfig, solve
@@ -340,16 +341,21 @@ def retarget_track(
     contact = None
     if config.contact:
         body, local = hand_surface_points(hand, config.points_per_body)
+        table = table_of(demo, shape)
         contact = Contact(
             sdf=sdf,
             obj_pos=torch.as_tensor(demo.obj_pos),
             obj_rot=torch.as_tensor(matrices(demo.obj_quat)),
-            table=table_of(demo, shape).terms,
+            table=table.terms,
             body=torch.as_tensor(body),
             local=torch.as_tensor(local),
             radius=shape.radius if shape is not None else 0.0,
             attract=attract_bodies(hand, mapping, human_contact) if human_contact is not None else None,
-        )
+            collide=MjContacts(
+                build_scene({"right": hand}, shape, table, demo.obj_pos[0]),
+                "right", kin, demo.obj_pos, demo.obj_quat, config.ik.penetration_margin,
+            ),
+        )  # fmt: skip
     res = solve(
         kin, m.site_bodyid[sid], m.site_pos[sid], mapping.weights(), targets, init_w, config.ik, contact, progress
     )
