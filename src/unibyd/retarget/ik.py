@@ -19,7 +19,13 @@ from a closed-form wrist (weighted Kabsch of the palm and finger-base keypoints)
 the previous batch's last frame, is solved without the penetration term, then with it (continuation:
 with the penalty on from the start, an object that the initial pose puts between the fingers keeps
 them on the wrong side). Joints at a limit that the descent pushes outward are held for the step
-(active set), so that clamping does not stall LM.
+(active set), so that clamping does not stall LM. Last, a repair stage (`repair_iters`, LM only)
+solves again the frames where MuJoCo's collision of the hand's convex geoms finds them deeper than
+`repair_depth` in the object or the table, with MuJoCo's contacts as the rows (`retarget.collide`).
+
+Cost per LM iteration: one FK, one penetration query (the accepted step's pose and rows are
+reused), the keypoint Jacobian, and for the contact rows one 6 x 6 block per (frame, body) pair
+and that pair's body Jacobian only.
 """
 
 from __future__ import annotations
