@@ -99,8 +99,11 @@ class IKConfig:
     MuJoCo's collision of the hand's convex geoms with the object's pieces and the table finds a
     penetration deeper than `repair_depth` are solved again with MuJoCo's contacts as extra rows (a
     thin object part can cross a link between two of the distance-field points; `retarget.collide`)."""
-    repair_depth: float = 0.001
-    """Penetration [m] by MuJoCo's collision above which a frame is repaired."""
+    repair_depth: float = 0.005
+    """Penetration [m] by MuJoCo's collision above which a frame is repaired. At 1 mm every GRAB
+    `cubesmall_lift` expert came out under 1 mm deep (from 1.8-3.5 mm), but UniBYD trained on the
+    Panda's repaired expert stayed at 0 % for 500 epochs (seed 0; 100 % at epoch 375 on the unrepaired
+    one, 3/3 seeds): shallow penetrations are left as they are, deep ones repaired."""
 
 
 @dataclasses.dataclass

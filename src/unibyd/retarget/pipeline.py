@@ -556,7 +556,14 @@ def retarget_demo(
     table = table_of(prepared, shape)
     refined: list[dict[str, Any]] = []
     if cfg.refine_grasps and shape is not None and len(out_hands) == 1:
-        expert, segments = refine_expert(expert, hands, shape, table, cfg.refine)
+        rbar = None
+        if progress:
+            from tqdm import tqdm
+
+            rbar = tqdm(desc="refine grasps", unit="segment")  # the held segments are found inside
+        expert, segments = refine_expert(expert, hands, shape, table, cfg.refine, progress=_progress(rbar))
+        if rbar is not None:
+            rbar.close()
         refined = [dataclasses.asdict(r) for r in segments]
         reports[0].fingertip_err_mm, reports[0].fingertip_err_p95_mm = fingertip_error_mm(expert.hands[0])
     seconds = time.perf_counter() - start
