@@ -102,8 +102,9 @@ class IKConfig:
     repair_depth: float = 0.005
     """Penetration [m] by MuJoCo's collision above which a frame is repaired. At 1 mm every GRAB
     `cubesmall_lift` expert came out under 1 mm deep (from 1.8-3.5 mm), but UniBYD trained on the
-    Panda's repaired expert stayed at 0 % for 500 epochs (seed 0; 100 % at epoch 375 on the unrepaired
-    one, 3/3 seeds): shallow penetrations are left as they are, deep ones repaired."""
+    Panda's repaired expert stayed at 0 % through 500 epochs (seed 0) where the unrepaired one, run
+    as a control the same day, reached 100 %: shallow penetrations are left as they are (the
+    issue's bar is 5 mm), deep ones repaired."""
 
 
 @dataclasses.dataclass
