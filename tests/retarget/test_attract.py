@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import torch
 
-from tests.retarget.conftest import hand
+from tests.retarget.conftest import gripper_at_home, hand
 from unibyd.human.objects import ObjectGeometry, ObjectShape
 from unibyd.human.skeleton import FINGERS
-from unibyd.retarget.contact import SdfGrid, hand_surface_points
+from unibyd.retarget.contact import SdfGrid
 from unibyd.retarget.ik import Contact, IKConfig, solve
-from unibyd.retarget.kinematics import HandKinematics
 from unibyd.retarget.mapping import default_mapping
 from unibyd.retarget.pipeline import attract_bodies
 
@@ -22,16 +20,9 @@ GAP = 0.010  # initial distance of the jaw from the box face [m]
 def _problem():
     """The built-in gripper at its home pose (keypoint targets: its own sites, exact), and a box whose
     -x face is `GAP` beyond the first jaw's farthest +x collision point."""
-    h = hand("parallel_gripper")
-    m, kin = h.model, HandKinematics(h)
-    mapping = default_mapping(h)
-    sid = [m.site(lk.site).id for lk in mapping.links]
-    d = mujoco.MjData(m)
-    mujoco.mj_kinematics(m, d)
-    targets = np.repeat(d.site_xpos[sid][None], 3, axis=0)
-    body, local = hand_surface_points(h)
-    jaw = m.body(h.morphology.fingers[0].tip.body).id
-    pts = d.xpos[jaw] + local[body == jaw] @ d.xmat[jaw].reshape(3, 3).T
+    h, kin, mapping, sid, sites, body, local, jaw, pts = gripper_at_home()
+    m = h.model
+    targets = np.repeat(sites[None], 3, axis=0)
     obj = np.array([pts[:, 0].max() + GAP + HALF, pts[:, 1].mean(), pts[:, 2].mean()])
     shape = ObjectShape(ObjectGeometry("box", kind="box", size=(HALF, HALF, HALF)))
     attract = torch.zeros((3, m.nbody), dtype=torch.bool)

@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import torch
 
-from tests.retarget.conftest import hand
+from tests.retarget.conftest import gripper_at_home, nudged
 from unibyd.human.objects import ObjectGeometry, ObjectShape
 from unibyd.retarget.collide import MjContacts
-from unibyd.retarget.contact import SdfGrid, hand_surface_points
+from unibyd.retarget.contact import SdfGrid
 from unibyd.retarget.ik import Contact, IKConfig, solve
-from unibyd.retarget.kinematics import HandKinematics, exp_so3
-from unibyd.retarget.mapping import default_mapping
+from unibyd.retarget.kinematics import HandKinematics
 from unibyd.sim.scene import build_scene
 
 THIN = 0.0005  # half thickness of the plate [m]
@@ -23,16 +21,8 @@ def _problem():
     """The built-in gripper at its home pose (keypoint targets: its own sites) and a 1 mm plate
     through the middle of its first jaw, parallel to the jaw's x face, between two rows of the jaw's
     collision points (which therefore stay outside the plate and see it only within the margin)."""
-    h = hand("parallel_gripper")
-    m, kin = h.model, HandKinematics(h)
-    mapping = default_mapping(h)
-    sid = [m.site(lk.site).id for lk in mapping.links]
-    d = mujoco.MjData(m)
-    mujoco.mj_kinematics(m, d)
-    targets = d.site_xpos[sid][None].copy()
-    body, local = hand_surface_points(h)
-    jaw = m.body(h.morphology.fingers[0].tip.body).id
-    pts = d.xpos[jaw] + local[body == jaw] @ d.xmat[jaw].reshape(3, 3).T
+    h, kin, mapping, sid, sites, body, local, _, pts = gripper_at_home()
+    targets = sites[None]
     xs = np.unique(np.round(pts[:, 0], 6))
     gaps = np.diff(xs)
     i = int(np.argmax(gaps[1:-1])) + 1  # the widest gap between two inner rows of points
@@ -80,16 +70,7 @@ def test_contact_rows_predict_mujocos_distance_change() -> None:
     eps = 1e-5
     base = deepest(pose)
     for i in range(6 + kin.nv):
-        dp, drot, dq = p.clone(), rot.clone(), q.clone()
-        if i < 3:
-            dp[0, i] += eps
-        elif i < 6:
-            w = torch.zeros(1, 3, dtype=torch.float64)
-            w[0, i - 3] = eps
-            drot = exp_so3(w) @ rot
-        else:
-            dq[0, i - 6] += eps
-        fd = (deepest(kin.forward(dp, drot, dq)) - base) / eps
+        fd = (deepest(kin.forward(*nudged(p, rot, q, i, eps))) - base) / eps
         assert abs(float(row[i]) - fd) < 0.05 * max(1.0, abs(fd)), (i, float(row[i]), fd)
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from tests.retarget.conftest import hand, hand_sources
+from tests.retarget.conftest import hand, hand_sources, nudged
 from unibyd.hands.morphology import random_qpos
 from unibyd.retarget.kinematics import HandKinematics, exp_so3, rotation_from_6d, rotation_to_6d
 
@@ -60,16 +60,7 @@ def test_jacobian_matches_finite_differences(source: str) -> None:
     jv, jw = kin.body_jacobians(pose, q, torch.zeros_like(bodies), bodies)
     eps = 1e-6
     for i in range(6 + kin.nv):
-        dp, drot, dq = p.clone(), rot.clone(), q.clone()
-        if i < 3:
-            dp[0, i] += eps
-        elif i < 6:
-            w = torch.zeros(1, 3, dtype=torch.float64)
-            w[0, i - 3] = eps
-            drot = exp_so3(w) @ rot
-        else:
-            dq[0, i - 6] += eps
-        pose2 = kin.forward(dp, drot, dq)
+        pose2 = kin.forward(*nudged(p, rot, q, i, eps))
         fd = (kin.points(pose2, body, local)[0] - x[0]) / eps
         np.testing.assert_allclose(jac[..., i].numpy(), fd.numpy(), atol=2e-6)
         np.testing.assert_allclose(jv[..., i].numpy(), ((pose2.pos - pose.pos) / eps)[0, 1:].numpy(), atol=2e-6)
