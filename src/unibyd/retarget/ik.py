@@ -97,8 +97,9 @@ class IKConfig:
     repair_iters: int = 25
     """LM iterations of the repair stage (0: none; LM only): after the contact stage, the frames where
     MuJoCo's collision of the hand's convex geoms with the object's pieces and the table finds a
-    penetration deeper than `repair_depth` are solved again with MuJoCo's contacts as extra rows (a
-    thin object part can cross a link between two of the distance-field points; `retarget.collide`)."""
+    penetration deeper than `repair_depth` are solved again with MuJoCo's contacts as the rows in
+    place of the distance-field ones (a thin object part can cross a link between two of the
+    distance-field points; `retarget.collide`)."""
     repair_depth: float = 0.005
     """Penetration [m] by MuJoCo's collision above which a frame is repaired. At 1 mm every GRAB
     `cubesmall_lift` expert came out under 1 mm deep (from 1.8-3.5 mm), but UniBYD trained on the
@@ -124,31 +125,25 @@ class Contact:
     def __post_init__(self) -> None:
         """Layout for culling: the points of each body split into spatially compact chunks of at
         most `CHUNK` points (a forearm is mostly far from the table even when its end is on it);
-        per chunk its body (L,), its rows `start`/`count` of `group_points` (P, 3), and its
-        bounding sphere (centre (L, 3) in the body frame, radius (L,))."""
+        per chunk its body (L,), its points padded to `CHUNK` (L, CHUNK, 3) (padding: the chunk's
+        centre, masked out by `group_valid` (L, CHUNK)), and its bounding sphere (centre (L, 3) in
+        the body frame, radius (L,))."""
         chunks: list[Tensor] = []  # rows of `local`, one spatially compact chunk each
         for b in torch.unique(self.body):
             chunks.extend(_split(self.local, torch.nonzero(self.body == b)[:, 0]))
-        order = torch.cat(chunks) if chunks else torch.zeros(0, dtype=torch.long)
-        self.group_points = self.local[order]
-        counts = torch.tensor([len(c) for c in chunks], dtype=torch.long)
-        bodies = torch.stack([self.body[c[0]] for c in chunks]) if chunks else torch.zeros(0, dtype=torch.long)
-        self.group_body, self.group_count = bodies, counts
-        self.group_start = torch.cumsum(counts, 0) - counts
-        centres, radii = [], []
-        for start, count in zip(self.group_start.tolist(), counts.tolist(), strict=True):
-            pts = self.group_points[start : start + count]
+        n = len(chunks)
+        self.group_body = torch.stack([self.body[c[0]] for c in chunks]) if n else torch.zeros(0, dtype=torch.long)
+        self.group_centre = self.local.new_zeros((n, 3))
+        self.group_radius = self.local.new_zeros(n)
+        self.group_padded = self.local.new_zeros((n, CHUNK, 3))
+        self.group_valid = torch.zeros((n, CHUNK), dtype=torch.bool)
+        for i, rows in enumerate(chunks):
+            pts = self.local[rows]
             centre = 0.5 * (pts.amin(0) + pts.amax(0))
-            centres.append(centre)
-            radii.append(torch.linalg.norm(pts - centre, dim=-1).max())
-        self.group_centre = torch.stack(centres) if centres else self.local.new_zeros((0, 3))
-        self.group_radius = torch.stack(radii) if radii else self.local.new_zeros(0)
-        # the same chunks padded to CHUNK points (padding: the chunk's centre, masked by group_valid)
-        self.group_padded = self.group_centre[:, None].repeat(1, CHUNK, 1)
-        self.group_valid = torch.zeros((len(counts), CHUNK), dtype=torch.bool)
-        for i, (start, count) in enumerate(zip(self.group_start.tolist(), counts.tolist(), strict=True)):
-            self.group_padded[i, :count] = self.group_points[start : start + count]
-            self.group_valid[i, :count] = True
+            self.group_centre[i], self.group_radius[i] = centre, torch.linalg.norm(pts - centre, dim=-1).max()
+            self.group_padded[i] = centre
+            self.group_padded[i, : len(rows)] = pts
+            self.group_valid[i, : len(rows)] = True
         # the points of every body that is ever attracted, padded to one row each (others: empty)
         nb = int(self.body.max()) + 1 if len(self.body) else 0
         nb = max(nb, self.attract.shape[1] if self.attract is not None else 0)
