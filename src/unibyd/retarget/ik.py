@@ -611,6 +611,16 @@ def kabsch(src: Tensor, dst: Tensor, w: Tensor) -> tuple[Tensor, Tensor]:
     return rot, cd - torch.einsum("bij,j->bi", rot, cs)
 
 
+def _put(
+    state: tuple[Tensor, Tensor, Tensor], frames: Tensor, part: tuple[Tensor, Tensor, Tensor]
+) -> tuple[Tensor, Tensor, Tensor]:
+    """New copies of the sequence's (p, rot, q) with rows `frames` replaced by `part` (the solve
+    never writes those tensors in place)."""
+    p, rot, q = (x.clone() for x in state)
+    p[frames], rot[frames], q[frames] = part
+    return p, rot, q
+
+
 def solve(
     kin: HandKinematics,
     body: np.ndarray,
@@ -647,15 +657,15 @@ def solve(
                 q[frames] = q[start - 1].clone()
             if contact is None:
                 pb, rb, qb, cb, it = batch(prob, p[frames], rot[frames], q[frames], frames, p, rot, q)
-                p, rot, q = p.clone(), rot.clone(), q.clone()
-                p[frames], rot[frames], q[frames], cost[frames] = pb, rb, qb, cb
+                p, rot, q = _put((p, rot, q), frames, (pb, rb, qb))
+                cost[frames] = cb
             else:
                 # continuation: keypoints first, then penetration from there, on the frames where
                 # something penetrates (starting with the penalty on, an object that the initial
                 # pose puts between the fingers keeps them on the wrong side)
                 pb, rb, qb, cb, it = batch(free, p[frames], rot[frames], q[frames], frames, p, rot, q)
-                p, rot, q = p.clone(), rot.clone(), q.clone()
-                p[frames], rot[frames], q[frames], cost[frames] = pb, rb, qb, cb
+                p, rot, q = _put((p, rot, q), frames, (pb, rb, qb))
+                cost[frames] = cb
                 with torch.no_grad():
                     pen = _penetration(prob, kin.forward(pb, rb, qb), frames)
                     # frames that really penetrate, or where a finger should touch and is 1 mm+ off
@@ -669,8 +679,8 @@ def solve(
                         )
                     else:
                         pb, rb, qb, cb, it = batch(prob, p[sub], rot[sub], q[sub], sub, p, rot, q)
-                    p, rot, q = p.clone(), rot.clone(), q.clone()
-                    p[sub], rot[sub], q[sub], cost[sub] = pb, rb, qb, cb
+                    p, rot, q = _put((p, rot, q), sub, (pb, rb, qb))
+                    cost[sub] = cb
             iters += it
             if progress is not None:
                 progress(len(frames))
@@ -683,8 +693,8 @@ def solve(
             for start in range(0, len(bad), cfg.batch_frames):
                 sub = bad[start : start + cfg.batch_frames]
                 pb, rb, qb, cb, it = _lm_batch(repair, p[sub], rot[sub], q[sub], sub, p, rot, q, cfg.repair_iters)
-                p, rot, q = p.clone(), rot.clone(), q.clone()
-                p[sub], rot[sub], q[sub], cost[sub] = pb, rb, qb, cb
+                p, rot, q = _put((p, rot, q), sub, (pb, rb, qb))
+                cost[sub] = cb
                 iters += it
     return IKResult(p.numpy(), rot.numpy(), q.numpy(), cost.numpy(), iters)
 

@@ -262,17 +262,18 @@ class HandKinematics:
 
     def pose_qpos(self, pose: Pose) -> np.ndarray:
         """Full hand-model `qpos` (B, nq) of the configurations of `pose`."""
-        out = np.tile(self.hand.home_qpos(), (pose.pos.shape[0], 1))
-        root_p, root_r = pose.pos[:, self.root].double().numpy(), pose.rot[:, self.root].double().numpy()
-        out[:, self.wrist_qpos_adr] = self.wrist_qpos(root_p, root_r)
-        out[:, self.qpos_adr.numpy()] = pose.qj.double().numpy()
-        return out
+        as_np = lambda x: x.double().numpy()
+        return self._qpos(as_np(pose.pos[:, self.root]), as_np(pose.rot[:, self.root]), as_np(pose.qj))
 
     def qpos(self, p: np.ndarray, rot: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Full hand-model `qpos` (T, nq): wrist joints, finger joints (followers included)."""
+        return self._qpos(p, rot, self.joint_values(torch.as_tensor(q, dtype=self.dtype)).numpy())
+
+    def _qpos(self, p: np.ndarray, rot: np.ndarray, qj: np.ndarray) -> np.ndarray:
+        """`qpos` (T, nq) of root positions `p` (T, 3), rotations `rot` (T, 3, 3) and finger joint
+        values `qj` (T, nj) (followers included)."""
         out = np.tile(self.hand.home_qpos(), (len(p), 1))
         out[:, self.wrist_qpos_adr] = self.wrist_qpos(p, rot)
-        qj = self.joint_values(torch.as_tensor(q, dtype=self.dtype)).numpy()
         out[:, self.qpos_adr.numpy()] = qj
         return out
 

@@ -354,7 +354,7 @@ def retarget_track(
             collide=MjContacts(
                 build_scene({"right": hand}, shape, table, demo.obj_pos[0]),
                 "right", kin, demo.obj_pos, demo.obj_quat, config.ik.penetration_margin,
-            ),
+            ) if config.ik.repair_iters > 0 and config.ik.solver == "lm" else None,  # only the repair stage reads it
         )  # fmt: skip
     res = solve(
         kin, m.site_bodyid[sid], m.site_pos[sid], mapping.weights(), targets, init_w, config.ik, contact, progress
