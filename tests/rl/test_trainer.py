@@ -44,6 +44,23 @@ def test_epochs_log_every_term_and_the_schedule(lift_gripper: Task, tmp_path) ->
         assert points[-1].value == pytest.approx(logs[-1][key], rel=1e-6)
 
 
+def test_a_seed_reproduces_the_run_bit_for_bit(lift_gripper: Task, tmp_path) -> None:
+    """Same task, config and seed: identical parameters and logged metrics (wall-clock figures
+    aside); another seed: different ones. (A run is chaotic in its inputs, docs/train.md: a 1e-12
+    change to the expert's targets shows in the metrics' 2nd digit within 25 epochs.)"""
+
+    def train(seed: int, name: str) -> tuple[list[torch.Tensor], list[dict]]:
+        trainer = Trainer([lift_gripper], dataclasses.replace(TINY, seed=seed), tmp_path / name)
+        logs = trainer.run(epochs=2, progress=False)
+        clocked = ("fps", "time/", "minutes")
+        kept = [{k: v for k, v in x.items() if not any(c in k for c in clocked)} for x in logs]
+        return [p.detach().clone() for p in trainer.model.parameters()], kept
+
+    (pa, la), (pb, lb), (pc, _) = train(3, "a"), train(3, "b"), train(4, "c")
+    assert all(torch.equal(x, y) for x, y in zip(pa, pb, strict=True)) and la == lb
+    assert not all(torch.equal(x, y) for x, y in zip(pa, pc, strict=True))
+
+
 def test_a_time_budget_stops_the_run_and_checkpoints(lift_gripper: Task, tmp_path) -> None:
     """`max_minutes`: the run stops at the first epoch whose summed training time reaches it (0: after
     one epoch, however many epochs were asked) and writes its checkpoint."""
