@@ -51,8 +51,9 @@ def _hand(n: int = 1, f: int = 2, j: int = 3) -> HandTensors:
     z = lambda *s: torch.zeros((n, *s))
     q = torch.tensor([[1.0, 0, 0, 0]]).repeat(n, 1)
     return HandTensors(
-        "right", z(3), q, z(3), z(3), z(6), z(6), z(6), z(j), z(j), z(j), z(f, 3), z(f, 3), z(f), z(n)[0], z(f)
-    )
+        "right", z(3), q, z(3), z(3), z(6), z(6), z(6), z(j), z(j), z(j), z(f, 3), z(f, 3), z(f), z(n)[0], z(f),
+        z(f, 3), q[:, None].repeat(1, f, 1),
+    )  # fmt: skip
 
 
 def _targets(h: HandTensors) -> HandTargets:

@@ -34,12 +34,14 @@ from unibyd.mdp import terminations as T
 from unibyd.mdp.actions import ActionConfig, ActionSpace, blend
 from unibyd.mdp.curriculum import Curriculum, Schedule
 from unibyd.mdp.observations import ObsBuilder, ObsConfig, ObsLayout
+from unibyd.mdp.proximity import TipProximity
 from unibyd.mdp.shadow import ShadowConfig, support_share
 from unibyd.mdp.targets import HandTargets
 from unibyd.mdp.task import Task
 from unibyd.sim.backend import SimError, SimName, make_backend
 from unibyd.sim.quat import quat_angle
 from unibyd.sim.support import ObjectTarget
+from unibyd.sim.tensors import SimTensors
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,6 +123,7 @@ class _Group:
             else 0.0
         )
         self.object_geoms = task.scene.object_geoms
+        self._proximity: TipProximity | None = None  # built at its first use (the contact count)
         self.friction0 = self._spec_friction(task) if self.has_object else None
         self.lift_now = 0.0
 
@@ -251,10 +254,11 @@ class _Group:
         unintended = torch.zeros(self.n, dtype=torch.bool)
         n_contact = torch.zeros(self.n, dtype=torch.long)
         n_expert = torch.zeros(self.n, dtype=torch.long)
+        links_near = self._near(sim) if not schedule.strict and self.has_object else {}
         for side, h in sim.hands.items():
             eh = self.e.hands[side]
             touching = h.fingertip_contacts > 0
-            n_contact += h.contact_regions()
+            n_contact += h.contact_regions(links_near.get(side))
             n_expert += eh.contacts[f].sum(-1)
             if schedule.strict:
                 tip_err = (h.fingertip_pos - eh.fingertips[f]).norm(dim=-1)
@@ -270,6 +274,15 @@ class _Group:
             out["too_few_contacts"] = T.too_few_contacts(n_contact, n_expert, self.n_min)
         started = self.steps >= cfg.t_min
         return {k: v & started for k, v in out.items()} | {"runaway": self._runaway(sim)}
+
+    def _near(self, sim: SimTensors) -> dict[str, Tensor]:
+        """Per side (N, F): fingertip links within `contact_near` of the object (none when 0)."""
+        d = self.cfg.termination.contact_near
+        if d <= 0 or self.task.shape is None:
+            return {}
+        if self._proximity is None:
+            self._proximity = TipProximity(self.task.scene, self.task.shape)
+        return self._proximity.near(sim, d)
 
     def _runaway(self, sim) -> Tensor:
         c = self.cfg.termination

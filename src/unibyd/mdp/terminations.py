@@ -9,7 +9,8 @@ the episode:
 - afterwards: the object deviations, and fewer than `N_min` contact regions of the hand(s) on the
   object (2 for one hand, 3 for two) at a frame where the expert holds it with at least `N_min`
   fingertips; a region is a finger (any of its links) or the palm, counted once however many contact
-  points it has (`HandTensors.contact_regions`);
+  points it has (`HandTensors.contact_regions`), and a finger whose fingertip link is within
+  `contact_near` of the object counts (`mdp.proximity`: a resting finger has no MuJoCo contact);
 - always: the sanity speed limits (a run-away simulation) and a diverged simulation.
 - `C_suc = (t + 1 + T_stable >= T_max) and not failed`: the episode ends successfully `T_stable`
   frames before the trajectory's end.
@@ -72,6 +73,9 @@ class TerminationConfig:
     besides the human's contact flag (see the module docstring)."""
     n_min_one_hand: int = 2
     n_min_two_hands: int = 3
+    contact_near: float = 0.005
+    """In the contact count, a finger also counts where its fingertip link is within this distance
+    [m] of the object (`mdp.proximity`; ManipTrans's 5 mm for "in contact"); 0: touching only."""
     t_stable: int = 3
     """`T_stable` [frames]."""
     max_wrist_speed: float = 100.0

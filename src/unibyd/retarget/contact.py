@@ -103,7 +103,7 @@ class TorchSdf:
 
     @property
     def size(self) -> Tensor:
-        return torch.tensor(self.data.shape[:3], dtype=self.origin.dtype)
+        return torch.tensor(self.data.shape[:3], dtype=self.origin.dtype, device=self.origin.device)
 
     def __post_init__(self) -> None:
         self.volume = self.data.permute(3, 2, 1, 0)[None].contiguous()  # (1, 4, nz, ny, nx)

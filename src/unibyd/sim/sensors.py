@@ -11,6 +11,8 @@ Per hand side `s` (names prefixed `s/`):
 - `fingercontact_<role>`: the number of contacts of any link of that finger (the subtree of its first
   moving link) with the object;
 - `touch`: the number of contacts between any link of the hand and the object;
+- `tiplink_<role>_pos`, `tiplink_<role>_quat`: the frame of each fingertip's link (body frame), for
+  the distance from that link to the object (`mdp.proximity`);
 - `torque_<joint>`: actuator force on each hand joint [N m] or [N].
 
 Object (when there is one): `object_pos`, `object_quat`, `object_linvel`, `object_angvel` of its body
@@ -70,6 +72,12 @@ def add_task_sensors(spec: mujoco.MjSpec, hands: dict[str, HandModel], with_obje
                     spec, f"{side}/fingercontact_{finger.role}", f"{side}/{finger.bodies[0]}", "object", _FOUND, 0
                 )
             _contact_sensor(spec, f"{side}/touch", f"{side}/{morph.root}", "object", _FOUND, 0)
+            for finger in morph.fingers:
+                for key in ("pos", "quat"):
+                    spec.add_sensor(
+                        name=f"{side}/tiplink_{finger.role}_{key}", type=_FRAME[key],
+                        objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=f"{side}/{finger.tip.body}",
+                    )  # fmt: skip
         for j in range(hand.model.njnt):
             name = hand.model.joint(j).name
             spec.add_sensor(

@@ -36,12 +36,19 @@ class HandTensors:
     fingertip_contacts: torch.Tensor  # (N, F) number of fingertip-object contacts
     object_contacts: torch.Tensor  # (N,) number of hand-object contacts
     finger_contacts: torch.Tensor  # (N, F) number of contacts of any link of each finger with the object
+    tiplink_pos: torch.Tensor  # (N, F, 3) body frame of each fingertip's link
+    tiplink_quat: torch.Tensor  # (N, F, 4)
 
-    def contact_regions(self) -> torch.Tensor:
+    def contact_regions(self, near: torch.Tensor | None = None) -> torch.Tensor:
         """(N,) long: how many regions of the hand touch the object, each finger (any of its links)
-        and the palm (every other link) counting once, however many contact points it has."""
+        and the palm (every other link) counting once, however many contact points it has; with
+        `near` (N, F) bool, a finger whose flag is set counts as well (its fingertip link is within a
+        distance of the object, `mdp.proximity`)."""
         fingers = self.finger_contacts.sum(-1)
-        return (self.finger_contacts > 0).sum(-1) + (self.object_contacts > fingers)
+        touching = self.finger_contacts > 0
+        if near is not None:
+            touching = touching | near
+        return touching.sum(-1) + (self.object_contacts > fingers)
 
     def rows(self, idx: torch.Tensor) -> HandTensors:
         """The envs `idx` (K,) only (copies)."""
@@ -112,6 +119,8 @@ class TensorLayout:
                     (f"{side}/fingertip_force", force[:, 1:].ravel()), (f"{side}/fingertip_contacts", force[:, 0]),
                     (f"{side}/object_contacts", sm.columns(f"{side}/touch")),
                     (f"{side}/finger_contacts", sm.columns(*(f"{side}/fingercontact_{r}" for r in roles))),
+                    (f"{side}/tiplink_pos", sm.columns(*(f"{side}/tiplink_{r}_pos" for r in roles))),
+                    (f"{side}/tiplink_quat", sm.columns(*(f"{side}/tiplink_{r}_quat" for r in roles))),
                 ]  # fmt: skip
         if scene.object_qpos >= 0:
             sensor_parts += [(f"obj_{k}", sm.columns(f"object_{k}")) for k in ("pos", "quat", "linvel", "angvel")]
@@ -146,6 +155,7 @@ class TensorLayout:
                 col(f"{side}/joint_torque", nj), col(f"{side}/fingertip_pos", nf, 3),
                 col(f"{side}/fingertip_force", nf, 3), col(f"{side}/fingertip_contacts", nf),
                 col(f"{side}/object_contacts", 1)[:, 0], col(f"{side}/finger_contacts", nf),
+                col(f"{side}/tiplink_pos", nf, 3), col(f"{side}/tiplink_quat", nf, 4),
             )  # fmt: skip
         return SimTensors(
             col("time", 1)[:, 0],
