@@ -254,11 +254,10 @@ class _Group:
         unintended = torch.zeros(self.n, dtype=torch.bool)
         n_contact = torch.zeros(self.n, dtype=torch.long)
         n_expert = torch.zeros(self.n, dtype=torch.long)
-        links_near = self._near(sim) if not schedule.strict and self.has_object else {}
         for side, h in sim.hands.items():
             eh = self.e.hands[side]
             touching = h.fingertip_contacts > 0
-            n_contact += h.contact_regions(links_near.get(side))
+            n_contact += h.contact_regions()
             n_expert += eh.contacts[f].sum(-1)
             if schedule.strict:
                 tip_err = (h.fingertip_pos - eh.fingertips[f]).norm(dim=-1)
@@ -270,19 +269,28 @@ class _Group:
             out["fingertip"] = tips
             if self.has_object:
                 out["unintended_contact"] = unintended
-        elif self.has_object:
-            out["too_few_contacts"] = T.too_few_contacts(n_contact, n_expert, self.n_min)
         started = self.steps >= cfg.t_min
+        if not schedule.strict and self.has_object:
+            few = T.too_few_contacts(n_contact, n_expert, self.n_min) & started
+            out["too_few_contacts"] = self._recount_near(sim, few, n_expert)
         return {k: v & started for k, v in out.items()} | {"runaway": self._runaway(sim)}
 
-    def _near(self, sim: SimTensors) -> dict[str, Tensor]:
-        """Per side (N, F): fingertip links within `contact_near` of the object (none when 0)."""
+    def _recount_near(self, sim: SimTensors, few: Tensor, n_expert: Tensor) -> Tensor:
+        """`few` (N,) (too few contact regions touching) with the envs rechecked where fingers whose
+        fingertip link is within `contact_near` of the object count too (only those envs: the
+        distance query costs about a fifth of a physics step)."""
         d = self.cfg.termination.contact_near
-        if d <= 0 or self.task.shape is None:
-            return {}
+        if d <= 0 or self.task.shape is None or not bool(few.any()):
+            return few
         if self._proximity is None:
             self._proximity = TipProximity(self.task.scene, self.task.shape)
-        return self._proximity.near(sim, d)
+        idx = torch.nonzero(few, as_tuple=True)[0]
+        sub = sim.rows(idx)
+        near = self._proximity.near(sub, d)
+        n = sum(h.contact_regions(near[side]) for side, h in sub.hands.items())
+        few = few.clone()
+        few[idx] = T.too_few_contacts(torch.as_tensor(n), n_expert[idx], self.n_min)
+        return few
 
     def _runaway(self, sim) -> Tensor:
         c = self.cfg.termination
