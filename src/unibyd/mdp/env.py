@@ -277,8 +277,9 @@ class _Group:
 
     def _recount_near(self, sim: SimTensors, few: Tensor, n_expert: Tensor) -> Tensor:
         """`few` (N,) (too few contact regions touching) with the envs rechecked where fingers whose
-        fingertip link is within `contact_near` of the object count too (only those envs: the
-        distance query costs about a fifth of a physics step)."""
+        fingertip link is within `contact_near` of the object count too. Only those envs: for all 64
+        envs of the Inspire task the query took 0.2x the step's physics (both timed on a loaded
+        machine)."""
         d = self.cfg.termination.contact_near
         if d <= 0 or self.task.shape is None or not bool(few.any()):
             return few
