@@ -28,6 +28,11 @@ def test_grid_matches_the_exact_box_distance() -> None:
     face = torch.tensor([[0.035, 0.0, 0.0]])
     np.testing.assert_allclose(grid.query(face)[1].numpy()[0], [1, 0, 0], atol=0.05)
     assert np.isinf(grid.query(torch.tensor([[1.0, 0, 0]]))[0].item())  # outside the grid: far
+    # the one-channel queries (the IK's culling and rows) equal the four-channel one
+    far = torch.tensor([[1.0, 0, 0], [0.0, 0.0, 0.0]])
+    torch.testing.assert_close(grid.distance(far), grid.query(far)[0], rtol=0, atol=0)
+    torch.testing.assert_close(grid.distance(torch.tensor(pts)), dist, rtol=0, atol=1e-15)
+    torch.testing.assert_close(grid.gradient(torch.tensor(pts)), grid.query(torch.tensor(pts))[1], rtol=0, atol=1e-15)
 
 
 def test_primitive_samples_lie_on_the_surface_densely() -> None:

@@ -101,12 +101,37 @@ class TorchSdf:
         dist = torch.where(inside, out[0], torch.full_like(out[0], float("inf")))
         return dist.reshape(shape), out[1:].T.reshape((*shape, 3))
 
+    def distance(self, local: Tensor) -> Tensor:
+        """Distance (...) [m] alone at object-frame points (..., 3); +inf outside (a quarter of
+        `query`'s interpolation)."""
+        return self._sample(local, self.dist_volume)[0]
+
+    def gradient(self, local: Tensor) -> Tensor:
+        """Gradient (..., 3) alone at object-frame points (..., 3) inside the grid."""
+        return self._sample(local, self.grad_volume)[1]
+
+    def _sample(self, local: Tensor, volume: Tensor) -> tuple[Tensor, Tensor]:
+        """(distance (...) with +inf outside, or the channels (..., C) of `volume`) interpolated."""
+        shape = local.shape[:-1]
+        u = (local.reshape(-1, 3) - self.origin) / self.step
+        size = self.size
+        norm = 2.0 * u / (size - 1) - 1.0
+        out = torch.nn.functional.grid_sample(
+            volume, norm.view(1, -1, 1, 1, 3).to(volume.dtype), mode="bilinear", align_corners=True
+        ).view(volume.shape[1], -1)
+        if volume.shape[1] == 1:
+            inside = ((u >= 0) & (u <= size - 1)).all(dim=-1)
+            return torch.where(inside, out[0], torch.full_like(out[0], float("inf"))).reshape(shape), out
+        return out, out.T.reshape((*shape, volume.shape[1]))
+
     @property
     def size(self) -> Tensor:
         return torch.tensor(self.data.shape[:3], dtype=self.origin.dtype, device=self.origin.device)
 
     def __post_init__(self) -> None:
         self.volume = self.data.permute(3, 2, 1, 0)[None].contiguous()  # (1, 4, nz, ny, nx)
+        self.dist_volume = self.volume[:, :1].contiguous()
+        self.grad_volume = self.volume[:, 1:].contiguous()
 
 
 def collision_distance(shape: ObjectShape, local: np.ndarray, exact_within: float = np.inf) -> np.ndarray:

@@ -44,6 +44,9 @@ from unibyd.retarget.kinematics import HandKinematics, Pose, exp_so3, rotation_f
 Tensor = torch.Tensor
 TABLE_REACH = 0.1
 """How far below the table top [m] a point still counts as inside the table."""
+TABLE_EDGE = 0.03
+"""The table's footprint is grown by this [m], more than the points' spacing: no link crosses the
+edge between two points."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -244,18 +247,23 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
         # the sphere test on the object's distance field (1-Lipschitz; slack for the interpolation
         # and for the grid's far values, upper bounds within about a millimetre), or on its
         # bounding sphere where the centre is off the grid
-        dc, _ = sdf.query(torch.einsum("bji,blj->bli", obj_rot, centre - obj[:, None]))
-        far_test = torch.linalg.norm(centre - obj[:, None], dim=-1) < reach + c.radius
-        near = torch.where(torch.isfinite(dc), dc < reach + sdf.step + CULL_SLACK, far_test)
-        bi, ki = torch.nonzero(near, as_tuple=True)
+        # (the grid is queried only for the chunks within reach of the object's bounding sphere: a
+        # chunk whose centre is farther than that from the surface has no point within the margin)
+        slack = sdf.step + CULL_SLACK
+        dist_o = torch.linalg.norm(centre - obj[:, None], dim=-1)
+        cb, ck = torch.nonzero(dist_o < reach + c.radius + slack, as_tuple=True)
+        dc = sdf.distance(torch.einsum("nji,nj->ni", obj_rot[cb], centre[cb, ck] - obj[cb]))
+        near = torch.where(torch.isfinite(dc), dc < reach[ck] + slack, dist_o[cb, ck] < reach[ck] + c.radius)
+        bi, ki = cb[near], ck[near]
         if len(bi):
             ro = obj_rot[bi].transpose(1, 2)  # world -> object frame
             r = ro @ rot[bi, ki]
             t = torch.einsum("nij,nj->ni", ro, pos[bi, ki] - obj[bi])
-            d, grad = sdf.query(moved(bi, ki, r, t))  # (N, CHUNK), (N, CHUNK, 3)
+            local_pts = moved(bi, ki, r, t)
+            d = sdf.distance(local_pts)  # (N, CHUNK); the gradient only where a row is emitted
 
             def object_normal(pair: Tensor, slot: Tensor) -> Tensor:
-                nw = torch.einsum("aij,aj->ai", obj_rot[bi[pair]], grad[pair, slot])
+                nw = torch.einsum("aij,aj->ai", obj_rot[bi[pair]], sdf.gradient(local_pts[pair, slot]))
                 return nw / torch.linalg.norm(nw, dim=-1, keepdim=True).clamp_min(1e-9)
 
             emit(bi, ki, d, object_normal)
@@ -274,7 +282,17 @@ def _penetration(prob: _Problem, pose: Pose, frames: Tensor) -> Pen:
         near = _table_distance(centre, table, grow=reach) < reach
         bi, ki = torch.nonzero(near, as_tuple=True)
         if len(bi):
-            d = _table_distance(moved(bi, ki, rot[bi, ki], pos[bi, ki]), table)
+            # heights of the points alone where a chunk's sphere lies over the footprint (most do)
+            cx, cy, top, hx, hy = table
+            cn, rn = centre[bi, ki], c.group_radius[ki]
+            inner = (torch.abs(cn[:, 0] - cx) + rn < hx + TABLE_EDGE) & (
+                torch.abs(cn[:, 1] - cy) + rn < hy + TABLE_EDGE
+            )
+            z = pos[bi, ki, 2:3] + torch.bmm(c.group_padded[ki], rot[bi, ki, 2, :, None])[..., 0]  # (N, CHUNK)
+            d = torch.where(z > top - TABLE_REACH, z - top, torch.full_like(z, float("inf")))
+            if not bool(inner.all()):
+                o = ~inner
+                d[o] = _table_distance(moved(bi[o], ki[o], rot[bi[o], ki[o]], pos[bi[o], ki[o]]), table)
             up = pose.pos.new_tensor([0.0, 0.0, 1.0])
             emit(bi, ki, d, lambda pair, slot: up.expand(len(pair), 3))
     if mujoco_rows:
@@ -323,7 +341,7 @@ def _table_distance(x: Tensor, table: tuple[float, float, float, float, float], 
     than `TABLE_REACH` below its top; +inf elsewhere (a hand beside or far under the table, as GRAB
     hands start, does not touch it; a link that pierces the slab is pushed up even past its bottom)."""
     cx, cy, top, hx, hy = table
-    edge = 0.03  # grown by more than the points' spacing: no link crosses the edge between two points
+    edge = TABLE_EDGE
     over = (torch.abs(x[..., 0] - cx) < hx + edge + grow) & (torch.abs(x[..., 1] - cy) < hy + edge + grow)
     over &= x[..., 2] > top - TABLE_REACH - grow
     return torch.where(over, x[..., 2] - top, torch.full_like(x[..., 2], float("inf")))
@@ -360,30 +378,65 @@ def _neighbours(p: Tensor, rot: Tensor, q: Tensor, frames: Tensor) -> _Neighbour
     )
 
 
-def _cost(
-    prob: _Problem,
-    pose: Pose,
-    p: Tensor,
-    rot: Tensor,
-    q: Tensor,
-    frames: Tensor,
-    nb: _Neighbours,
-    pen: Pen | None = None,
-) -> Tensor:
-    """Objective (B,) of the LM formulation (`pen`: the penetration rows of `pose`, if known)."""
-    cfg = prob.cfg
+def _pose_cost(prob: _Problem, pose: Pose, q: Tensor, frames: Tensor, pen: Pen | None) -> Tensor:
+    """The part (B,) of the LM objective that depends on the configuration alone: weighted keypoint
+    errors, the posture pull and the penetration rows `pen` of `pose`."""
     x = prob.kin.points(pose, prob.body, prob.local)
-    err = x - prob.targets[frames]
-    cost = (prob.weights * (err**2).sum(-1)).sum(-1)
-    cost = cost + cfg.rest_weight * ((q - prob.q_rest) ** 2).sum(-1)
-    ws = cfg.smooth_weight * nb.w
-    rot_err = 0.5 * (_rot_log_small(rot, nb.rot_prev) + _rot_log_small(rot, nb.rot_next))
-    dev = torch.cat([p - nb.p, rot_err, q - nb.q], dim=-1)
-    cost = cost + ws * (prob.lever2 * dev**2).sum(-1)
-    if prob.contact is not None:
-        bi, _, _, depth, _, weight = pen if pen is not None else _penetration(prob, pose, frames)
+    cost = (prob.weights * ((x - prob.targets[frames]) ** 2).sum(-1)).sum(-1)
+    cost = cost + prob.cfg.rest_weight * ((q - prob.q_rest) ** 2).sum(-1)
+    if pen is not None:
+        bi, _, _, depth, _, weight = pen
         cost = cost + torch.zeros_like(cost).index_add(0, bi, weight * depth**2)
     return cost
+
+
+def _smooth_residual(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, nb: _Neighbours) -> Tensor:
+    """Deviation (B, n) of each frame from the mean of its neighbours (rotations as vectors)."""
+    rot_err = 0.5 * (_rot_log_small(rot, nb.rot_prev) + _rot_log_small(rot, nb.rot_next))
+    return torch.cat([p - nb.p, rot_err, q - nb.q], dim=-1)
+
+
+def _smooth_cost(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, nb: _Neighbours) -> Tensor:
+    """The temporal smoothness part (B,) of the LM objective."""
+    return prob.cfg.smooth_weight * nb.w * (prob.lever2 * _smooth_residual(prob, p, rot, q, nb) ** 2).sum(-1)
+
+
+class _PoseTerms:
+    """The configuration-dependent parts of an LM batch's objective and normal equations for the
+    frames that `pose` and `pen` describe; a frame whose step was rejected keeps its configuration,
+    so its terms are reused and only the neighbours' smoothness part is rebuilt."""
+
+    def __init__(self, prob: _Problem, pose: Pose, q: Tensor, frames: Tensor, pen: Pen | None) -> None:
+        self.prob = prob
+        self.pose, self.pen, self.q, self.frames = pose, pen, q, frames
+        self.cost = _pose_cost(prob, pose, q, frames, pen)
+        self.h, self.g = _pose_normal_equations(prob, pose, q, frames, pen)
+        self.stale = torch.zeros(len(frames), dtype=torch.bool)
+
+    def keep(self, keep: Tensor) -> None:
+        """Drop the frames where `keep` (B,) is false."""
+        self.pose, self.pen = _pose_rows(self.pose, keep), _pen_rows(self.pen, keep)
+        self.q, self.frames, self.cost = self.q[keep], self.frames[keep], self.cost[keep]
+        self.h, self.g, self.stale = self.h[keep], self.g[keep], self.stale[keep]
+
+    def take(self, better: Tensor, pose: Pose, q: Tensor, pen: Pen | None, cost: Tensor) -> None:
+        """Move the frames where `better` (B,) is set to the new configuration (`cost`: its pose cost);
+        their normal equations are rebuilt on the next `refresh`."""
+        self.pose, self.pen = _pose_where(better, pose, self.pose), _pen_where(better, pen, self.pen)
+        self.q = torch.where(better[:, None], q, self.q)
+        self.cost = torch.where(better, cost, self.cost)
+        self.stale |= better
+
+    def refresh(self) -> None:
+        """Rebuild the normal equations of the frames that moved."""
+        if not bool(self.stale.any()):
+            return
+        s = self.stale
+        h, g = _pose_normal_equations(
+            self.prob, _pose_rows(self.pose, s), self.q[s], self.frames[s], _pen_rows(self.pen, s)
+        )
+        self.h[s], self.g[s] = h, g
+        self.stale = torch.zeros_like(s)
 
 
 def _lm_batch(
@@ -407,25 +460,24 @@ def _lm_batch(
     active = torch.ones(nb_all, dtype=torch.bool)
     eye = torch.eye(n, dtype=p.dtype)
     p, rot, q = p.clone(), rot.clone(), q.clone()
-    pose, pen = kin.forward(p, rot, q), None
-    if prob.contact is not None:
-        pen = _penetration(prob, pose, frames)
-    sub = torch.arange(nb_all)  # the frames that `pose` and `pen` describe
+    pose = kin.forward(p, rot, q)
+    terms = _PoseTerms(prob, pose, q, frames, _penetration(prob, pose, frames) if prob.contact is not None else None)
+    sub = torch.arange(nb_all)  # the frames that `terms` describe
     it = 0
     for it in range(1, (iters or cfg.max_iters) + 1):  # noqa: B007  (returned)
         idx = torch.nonzero(active, as_tuple=True)[0]
-        if len(idx) < len(sub):  # frames frozen since: drop them from the pose and the contact rows
-            keep = active[sub]
-            pose, pen = _pose_rows(pose, keep), _pen_rows(pen, keep)
+        if len(idx) < len(sub):  # frames frozen since: drop them from the terms
+            terms.keep(active[sub])
             sub = idx
+        terms.refresh()
         fr = frames[idx]
         pa, ra, qa = p[idx], rot[idx], q[idx]
         # Jacobi sweep: smoothness targets from the current solutions of the neighbours
         gp, grot, gq = all_p.clone(), all_rot.clone(), all_q.clone()
         gp[frames], grot[frames], gq[frames] = p, rot, q
         nb = _neighbours(gp, grot, gq, fr)
-        ca = _cost(prob, pose, pa, ra, qa, fr, nb, pen)
-        h, g = _normal_equations(prob, pose, pa, ra, qa, fr, nb, pen)
+        ca = terms.cost + _smooth_cost(prob, pa, ra, qa, nb)
+        h, g = _normal_equations(prob, terms, pa, ra, qa, nb)
         la = lam[idx]
         diag = torch.diagonal(h, dim1=-2, dim2=-1)
         damped = h + (la[:, None] * (diag + 1e-6))[..., None] * eye
@@ -435,7 +487,8 @@ def _lm_batch(
         q_new = kin.clamp(qa + step[:, 6:])
         pose_new = kin.forward(p_new, rot_new, q_new)
         pen_new = _penetration(prob, pose_new, fr) if prob.contact is not None else None
-        cost_new = _cost(prob, pose_new, p_new, rot_new, q_new, fr, nb, pen_new)
+        pc_new = _pose_cost(prob, pose_new, q_new, fr, pen_new)
+        cost_new = pc_new + _smooth_cost(prob, p_new, rot_new, q_new, nb)
         better = cost_new < ca
         gain = torch.where(better, (ca - cost_new) / ca.clamp_min(1e-12), torch.zeros_like(ca))
         la = torch.where(better, la / 3.0, la * 4.0).clamp(1e-7, 1e7)
@@ -444,7 +497,7 @@ def _lm_batch(
         rot[idx] = torch.where(better[:, None, None], rot_new, ra)
         cost[idx] = torch.where(better, cost_new, ca)
         lam[idx] = la
-        pose, pen = _pose_where(better, pose_new, pose), _pen_where(better, pen_new, pen)
+        terms.take(better, pose_new, q_new, pen_new, pc_new)
         settled = ((gain < cfg.tol) & better) | (la >= 1e6)
         active[idx[settled]] = False
         if float(active.double().mean()) <= 0.01:
@@ -481,18 +534,11 @@ def _pen_where(take: Tensor, new: Pen | None, old: Pen | None) -> Pen | None:
     return tuple(torch.cat([x[a], y[b]]) for x, y in zip(new, old, strict=True))  # type: ignore[return-value]
 
 
-def _normal_equations(
-    prob: _Problem,
-    pose: Pose,
-    p: Tensor,
-    rot: Tensor,
-    q: Tensor,
-    frames: Tensor,
-    nb: _Neighbours,
-    pen: Pen | None = None,
+def _pose_normal_equations(
+    prob: _Problem, pose: Pose, q: Tensor, frames: Tensor, pen: Pen | None
 ) -> tuple[Tensor, Tensor]:
-    """Gauss-Newton `H = J^T W J` (B, n, n) and gradient `g = J^T W r` (B, n) of the LM objective,
-    with the joints held at a limit (active set) removed."""
+    """Gauss-Newton `H = J^T W J` (B, n, n) and gradient `g = J^T W r` (B, n) of the objective's
+    configuration-dependent part (`_pose_cost`)."""
     cfg, kin = prob.cfg, prob.kin
     n = 6 + kin.nv
     x = kin.points(pose, prob.body, prob.local)
@@ -502,15 +548,11 @@ def _normal_equations(
     jw = (jac * sw[..., None]).reshape(len(frames), -1, n)  # (B, K*3, n)
     h = torch.bmm(jw.transpose(1, 2), jw)
     g = torch.bmm(jw.transpose(1, 2), (err * sw).reshape(len(frames), -1, 1))[..., 0]
-    # posture and smoothness: identity Jacobians on their blocks
-    h[:, 6:, 6:] += cfg.rest_weight * torch.eye(kin.nv, dtype=p.dtype)
+    # posture: an identity Jacobian on the joints' block
+    h[:, 6:, 6:] += cfg.rest_weight * torch.eye(kin.nv, dtype=q.dtype)
     g[:, 6:] += cfg.rest_weight * (q - prob.q_rest)
-    ws = (cfg.smooth_weight * nb.w)[:, None]
-    h += ws[..., None] * torch.diag(prob.lever2)
-    rot_err = 0.5 * (_rot_log_small(rot, nb.rot_prev) + _rot_log_small(rot, nb.rot_next))
-    g += ws * prob.lever2 * torch.cat([p - nb.p, rot_err, q - nb.q], dim=-1)
-    if prob.contact is not None:
-        bi, bodies, local, depth, normal, weight = pen if pen is not None else _penetration(prob, pose, frames)
+    if pen is not None:
+        bi, bodies, local, depth, normal, weight = pen
         if len(bi):
             # row a: d(n . x) = n . (Jv dtheta + (Jw dtheta) x r) = w_a . J6 dtheta with w_a = (n, r x n)
             # and J6 = (Jv; Jw) of its body; the rows of one (frame, body) are summed as 6 x 6 blocks
@@ -524,6 +566,18 @@ def _normal_equations(
             j6 = torch.cat(kin.body_jacobians(pose, q, pf, pb), dim=1)  # (U, 6, n)
             h.index_add_(0, pf, torch.bmm(j6.transpose(1, 2), torch.bmm(m6, j6)))
             g.index_add_(0, pf, -torch.einsum("uk,ukn->un", g6, j6))
+    return h, g
+
+
+def _normal_equations(
+    prob: _Problem, terms: _PoseTerms, p: Tensor, rot: Tensor, q: Tensor, nb: _Neighbours
+) -> tuple[Tensor, Tensor]:
+    """The LM normal equations (B, n, n), (B, n): the configuration terms plus the smoothness to the
+    neighbours, with the joints held at a limit (active set) removed."""
+    ws = (prob.cfg.smooth_weight * nb.w)[:, None]
+    h = terms.h + ws[..., None] * torch.diag(prob.lever2)
+    g = terms.g + ws * prob.lever2 * _smooth_residual(prob, p, rot, q, nb)
+    kin = prob.kin
     # joints at a limit that the descent direction pushes further out stay there this step (active
     # set); clamping alone would shorten the whole step and stall LM
     gq = g[:, 6:]

@@ -132,6 +132,17 @@ class HandKinematics:
             anc[b] = anc[self.parent[b]]
             anc[b, self.body_joints[b]] = True
         self.ancestor = torch.as_tensor(anc)
+        # per body, the columns of the joints that move it, padded with the dummy column `nj` (a zero
+        # axis), and the variable each joint column follows (itself or its mimic leader)
+        chain = [np.flatnonzero(anc[b]) for b in range(m.nbody)]
+        width = max((len(c) for c in chain), default=0)
+        self.chain = torch.full((m.nbody, width), self.nj, dtype=torch.long)
+        for b, c in enumerate(chain):
+            self.chain[b, : len(c)] = torch.as_tensor(c, dtype=torch.long)
+        self.var_col = torch.zeros(self.nj + 1, dtype=torch.long)
+        self.var_col[self._indep_cols] = torch.arange(self.nv)
+        for c, lead, _ in self._followers:
+            self.var_col[c] = lead
         slide = np.array([jt == int(mujoco.mjtJoint.mjJNT_SLIDE) for jt in self.jnt_type], dtype=bool)
         self.is_slide = torch.as_tensor(slide)
         # wrist joint <-> root pose: p = p0 + R0 t, R = R0 Rx(rx) Ry(ry) Rz(rz)
@@ -157,6 +168,15 @@ class HandKinematics:
         for c, lead, coef in self._followers:
             x = q[:, lead]
             d[:, c, lead] = sum(k * ck * x ** (k - 1) for k, ck in enumerate(coef) if k > 0)
+        return d
+
+    def joint_scale(self, q: Tensor) -> Tensor:
+        """d q_joint[c] / d q_var[var_col[c]] (B, nj): 1 for a variable, the coupling's slope for a
+        mimic follower."""
+        d = q.new_ones((q.shape[0], self.nj))
+        for c, lead, coef in self._followers:
+            x = q[:, lead]
+            d[:, c] = sum(k * ck * x ** (k - 1) for k, ck in enumerate(coef) if k > 0)
         return d
 
     def clamp(self, q: Tensor) -> Tensor:
@@ -209,22 +229,18 @@ class HandKinematics:
         jac[..., :3] = torch.eye(3, dtype=x.dtype)
         jac[..., 3:6] = -skew(x - pose.pos[:, self.root, None])
         if self.nj:
-            # column j of point p: a_j x (x_p - anchor_j) for a hinge, a_j for a slide, 0 unless
-            # joint j moves p's body; built as (B, P, 3, nj) by components (no (B, P, nj, 3) lever)
-            a = pose.axis.transpose(1, 2)[:, None]  # (B, 1, 3, nj)
-            a_x_anchor = torch.linalg.cross(pose.axis, pose.anchor).transpose(1, 2)[:, None]  # (B, 1, 3, nj)
-            xs = x[..., None]  # (B, P, 3, 1)
-            a_x_x = torch.stack(
-                [
-                    a[:, :, 1] * xs[:, :, 2] - a[:, :, 2] * xs[:, :, 1],
-                    a[:, :, 2] * xs[:, :, 0] - a[:, :, 0] * xs[:, :, 2],
-                    a[:, :, 0] * xs[:, :, 1] - a[:, :, 1] * xs[:, :, 0],
-                ],
-                dim=2,
-            )  # (B, P, 3, nj)
-            col = torch.where(self.is_slide, a, a_x_x - a_x_anchor) * self.ancestor[body][None, :, None, :]
-            flat = col.reshape(bsz, npt * 3, self.nj)
-            jac[..., 6:] = torch.bmm(flat, self.joint_derivative(q)).reshape(bsz, npt, 3, self.nv)
+            # column j of point p: a_j x (x_p - anchor_j) for a hinge, a_j for a slide; only the joints
+            # on the chain of p's body (`chain`), scattered onto the variables they follow
+            cols = self.chain[body]  # (P, m)
+            zero = pose.axis.new_zeros((bsz, 1, 3))
+            a = torch.cat([pose.axis, zero], 1)[:, cols]  # (B, P, m, 3)
+            col = torch.linalg.cross(a, x[:, :, None] - torch.cat([pose.anchor, zero], 1)[:, cols])
+            if bool(self.is_slide.any()):
+                col = torch.where(torch.cat([self.is_slide, self.is_slide.new_zeros(1)])[cols][..., None], a, col)
+            scale = torch.cat([self.joint_scale(q), q.new_zeros((bsz, 1))], 1)[:, cols]  # (B, P, m)
+            src = (col * scale[..., None]).transpose(2, 3)  # (B, P, 3, m)
+            index = self.var_col[cols][None, :, None, :].expand(bsz, -1, 3, -1)
+            jac[..., 6:] = x.new_zeros((bsz, npt, 3, self.nv)).scatter_add_(-1, index, src)
         return jac
 
     def body_jacobians(self, pose: Pose, q: Tensor, frame: Tensor, body: Tensor) -> tuple[Tensor, Tensor]:
