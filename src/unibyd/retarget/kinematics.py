@@ -145,6 +145,7 @@ class HandKinematics:
             self.var_col[c] = lead
         slide = np.array([jt == int(mujoco.mjtJoint.mjJNT_SLIDE) for jt in self.jnt_type], dtype=bool)
         self.is_slide = torch.as_tensor(slide)
+        self._steps = self._fk_steps()
         # wrist joint <-> root pose: p = p0 + R0 t, R = R0 Rx(rx) Ry(ry) Rz(rz)
         self.root_pos0 = m.body_pos[self.root].copy()
         self.root_rot0 = _quat_mat(m.body_quat[self.root])
@@ -185,38 +186,71 @@ class HandKinematics:
 
     # ------------------------------------------------------------------ FK
 
-    def forward(self, p: Tensor, rot: Tensor, q: Tensor) -> Pose:
-        """Body frames for wrist positions `p` (B, 3), rotations `rot` (B, 3, 3), variables `q` (B, V)."""
-        bsz = p.shape[0]
-        qj = self.joint_values(q)
-        eye = torch.eye(3, dtype=p.dtype).expand(bsz, 3, 3)
-        rots: list[Tensor] = [eye] * self.nbody
-        poss: list[Tensor] = [p.new_zeros((bsz, 3))] * self.nbody
-        axes: list[Tensor] = [p.new_zeros((bsz, 3))] * self.nj
-        anchors: list[Tensor] = [p.new_zeros((bsz, 3))] * self.nj
-        rots[self.root], poss[self.root] = rot, p
+    def _fk_steps(self) -> list[tuple[int, int, int, Tensor]]:
+        """FK as one step per body (and per further joint of a body): `(body, parent, joint column
+        or -1, C)`, where the step's transform in its parent's frame is `[R | x] = C0 + w1 C1 + w2 C2`
+        (C: (3, 3, 4), stored as (12, 3)) with `w = (sin a, 1 - cos a)` for a hinge at angle `a` (Rodrigues about the
+        fixed axis through the joint's anchor, folded with the body's offset) and `w = (d, 0)` for a
+        slide at `d`."""
+        steps: list[tuple[int, int, int, Tensor]] = []
         for b in range(1, self.nbody):
             if b == self.root:
                 continue
-            pr, pp = rots[self.parent[b]], poss[self.parent[b]]
-            r = pr @ self.body_rot[b]
-            x = pp + pr @ self.body_pos[b]
-            for c in self.body_joints[b]:
-                anchor = x + r @ self.jnt_pos[c]
-                axis = r @ self.jnt_axis[c]
-                axes[c], anchors[c] = axis, anchor
-                angle = qj[:, c] - self.qpos0[c]
-                if self.jnt_type[c] == int(mujoco.mjtJoint.mjJNT_SLIDE):
-                    x = x + axis * angle[:, None]
-                else:
-                    sin, cos = torch.sin(angle)[:, None, None], torch.cos(angle)[:, None, None]
-                    r = r @ (self._eye + sin * self._k[c] + (1.0 - cos) * self._k2[c])  # Rodrigues, fixed axis
-                    x = anchor - r @ self.jnt_pos[c]
-            rots[b], poss[b] = r, x
-        stack = lambda xs, shape: torch.stack(xs, 1) if xs else p.new_zeros(shape)
-        return Pose(
-            torch.stack(rots, 1), torch.stack(poss, 1), stack(axes, (bsz, 0, 3)), stack(anchors, (bsz, 0, 3)), qj
-        )
+            rot, pos = self.body_rot[b], self.body_pos[b]
+            parent = self.parent[b]
+            joints = self.body_joints[b] or [-1]
+            for k, c in enumerate(joints):
+                if k > 0:  # a further joint of the same body: from the frame of the previous one
+                    rot, pos, parent = self._eye, torch.zeros_like(pos), b
+                cst = rot.new_zeros((3, 3, 4))
+                cst[0, :, :3], cst[0, :, 3] = rot, pos
+                if c >= 0 and self.jnt_type[c] == int(mujoco.mjtJoint.mjJNT_SLIDE):
+                    cst[1, :, 3] = rot @ self.jnt_axis[c]
+                elif c >= 0:
+                    jp = self.jnt_pos[c]
+                    for i, k_mat in ((1, self._k[c]), (2, self._k2[c])):
+                        cst[i, :, :3] = rot @ k_mat
+                        cst[i, :, 3] = -(rot @ k_mat) @ jp
+                steps.append((b, parent, c, cst.reshape(3, 12).T.contiguous()))
+        return steps
+
+    def forward(self, p: Tensor, rot: Tensor, q: Tensor) -> Pose:
+        """Body frames for wrist positions `p` (B, 3), rotations `rot` (B, 3, 3), variables `q` (B, V).
+        Computed batch-last ((3, 4, B) frames: every product runs over contiguous rows of B; a
+        (B, 3, 3) batched product costs twice as much at these sizes on CPU)."""
+        bsz = p.shape[0]
+        qj = self.joint_values(q)
+        angle = (qj - self.qpos0).T  # (nj, B)
+        hinge_w = torch.stack([torch.ones_like(angle), torch.sin(angle), 1.0 - torch.cos(angle)], 1)  # (nj, 3, B)
+        if bool(self.is_slide.any()):
+            slide_w = torch.stack([torch.ones_like(angle), angle, torch.zeros_like(angle)], 1)
+            w = torch.where(self.is_slide[:, None, None], slide_w, hinge_w)
+        else:
+            w = hinge_w
+        world = torch.cat([torch.eye(3, dtype=p.dtype), p.new_zeros((3, 1))], -1)[..., None].expand(3, 4, bsz)
+        frames: list[Tensor] = [world] * self.nbody  # (3, 4, B): [R | x] in the world
+        frames[self.root] = torch.cat([rot, p[..., None]], -1).permute(1, 2, 0)
+        after: list[Tensor] = [world] * self.nj
+        for b, parent, c, cst in self._steps:
+            local = (cst @ w[c]).view(3, 4, bsz) if c >= 0 else cst[:, 0].reshape(3, 4, 1)
+            f = frames[parent]
+            out = (f[:, :3, None] * local[None]).sum(1)  # (3, 4, B): R_parent [R | x]_local
+            out[:, 3] += f[:, 3]
+            frames[b] = out
+            if c >= 0:
+                after[c] = out
+        full = torch.stack(frames).permute(3, 0, 1, 2)  # (B, nbody, 3, 4)
+        rots, poss = full[..., :3].contiguous(), full[..., 3].contiguous()
+        if self.nj:
+            ja = torch.stack(after)  # (nj, 3, 4, B): the frame right after each joint
+            jr = ja[:, :, :3]
+            axes = (jr * self.jnt_axis[:, None, :, None]).sum(2).permute(2, 0, 1)  # (B, nj, 3)
+            anchors = (ja[:, :, 3] + (jr * self.jnt_pos[:, None, :, None]).sum(2)).permute(2, 0, 1)
+            if bool(self.is_slide.any()):  # a slide moved its body along the axis from the anchor
+                anchors = anchors - torch.where(self.is_slide[:, None], axes * (qj - self.qpos0)[..., None], 0.0)
+        else:
+            axes = anchors = p.new_zeros((bsz, 0, 3))
+        return Pose(rots, poss, axes, anchors, qj)
 
     def points(self, pose: Pose, body: Tensor, local: Tensor) -> Tensor:
         """World positions (B, P, 3) of points `local` (P, 3) [m] fixed in bodies `body` (P,)."""
