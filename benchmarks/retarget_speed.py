@@ -9,7 +9,11 @@ contact labels and MuJoCo penetration measurement included). Prints frames/s of 
 p95 fingertip error [mm] (robot tip to the human tip it follows, world frame, unscaled), and the
 deepest object / table penetration [mm] measured by MuJoCo.
 
+Timings on a shared 2-core machine vary by up to 2x from run to run: `--repeat N` reports the best of N
+solves (run the peer script as many times and take its best too, alternating with this one).
+
 usage: python benchmarks/retarget_speed.py [--data DIR] [--hands DIR] [--seqs cubesmall_lift ...] [--only shadow ...]
+           [--repeat N] [--no-pipeline]
        python benchmarks/retarget_speed.py --solvers   # LM against the paper's Adam, 60 frames
 """
 
@@ -55,6 +59,8 @@ def parse_args() -> argparse.Namespace:
     ap.add_argument("--seqs", nargs="+", default=["cubesmall_lift", "mug_drink_1"])
     ap.add_argument("--only", nargs="*", default=list(HANDS))
     ap.add_argument("--solvers", action="store_true", help="only compare LM with the paper's Adam on 60 frames")
+    ap.add_argument("--repeat", type=int, default=1, help="solves per (sequence, hand, mode); the best is printed")
+    ap.add_argument("--no-pipeline", action="store_true", help="skip the end-to-end pipeline rows")
     return ap.parse_args()
 
 
@@ -90,6 +96,8 @@ def main(args: argparse.Namespace) -> None:
                 warm = demo.frames(slice(0, 8))
                 retarget_track(warm, warm.hands[0], hand, shape, cfg, mapping)  # warm-up (and the object's grid)
                 eh, err, dt = solve_and_measure(demo, hand, shape, cfg, mapping)
+                for _ in range(args.repeat - 1):
+                    dt = min(dt, solve_and_measure(demo, hand, shape, cfg, mapping)[2])
                 ex = ExpertTrajectory(
                     30.0,
                     np.arange(demo.num_frames) / 30.0,
@@ -105,6 +113,8 @@ def main(args: argparse.Namespace) -> None:
                     f"{err.mean():8.1f} "
                     f"{np.percentile(err, 95):7.1f} {1e3 * pen[0]:7.1f} {1e3 * pen[1]:6.1f}"
                 )
+            if args.no_pipeline:
+                continue
             _, rep = retarget_demo(raw, {"right": hand}, RetargetConfig(fps=30.0), [args.objects])
             h = rep.hands[0]
             print(
