@@ -90,39 +90,35 @@ class TorchSdf:
     def query(self, local: Tensor) -> tuple[Tensor, Tensor]:
         """Distance (...) [m] and gradient (..., 3) at object-frame points (..., 3); +inf outside.
         Trilinear interpolation by `grid_sample` (`data` is stored as (1, 4, nz, ny, nx))."""
-        shape = local.shape[:-1]
+        inside, out = self._sample(local, self.volume)
+        return self._far(inside, out[0], local), out[1:].T.reshape((*local.shape[:-1], 3))
+
+    def distance(self, local: Tensor) -> Tensor:
+        """Distance (...) [m] alone at object-frame points (..., 3); +inf outside (a quarter of
+        `query`'s interpolation)."""
+        inside, out = self._sample(local, self.dist_volume)
+        return self._far(inside, out[0], local)
+
+    def gradient(self, local: Tensor) -> Tensor:
+        """Gradient (..., 3) alone at object-frame points (..., 3) inside the grid."""
+        return self._sample(local, self.grad_volume)[1].T.reshape((*local.shape[:-1], 3))
+
+    def _sample(self, local: Tensor, volume: Tensor) -> tuple[Tensor, Tensor]:
+        """Whether each point (N,) is inside the grid, and the channels (C, N) of `volume`
+        (1, C, nz, ny, nx) interpolated at the N points of `local` (..., 3)."""
         u = (local.reshape(-1, 3) - self.origin) / self.step  # grid coordinates
         size = self.size
         inside = ((u >= 0) & (u <= size - 1)).all(dim=-1)
         norm = 2.0 * u / (size - 1) - 1.0  # grid_sample's [-1, 1], x indexing the last axis
         out = torch.nn.functional.grid_sample(
-            self.volume, norm.view(1, -1, 1, 1, 3).to(self.volume.dtype), mode="bilinear", align_corners=True
-        ).view(4, -1)
-        dist = torch.where(inside, out[0], torch.full_like(out[0], float("inf")))
-        return dist.reshape(shape), out[1:].T.reshape((*shape, 3))
-
-    def distance(self, local: Tensor) -> Tensor:
-        """Distance (...) [m] alone at object-frame points (..., 3); +inf outside (a quarter of
-        `query`'s interpolation)."""
-        return self._sample(local, self.dist_volume)[0]
-
-    def gradient(self, local: Tensor) -> Tensor:
-        """Gradient (..., 3) alone at object-frame points (..., 3) inside the grid."""
-        return self._sample(local, self.grad_volume)[1]
-
-    def _sample(self, local: Tensor, volume: Tensor) -> tuple[Tensor, Tensor]:
-        """(distance (...) with +inf outside, or the channels (..., C) of `volume`) interpolated."""
-        shape = local.shape[:-1]
-        u = (local.reshape(-1, 3) - self.origin) / self.step
-        size = self.size
-        norm = 2.0 * u / (size - 1) - 1.0
-        out = torch.nn.functional.grid_sample(
             volume, norm.view(1, -1, 1, 1, 3).to(volume.dtype), mode="bilinear", align_corners=True
         ).view(volume.shape[1], -1)
-        if volume.shape[1] == 1:
-            inside = ((u >= 0) & (u <= size - 1)).all(dim=-1)
-            return torch.where(inside, out[0], torch.full_like(out[0], float("inf"))).reshape(shape), out
-        return out, out.T.reshape((*shape, volume.shape[1]))
+        return inside, out
+
+    @staticmethod
+    def _far(inside: Tensor, dist: Tensor, local: Tensor) -> Tensor:
+        """`dist` (N,) with +inf outside the grid, shaped as the points of `local` (..., 3)."""
+        return torch.where(inside, dist, torch.full_like(dist, float("inf"))).reshape(local.shape[:-1])
 
     @property
     def size(self) -> Tensor:
