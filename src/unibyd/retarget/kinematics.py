@@ -189,9 +189,9 @@ class HandKinematics:
     def _fk_steps(self) -> list[tuple[int, int, int, Tensor]]:
         """FK as one step per body (and per further joint of a body): `(body, parent, joint column
         or -1, C)`, where the step's transform in its parent's frame is `[R | x] = C0 + w1 C1 + w2 C2`
-        (C: (3, 3, 4), stored as (12, 3)) with `w = (sin a, 1 - cos a)` for a hinge at angle `a` (Rodrigues about the
-        fixed axis through the joint's anchor, folded with the body's offset) and `w = (d, 0)` for a
-        slide at `d`."""
+        (C: (3, 3, 4), stored as (12, 3) so that `C @ (1, w1, w2)` gives it) with
+        `w = (sin a, 1 - cos a)` for a hinge at angle `a` (Rodrigues about the fixed axis through the
+        joint's anchor, folded with the body's offset) and `w = (d, 0)` for a slide at `d`."""
         steps: list[tuple[int, int, int, Tensor]] = []
         for b in range(1, self.nbody):
             if b == self.root:
