@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import imageio.v3 as iio
+import numpy as np
 import torch
 
 from tests.rl.conftest import TINY, TINY_ARGS
@@ -59,3 +60,19 @@ def test_one_policy_across_two_hands(lift_file, tmp_path) -> None:
     assert [r["task"] for r in summary["tasks"]] == ["lift/parallel_gripper_right", "lift/three_finger_right"]
     assert summary["SR"] == sum(r["SR"] for r in summary["tasks"]) / 2
     assert "| mean |" in (run / "eval.md").read_text()
+
+
+def test_lasted_is_the_share_of_the_window_before_each_trial_ended(lift_gripper: Task) -> None:
+    """`lasted`: a success runs the whole window from frame 0 (every one of its steps); a policy that
+    fails at once lasts a few steps of it."""
+    factory = lambda n: TaskVecEnv([lift_gripper], n, nthread=1)
+    expert = evaluate(None, factory, EvalConfig(trials=4))  # the Retarget replay: the expert's actions
+    window = lift_gripper.num_frames - 1
+    assert expert.window == window
+    assert all(n == window for n, ok in zip(expert.lengths, expert.successes, strict=True) if ok)
+    assert expert.as_dict()["lasted"] == float(np.mean(np.minimum(expert.lengths, window))) / window
+    torch.manual_seed(0)
+    probe = factory(1)
+    model = ActorCritic(probe.obs_size, probe.action_size, probe.layout.norm_mask, TINY.network)
+    untrained = evaluate(model, factory, EvalConfig(trials=2))
+    assert not untrained.successes.any() and 0.0 < untrained.lasted < expert.lasted

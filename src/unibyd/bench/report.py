@@ -23,9 +23,15 @@ from unibyd.fileio import atomic_write
 from unibyd.score.adaptation import read_as
 
 METRICS = (("SR", 100.0, "SR [%]"), ("PE_cm", 1.0, "PE [cm]"), ("OE_deg", 1.0, "OE [deg]"))
-TASK_METRICS = (METRICS[0], ("SR_2cm", 100.0, "SR at 2 cm [%]"), *METRICS[1:])
+TASK_METRICS = (
+    METRICS[0],
+    ("SR_2cm", 100.0, "SR at 2 cm [%]"),
+    *METRICS[1:],
+    ("lasted", 100.0, "lasted [% of window]"),
+)
 """The per-task table adds SR at ManipTrans's 2 cm gate (a policy can pass the paper's 3 cm test in
-every trial with an object error above 2 cm at some step of each)."""
+every trial with an object error above 2 cm at some step of each) and how much of the window the
+trials lasted (where SR is 0, how far a method gets; `—` for entries written before it was kept)."""
 
 
 def load_rows(out: Path) -> list[dict[str, Any]]:

@@ -176,9 +176,9 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
             Eval(run_dir=run_dir, eval=evaluation).run()
         summary = json.loads((run_dir / "eval.json").read_text())
         metrics = read_metrics(run_dir)
-        row |= {k: summary[k] for k in ("SR", "SR_2cm", "PE_cm", "OE_deg", "trials")}
+        row |= {k: summary[k] for k in ("SR", "SR_2cm", "PE_cm", "OE_deg", "trials", "lasted")}
         last = metrics[-1] if metrics else {"epoch": 0, "samples": 0.0, "time/elapsed": 0.0}
-        keys = ("epoch", "samples", "time/elapsed", "eval/SR", "episode/length")
+        keys = ("epoch", "samples", "time/elapsed", "eval/SR", "eval/lasted", "episode/length")
         row |= {
             "epochs": last["epoch"], "evaluated_epoch": summary["epoch"], "env_steps": float(last["samples"]),
             "train_minutes": last["time/elapsed"] / 60.0, **time_to_goal(metrics),

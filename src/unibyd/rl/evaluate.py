@@ -47,9 +47,20 @@ class EvalResult:
     sr_2cm: float
     successes: np.ndarray  # (trials,) bool
     lengths: np.ndarray  # (trials,) steps until the episode ended
+    window: int = 0  # steps of a whole episode from frame 0 (the manipulation window)
+
+    @property
+    def lasted(self) -> float:
+        """Mean fraction of the window the trials lasted before they ended (1 for every success;
+        where SR is 0 it still shows how far the policy gets)."""
+        return float(np.mean(np.minimum(self.lengths / max(self.window, 1), 1.0))) if len(self.lengths) else 0.0
 
     def as_dict(self) -> dict[str, float]:
-        return self.metrics.as_dict() | {"SR_2cm": self.sr_2cm, "trials": float(len(self.successes))}
+        return self.metrics.as_dict() | {
+            "SR_2cm": self.sr_2cm,
+            "trials": float(len(self.successes)),
+            "lasted": self.lasted,
+        }
 
 
 def perturbed_states(env: TaskVecEnv, cfg: EvalConfig, first: int, n: int) -> torch.Tensor:
@@ -82,9 +93,11 @@ def evaluate(model: ActorCritic | None, env_factory, cfg: EvalConfig = EvalConfi
     """Run `cfg.trials` evaluation episodes of `model` in envs from `env_factory(n)` (one task).
     `model` None: the expert's own actions (the Retarget baseline: its physics replay, unsupported)."""
     errors, successes, lengths, strict = [], [], [], []
+    window = 0
     for first in range(0, cfg.trials, cfg.batch):
         n = min(cfg.batch, cfg.trials - first)
         env: TaskVecEnv = env_factory(n)
+        window = env.groups[0].task.num_frames - 1
         env.schedule = Schedule.evaluation()
         obs = env.reset_at(torch.zeros(n, dtype=torch.long), perturbed_states(env, cfg, first, n))
         alive = torch.ones(n, dtype=torch.bool)
@@ -110,7 +123,7 @@ def evaluate(model: ActorCritic | None, env_factory, cfg: EvalConfig = EvalConfi
     # failed episodes enter the metrics as failures whatever their errors so far
     failed = (np.array([np.inf]), np.array([np.inf]))
     metrics = summarise([e if s else failed for e, s in zip(errors, successes, strict=True)])
-    return EvalResult(metrics, float(np.mean(strict)), np.array(successes), np.array(lengths))
+    return EvalResult(metrics, float(np.mean(strict)), np.array(successes), np.array(lengths), window)
 
 
 def rollout_qpos(model: ActorCritic, env: TaskVecEnv) -> tuple[np.ndarray, bool]:

@@ -32,11 +32,15 @@ def eval_table(summary: dict[str, Any]) -> str:
     rows = summary.get("tasks") or [summary]
     if len(rows) > 1:
         rows = [*rows, {**summary, "task": "mean"}]
-    lines = ["| task | trials | SR | SR (2 cm) | PE [cm] | OE [deg] |", "|---|---|---|---|---|---|"]
+    lines = [
+        "| task | trials | SR | SR (2 cm) | PE [cm] | OE [deg] | lasted (of the window) |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
+        lasted = f"{r['lasted']:.0%}" if "lasted" in r else "—"  # summaries written before it was measured
         lines.append(
             f"| {r.get('task', '')} | {int(r.get('trials', summary['trials']))} | {r['SR']:.1%} | {r['SR_2cm']:.1%} | "
-            f"{r['PE_cm']:.2f} | {r['OE_deg']:.1f} |"
+            f"{r['PE_cm']:.2f} | {r['OE_deg']:.1f} | {lasted} |"
         )
     return "\n".join(lines) + "\n"
 

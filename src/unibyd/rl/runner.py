@@ -297,7 +297,8 @@ class Trainer:
                 [task], n, self.env.cfg, sim=self.cfg.sim, nthread=self.cfg.nthread
             )
             results.append(evaluate(self.model, factory, cfg).as_dict())
-        out = {f"eval/{k}": sum(r[k] for r in results) / len(results) for k in ("SR", "SR_2cm", "PE_cm", "OE_deg")}
+        keys = ("SR", "SR_2cm", "PE_cm", "OE_deg", "lasted")
+        out = {f"eval/{k}": sum(r[k] for r in results) / len(results) for k in keys}
         if out["eval/SR"] > self.best_sr or self.best_sr < 0:
             self.best_sr = out["eval/SR"]
             if self.is_writer and self.run_dir is not None:

@@ -36,6 +36,7 @@ def plot_training(logs: list[dict[str, Any]], path: Path | str, title: str = "")
         for key, label, style in (
             ("sr_window", "training SR (last 100 episodes)", dict(color="tab:blue")),
             ("eval/SR", "evaluation SR (policy alone, frame 0)", dict(color="tab:red", marker="o", ms=3)),
+            ("eval/lasted", "evaluation: share of the window lasted", dict(color="tab:red", ls=":", lw=1)),
             ("schedule/beta", "shadow engine share beta", dict(color="0.5", ls="--", lw=1)),
         ):
             s, t, v = _series(logs, key)
