@@ -390,7 +390,7 @@ def _pose_cost(prob: _Problem, pose: Pose, q: Tensor, frames: Tensor, pen: Pen |
     return cost
 
 
-def _smooth_residual(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, nb: _Neighbours) -> Tensor:
+def _smooth_residual(p: Tensor, rot: Tensor, q: Tensor, nb: _Neighbours) -> Tensor:
     """Deviation (B, n) of each frame from the mean of its neighbours (rotations as vectors)."""
     rot_err = 0.5 * (_rot_log_small(rot, nb.rot_prev) + _rot_log_small(rot, nb.rot_next))
     return torch.cat([p - nb.p, rot_err, q - nb.q], dim=-1)
@@ -398,7 +398,7 @@ def _smooth_residual(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, nb: _Nei
 
 def _smooth_cost(prob: _Problem, p: Tensor, rot: Tensor, q: Tensor, nb: _Neighbours) -> Tensor:
     """The temporal smoothness part (B,) of the LM objective."""
-    return prob.cfg.smooth_weight * nb.w * (prob.lever2 * _smooth_residual(prob, p, rot, q, nb) ** 2).sum(-1)
+    return prob.cfg.smooth_weight * nb.w * (prob.lever2 * _smooth_residual(p, rot, q, nb) ** 2).sum(-1)
 
 
 class _PoseTerms:
@@ -408,33 +408,30 @@ class _PoseTerms:
 
     def __init__(self, prob: _Problem, pose: Pose, q: Tensor, frames: Tensor, pen: Pen | None) -> None:
         self.prob = prob
-        self.pose, self.pen, self.q, self.frames = pose, pen, q, frames
+        self.pose, self.pen = pose, pen
         self.cost = _pose_cost(prob, pose, q, frames, pen)
         self.h, self.g = _pose_normal_equations(prob, pose, q, frames, pen)
         self.stale = torch.zeros(len(frames), dtype=torch.bool)
 
     def keep(self, keep: Tensor) -> None:
         """Drop the frames where `keep` (B,) is false."""
-        self.pose, self.pen = _pose_rows(self.pose, keep), _pen_rows(self.pen, keep)
-        self.q, self.frames, self.cost = self.q[keep], self.frames[keep], self.cost[keep]
+        self.pose, self.pen, self.cost = _pose_rows(self.pose, keep), _pen_rows(self.pen, keep), self.cost[keep]
         self.h, self.g, self.stale = self.h[keep], self.g[keep], self.stale[keep]
 
-    def take(self, better: Tensor, pose: Pose, q: Tensor, pen: Pen | None, cost: Tensor) -> None:
+    def take(self, better: Tensor, pose: Pose, pen: Pen | None, cost: Tensor) -> None:
         """Move the frames where `better` (B,) is set to the new configuration (`cost`: its pose cost);
         their normal equations are rebuilt on the next `refresh`."""
         self.pose, self.pen = _pose_where(better, pose, self.pose), _pen_where(better, pen, self.pen)
-        self.q = torch.where(better[:, None], q, self.q)
         self.cost = torch.where(better, cost, self.cost)
         self.stale |= better
 
-    def refresh(self) -> None:
-        """Rebuild the normal equations of the frames that moved."""
+    def refresh(self, q: Tensor, frames: Tensor) -> None:
+        """Rebuild the normal equations of the frames that moved (`q` (B, V), `frames` (B,): the
+        variables and frame indices of the frames described)."""
         if not bool(self.stale.any()):
             return
         s = self.stale
-        h, g = _pose_normal_equations(
-            self.prob, _pose_rows(self.pose, s), self.q[s], self.frames[s], _pen_rows(self.pen, s)
-        )
+        h, g = _pose_normal_equations(self.prob, _pose_rows(self.pose, s), q[s], frames[s], _pen_rows(self.pen, s))
         self.h[s], self.g[s] = h, g
         self.stale = torch.zeros_like(s)
 
@@ -469,9 +466,9 @@ def _lm_batch(
         if len(idx) < len(sub):  # frames frozen since: drop them from the terms
             terms.keep(active[sub])
             sub = idx
-        terms.refresh()
         fr = frames[idx]
         pa, ra, qa = p[idx], rot[idx], q[idx]
+        terms.refresh(qa, fr)
         # Jacobi sweep: smoothness targets from the current solutions of the neighbours
         gp, grot, gq = all_p.clone(), all_rot.clone(), all_q.clone()
         gp[frames], grot[frames], gq[frames] = p, rot, q
@@ -497,7 +494,7 @@ def _lm_batch(
         rot[idx] = torch.where(better[:, None, None], rot_new, ra)
         cost[idx] = torch.where(better, cost_new, ca)
         lam[idx] = la
-        terms.take(better, pose_new, q_new, pen_new, pc_new)
+        terms.take(better, pose_new, pen_new, pc_new)
         settled = ((gain < cfg.tol) & better) | (la >= 1e6)
         active[idx[settled]] = False
         if float(active.double().mean()) <= 0.01:
@@ -576,7 +573,7 @@ def _normal_equations(
     neighbours, with the joints held at a limit (active set) removed."""
     ws = (prob.cfg.smooth_weight * nb.w)[:, None]
     h = terms.h + ws[..., None] * torch.diag(prob.lever2)
-    g = terms.g + ws * prob.lever2 * _smooth_residual(prob, p, rot, q, nb)
+    g = terms.g + ws * prob.lever2 * _smooth_residual(p, rot, q, nb)
     kin = prob.kin
     # joints at a limit that the descent direction pushes further out stay there this step (active
     # set); clamping alone would shorten the whole step and stall LM
