@@ -145,6 +145,7 @@ class HandKinematics:
             self.var_col[c] = lead
         slide = np.array([jt == int(mujoco.mjtJoint.mjJNT_SLIDE) for jt in self.jnt_type], dtype=bool)
         self.is_slide = torch.as_tensor(slide)
+        self._slide_padded = torch.cat([self.is_slide, torch.zeros(1, dtype=torch.bool)])  # the dummy column: a hinge
         self._steps = self._fk_steps()
         # wrist joint <-> root pose: p = p0 + R0 t, R = R0 Rx(rx) Ry(ry) Rz(rz)
         self.root_pos0 = m.body_pos[self.root].copy()
@@ -163,12 +164,9 @@ class HandKinematics:
         return qj
 
     def joint_derivative(self, q: Tensor) -> Tensor:
-        """d q_joint / d q_var (B, nj, V)."""
+        """d q_joint / d q_var (B, nj, V): each joint column depends on one variable (`var_col`)."""
         d = q.new_zeros((q.shape[0], self.nj, self.nv))
-        d[:, self._indep_cols, torch.arange(self.nv)] = 1.0
-        for c, lead, coef in self._followers:
-            x = q[:, lead]
-            d[:, c, lead] = sum(k * ck * x ** (k - 1) for k, ck in enumerate(coef) if k > 0)
+        d[:, torch.arange(self.nj), self.var_col[: self.nj]] = self.joint_scale(q)
         return d
 
     def joint_scale(self, q: Tensor) -> Tensor:
@@ -270,7 +268,7 @@ class HandKinematics:
             a = torch.cat([pose.axis, zero], 1)[:, cols]  # (B, P, m, 3)
             col = torch.linalg.cross(a, x[:, :, None] - torch.cat([pose.anchor, zero], 1)[:, cols])
             if bool(self.is_slide.any()):
-                col = torch.where(torch.cat([self.is_slide, self.is_slide.new_zeros(1)])[cols][..., None], a, col)
+                col = torch.where(self._slide_padded[cols][..., None], a, col)
             scale = torch.cat([self.joint_scale(q), q.new_zeros((bsz, 1))], 1)[:, cols]  # (B, P, m)
             src = (col * scale[..., None]).transpose(2, 3)  # (B, P, 3, m)
             index = self.var_col[cols][None, :, None, :].expand(bsz, -1, 3, -1)
