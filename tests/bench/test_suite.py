@@ -14,7 +14,7 @@ import torch
 from tests.conftest import shared_dir
 from unibyd.bench.methods import HAND_TERMS, METHODS
 from unibyd.bench.report import group_table, load_rows, task_table, write_report
-from unibyd.bench.runner import Budget, Paths, entry_path, run_sweep, train_config
+from unibyd.bench.runner import Budget, Paths, entry_path, run_sweep, task_budget, train_config
 from unibyd.bench.suite import GRAB_CATEGORIES, GROUP_HANDS, TaskSpec, full_suite, select, tier_tasks
 from unibyd.errors import BenchError
 from unibyd.mdp.curriculum import reward_weights
@@ -124,6 +124,21 @@ def test_sweep_writes_one_json_per_entry_resumes_and_reports(tmp_path: Path) -> 
     with pytest.raises(BenchError, match="--data"):
         run_sweep([TaskSpec("lift", "grab:cubesmall_lift", "parallel_gripper", "2-finger")], ["base"], 1,
                   tmp_path, TINY, Paths())  # fmt: skip
+
+
+def test_a_tiers_task_budget_and_the_command_lines_override(tmp_path: Path) -> None:
+    """The dev Inspire task has its own minutes and epochs, the others the tier's; given ones win;
+    a sweep trains each entry with its task's budget."""
+    tier = Budget(max_minutes=30.0)
+    dev = {t.group: t for t in tier_tasks("dev")}
+    got = {g: (task_budget(tier, t).max_minutes, task_budget(tier, t).max_epochs) for g, t in dev.items()}
+    assert got == {"2-finger": (30.0, 500), "3-finger": (30.0, 500), "5-finger": (50.0, 1200),
+                   "5-finger two hands": (30.0, 500)}  # fmt: skip
+    over = task_budget(tier, dev["5-finger"], max_minutes=5.0, max_epochs=7)
+    assert (over.max_minutes, over.max_epochs, over.num_envs) == (5.0, 7, tier.num_envs)
+    longer = dataclasses.replace(LIFT, hand="three_finger", max_epochs=3)  # another entry
+    rows = run_sweep([LIFT, longer], ["base"], 1, tmp_path / "a", lambda t: task_budget(TINY, t), Paths())
+    assert sorted(r["epochs"] for r in rows) == [TINY.max_epochs, 3]
 
 
 def test_group_table_is_the_mean_over_tasks_then_over_seeds(tmp_path: Path) -> None:

@@ -8,7 +8,7 @@ from typing import Annotated, Literal
 
 import tyro
 
-from unibyd.bench.suite import DEV_METHODS, SMOKE_METHODS, Tier
+from unibyd.bench.suite import DEV_METHODS, SMOKE_METHODS, TaskSpec, Tier
 
 
 @dataclasses.dataclass
@@ -41,15 +41,16 @@ class Bench:
     objects: tuple[Path, ...] = ()
     """Extra object mesh folders."""
     max_minutes: float | None = None
-    """Training budget per entry [min] (default: the tier's)."""
+    """Training budget per entry [min] (default: the tier's, 30 for `dev` and `full` but 50 for the
+    `dev` Inspire task; see `unibyd.bench.suite`)."""
     max_epochs: int | None = None
-    """Training epochs per entry at most (default: the tier's)."""
+    """Training epochs per entry at most (default: the tier's, 500 but 1200 for the `dev` Inspire)."""
 
     def run(self) -> None:
         from tqdm import tqdm
 
         from unibyd.bench.report import write_report
-        from unibyd.bench.runner import Budget, Paths, run_sweep
+        from unibyd.bench.runner import Budget, Paths, run_sweep, task_budget
         from unibyd.bench.suite import select, tier_tasks
 
         tasks = select(tier_tasks(self.tier), self.hands, self.groups)
@@ -57,10 +58,11 @@ class Bench:
             raise SystemExit(f"error: no task of tier {self.tier} matches --hands {self.hands} --groups {self.groups}")
         methods = self.methods or (SMOKE_METHODS if self.tier == "smoke" else DEV_METHODS)
         seeds = self.seeds or (1 if self.tier == "smoke" else 3)
-        budget = Budget.smoke() if self.tier == "smoke" else Budget(max_minutes=15.0 if self.tier == "dev" else 30.0)
-        if self.max_minutes is not None or self.max_epochs is not None:
-            minutes, epochs = self.max_minutes or budget.max_minutes, self.max_epochs or budget.max_epochs
-            budget = dataclasses.replace(budget, max_minutes=minutes, max_epochs=epochs)
+        tier_budget = Budget.smoke() if self.tier == "smoke" else Budget(max_minutes=30.0)
+
+        def budget(task: TaskSpec) -> Budget:
+            return task_budget(tier_budget, task, self.max_minutes, self.max_epochs)
+
         paths = Paths(self.data, self.hands_dir, self.objects)
         n = len(tasks) * len(methods) * seeds
         with tqdm(total=n, desc=f"bench {self.tier}", unit="run") as bar:

@@ -114,6 +114,16 @@ def train_config(method: str, seed: int, budget: Budget) -> TrainConfig:
     return make(cfg)
 
 
+def task_budget(budget: Budget, task: TaskSpec, max_minutes: float | None = None,
+                max_epochs: int | None = None) -> Budget:  # fmt: skip
+    """`budget` with the task's own minutes and epochs (`TaskSpec.max_minutes` / `max_epochs`, where
+    its tier sets them), and those with `max_minutes` / `max_epochs` when given (the command line's)."""
+    minutes = max_minutes or task.max_minutes or budget.max_minutes
+    return dataclasses.replace(
+        budget, max_minutes=minutes, max_epochs=max_epochs or task.max_epochs or budget.max_epochs
+    )
+
+
 def _imitator_budget(budget: Budget, share: float) -> Budget:
     """`share` of the budget's epochs and minutes (at least one epoch)."""
     minutes = None if budget.max_minutes is None else budget.max_minutes * share
@@ -203,7 +213,8 @@ Executor = Literal["local", "ray"]
 
 
 def run_sweep(
-    tasks: Sequence[TaskSpec], methods: Sequence[str], seeds: int, out: Path, budget: Budget, paths: Paths,
+    tasks: Sequence[TaskSpec], methods: Sequence[str], seeds: int, out: Path,
+    budget: Budget | Callable[[TaskSpec], Budget], paths: Paths,
     workers: int = 1, progress: Callable[[dict[str, Any]], None] | None = None, executor: Executor = "local",
     ray_address: str | None = None,
 ) -> list[dict[str, Any]]:  # fmt: skip
@@ -211,11 +222,12 @@ def run_sweep(
     has every task and method of its first seeds rather than all seeds of its first tasks).
     `executor` `local`: here, `workers` > 1 in that many processes; `ray`: one Ray task per entry on
     the cluster at `ray_address` (None: `$RAY_ADDRESS`, else a local Ray instance), each asking for
-    the CPUs its budget uses."""
+    the CPUs its budget uses. `budget`: every entry's, or a task's budget by task (`task_budget`)."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise BenchError(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")
-    jobs = [(t, m, s) for s in range(seeds) for t in tasks for m in methods]
+    budget_of = budget if callable(budget) else (lambda _: budget)
+    jobs = [(t, m, s, budget_of(t)) for s in range(seeds) for t in tasks for m in methods]
     rows: list[dict[str, Any]] = []
 
     def finished(row: dict[str, Any]) -> None:
@@ -224,25 +236,25 @@ def run_sweep(
             progress(row)
 
     if executor == "ray":
-        for row in _run_on_ray(jobs, out, budget, paths, ray_address):
+        for row in _run_on_ray(jobs, out, paths, ray_address):
             finished(row)
         return rows
     if workers <= 1:
-        for t, m, s in jobs:
-            finished(run_entry(t, m, s, out, budget, paths))
+        for t, m, s, b in jobs:
+            finished(run_entry(t, m, s, out, b, paths))
         return rows
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = [pool.submit(run_entry, t, m, s, out, budget, paths) for t, m, s in jobs]
+        futures = [pool.submit(run_entry, t, m, s, out, b, paths) for t, m, s, b in jobs]
         for f in as_completed(futures):
             finished(f.result())
     return rows
 
 
 def _run_on_ray(
-    jobs: list[tuple[TaskSpec, str, int]], out: Path, budget: Budget, paths: Paths, address: str | None
+    jobs: list[tuple[TaskSpec, str, int, Budget]], out: Path, paths: Paths, address: str | None
 ) -> Iterator[dict[str, Any]]:
     """Each entry as a Ray task; yields rows as they finish. Entries whose JSON exists are read here,
     not sent. The output and data folders must be on a file system every node sees (the tasks write
@@ -252,21 +264,23 @@ def _run_on_ray(
     except ImportError:
         raise BenchError("--executor ray needs Ray: pip install 'unibyd[ray]'") from None
     todo = []
-    for t, m, s in jobs:
+    for t, m, s, b in jobs:
         path = entry_path(out, t, m, s)
         if path.exists():
             yield json.loads(path.read_text())
         else:
-            todo.append((t, m, s))
+            todo.append((t, m, s, b))
     if not todo:
         return
     started = not ray.is_initialized()
     if started:
         ray.init(address=address, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
     try:
-        cpus = max(budget.nthread or 1, budget.torch_threads or 1)
-        remote = ray.remote(num_cpus=cpus, max_retries=1)(run_entry)
-        pending = [remote.remote(t, m, s, out.resolve(), budget, paths) for t, m, s in todo]
+        remote = ray.remote(max_retries=1)(run_entry)
+        pending = [
+            remote.options(num_cpus=max(b.nthread or 1, b.torch_threads or 1)).remote(t, m, s, out.resolve(), b, paths)
+            for t, m, s, b in todo
+        ]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             yield ray.get(done[0])

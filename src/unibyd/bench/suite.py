@@ -10,9 +10,10 @@ Tiers:
 - `smoke`: the synthetic lift on the built-in gripper with `make demo`'s epochs and T_decay (~6 minutes for
   its three methods; the test suite runs the same path with a budget of seconds);
 - `dev`: one GRAB lift per one-hand group, plus a two-hand synthetic task, for retarget / base /
-  unibyd and 3 seeds, 15 minutes each: sized from the trainer's measured time to SR (Panda
-  `cubesmall_lift`: UniBYD 100 % at 11.6-13.7 min on one core), 24 trained entries x 15 min on two
-  workers = 3 hours here;
+  unibyd and 3 seeds, sized from the trainer's measured time to SR on one core: 500 epochs or 30
+  minutes (Panda `cubesmall_lift`: UniBYD's first periodic SR >= 0.8 at 9.3-11.8 min; the two-hand
+  lift at 10-13 min), the Inspire 1200 epochs or 50 minutes (its first 1.0 at epoch 1000, 42.6 min).
+  Its 24 trained entries take about 7 hours on two workers here (docs/results.md);
 - `full`: every task x hand of the groups, for a cluster or a GPU, and the `mixed hands` tasks (one
   policy across several hands: `unibyd bench --tier full --groups "mixed hands" --methods unibyd
   no_vmorph` is the `v_morph` ablation).
@@ -39,6 +40,10 @@ class TaskSpec:
     demo: str
     hand: str
     group: Group
+    max_minutes: float | None = None
+    """This task's training budget [min] in its tier (None: the tier's; `--max-minutes` overrides)."""
+    max_epochs: int | None = None
+    """This task's epochs in its tier (None: the tier's; `--max-epochs` overrides)."""
 
     @property
     def hands(self) -> list[str]:
@@ -117,7 +122,9 @@ def tier_tasks(tier: Tier) -> list[TaskSpec]:
         return [
             TaskSpec("lift", "grab:cubesmall_lift", GROUP_HANDS["2-finger"][0], "2-finger"),
             TaskSpec("lift", "grab:cubesmall_lift", GROUP_HANDS["3-finger"][0], "3-finger"),
-            TaskSpec("lift", "grab:cubesmall_lift", GROUP_HANDS["5-finger"][0], "5-finger"),
+            TaskSpec(
+                "lift", "grab:cubesmall_lift", GROUP_HANDS["5-finger"][0], "5-finger", max_minutes=50.0, max_epochs=1200
+            ),  # UniBYD's breakthrough comes later on the Inspire
             TaskSpec("lift", "synth:lift_large", GROUP_HANDS["5-finger two hands"][0], "5-finger two hands"),
         ]
     return full_suite()
