@@ -16,11 +16,13 @@ import torch
 
 from tests.rl.conftest import TINY, TINY_ARGS
 from unibyd.config_io import from_dict, to_json_dict
+from unibyd.mdp.env import TaskVecEnv
 from unibyd.mdp.task import Task
 from unibyd.rl.cli import Train, method_config
 from unibyd.rl.networks import ActorCritic
 from unibyd.rl.ppo import PPOConfig, ppo_update
 from unibyd.rl.runner import TrainConfig, Trainer
+from unibyd.rl.select_best import CANDIDATES, SELECT_SEED, SELECTION, Candidates, score
 
 
 def test_epochs_log_every_term_and_the_schedule(lift_gripper: Task, tmp_path) -> None:
@@ -71,11 +73,52 @@ def test_a_time_budget_stops_the_run_and_checkpoints(lift_gripper: Task, tmp_pat
 
 
 def test_periodic_evaluation_keeps_the_best_policy(lift_gripper: Task, tmp_path) -> None:
-    trainer = Trainer([lift_gripper], dataclasses.replace(TINY, eval_every=1, eval_trials=2), tmp_path)
-    logs = trainer.run(epochs=2, progress=False)
+    """`keep_top` 0: `best.pt` is the first highest periodic SR, no selection."""
+    cfg = dataclasses.replace(TINY, eval_every=1, eval_trials=2, keep_top=0)
+    logs = Trainer([lift_gripper], cfg, tmp_path).run(epochs=2, progress=False)
     assert {"eval/SR", "eval/SR_2cm", "eval/PE_cm", "eval/OE_deg"} <= set(logs[0])
     assert (tmp_path / "best.pt").exists()
     assert torch.load(tmp_path / "best.pt", weights_only=False)["best_sr"] == logs[-1]["eval/best_SR"]
+    assert not (tmp_path / SELECTION).exists() and not (tmp_path / CANDIDATES).exists()
+
+
+def test_candidates_keep_the_top_scores_earlier_on_ties() -> None:
+    c = Candidates(2)
+    assert c.offer((0.5, 0.5, -2.0), 10) == (True, [])
+    assert c.offer((1.0, 1.0, -1.0), 20) == (True, [])
+    assert c.offer((0.8, 0.9, -1.0), 30) == (True, [10])
+    assert c.offer((0.8, 0.9, -1.0), 40) == (False, [40])  # ties the lowest kept: the earlier stays
+    assert c.offer((1.0, 1.0, -0.5), 50) == (True, [30])  # same SR and lasted, lower PE
+    assert [e for _, e in c.entries] == [50, 20]
+    assert Candidates.from_list(2, json.loads(json.dumps(c.to_list()))) == c
+    assert Candidates(0).offer((1.0, 1.0, 0.0), 1) == (False, [])
+
+
+def test_the_best_checkpoint_is_chosen_by_re_evaluating_the_candidates(lift_gripper: Task, tmp_path) -> None:
+    """The top-2 periodic checks (by SR, lasted, PE from the log) stay as candidates; the selection
+    scores them and the last checkpoint on its own trials, and `best.pt` is the highest of those
+    scores, which evaluating `best.pt` again reproduces."""
+    from unibyd.rl.evaluate import EvalConfig, evaluate
+
+    cfg = dataclasses.replace(TINY, eval_every=1, eval_trials=2, keep_top=2, select_trials=4)
+    trainer = Trainer([lift_gripper], cfg, tmp_path)
+    logs = trainer.run(epochs=4, progress=False)
+    ranked = sorted(logs, key=lambda m: (score(m, "eval/"), -m["epoch"]), reverse=True)
+    top = sorted(m["epoch"] for m in ranked[:2])
+    assert sorted(int(p.stem.removeprefix("epoch")) for p in (tmp_path / CANDIDATES).iterdir()) == top
+    sel = json.loads((tmp_path / SELECTION).read_text())
+    rows = sel["candidates"]
+    assert [r["epoch"] for r in rows] == sorted({*top, 4}) and sel["trials"] == 4
+    chosen = max(rows, key=lambda r: (score(r), r["epoch"]))
+    assert sel["chosen"] == chosen["epoch"]
+    assert (tmp_path / "best.pt").read_bytes() == (tmp_path / chosen["file"] if chosen["file"] == "checkpoint.pt"
+                                                   else tmp_path / CANDIDATES / chosen["file"]).read_bytes()  # fmt: skip
+    best = torch.load(tmp_path / "best.pt", weights_only=False)
+    assert best["epoch"] == chosen["epoch"]
+    trainer.model.load_state_dict(best["model"])
+    again = evaluate(trainer.model, lambda n: TaskVecEnv([lift_gripper], n, trainer.env.cfg, nthread=1),
+                     EvalConfig(trials=4, seed=SELECT_SEED)).as_dict()  # fmt: skip
+    assert score(again) == score(chosen)
 
 
 def test_checkpoint_restores_model_optimiser_and_curriculum(lift_gripper: Task, tmp_path) -> None:

@@ -23,6 +23,7 @@ from unibyd.retarget.cli import _Inputs
 from unibyd.rl.evaluate import EvalConfig
 from unibyd.rl.report import eval_table, write_report
 from unibyd.rl.runner import CHECKPOINT, TrainConfig
+from unibyd.rl.select_best import SELECTION
 from unibyd.sim.grip import GripConfig
 from unibyd.sim.physics import PhysicsConfig
 
@@ -136,6 +137,11 @@ class Train(_Inputs):
                 f"{last['sr_window']:.0%}, reward/step {last['reward/total']:.2f}, {last['fps']:.0f} steps/s "
                 f"-> {self.run_dir}"
             )
+            chosen = self.run_dir / SELECTION
+            if chosen.exists():
+                sel = json.loads(chosen.read_text())
+                scores = ", ".join(f"epoch {r['epoch']} {r['SR']:.0%}" for r in sel["candidates"])
+                print(f"best.pt: epoch {sel['chosen']} of {scores} (SR over {sel['trials']} trials each)")
 
 
 @dataclasses.dataclass
@@ -145,7 +151,8 @@ class Eval:
     run_dir: Annotated[Path, tyro.conf.arg(name="run")]
     """The run folder written by `unibyd train`."""
     checkpoint: Literal["best", "last"] = "best"
-    """`best` (the highest periodic evaluation SR during training, when one was kept) or `last`."""
+    """`best` (`best.pt`: the highest of the top periodic checkpoints re-evaluated when training ended,
+    `rl.select_best`; else the highest periodic SR; when none was kept, the last) or `last`."""
     eval: Annotated[EvalConfig, tyro.conf.OmitArgPrefixes] = dataclasses.field(default_factory=EvalConfig)
     """Trials and their perturbations (`--trials`, `--object-shift`, ...)."""
     json: bool = False

@@ -38,7 +38,7 @@ class LoadedRun:
 
 
 def load_run(run_dir: Path, checkpoint: Which = "best", path: Path | None = None) -> LoadedRun:
-    """Read the run in `run_dir` at its `best` checkpoint (the highest periodic evaluation SR; the last
+    """Read the run in `run_dir` at its `best` checkpoint (`best.pt`, `rl.select_best`; the last
     one where none was kept), its `last`, or the checkpoint file `path` (a snapshot). Raises
     `RunError` naming what is missing."""
     import torch

@@ -26,7 +26,7 @@ import io
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 
@@ -42,8 +42,12 @@ from unibyd.rl.early_stop import EarlyStopConfig, should_stop
 from unibyd.rl.networks import ActorCritic, NetworkConfig, ResidualActorCritic, load_model
 from unibyd.rl.ppo import PPOConfig, ppo_update
 from unibyd.rl.run_log import RunLog
+from unibyd.rl.select_best import Candidates, candidate_path, score, select_best
 from unibyd.rl.storage import Rollout, gae
 from unibyd.sim.backend import SimName
+
+if TYPE_CHECKING:
+    from unibyd.rl.evaluate import EvalConfig
 
 CHECKPOINT = "checkpoint.pt"
 BEST = "best.pt"
@@ -87,6 +91,12 @@ class TrainConfig:
     (the benchmark's epoch figure, `unibyd bench report --videos`)."""
     eval_trials: int = 16
     """Perturbed trials per task and evaluation."""
+    keep_top: int = 3
+    """Periodic checkpoints kept as candidates for `best.pt` (`rl.select_best`): the `keep_top` best
+    periodic evaluations, re-evaluated with the last checkpoint on `select_trials` trials when
+    training ends; 0: `best.pt` is the first highest periodic SR."""
+    select_trials: int = 64
+    """Perturbed trials per task for each candidate in that selection."""
     tensorboard: bool = True
     """Also log every metric to TensorBoard (`RUN/tb/`, x axis: env steps) when the `tensorboard`
     package is installed (`pip install 'unibyd[tensorboard]'`); without it a note is printed once."""
@@ -144,6 +154,7 @@ class Trainer:
         self.epoch = 0
         self.history: list[float] = []  # mean reward per step, per epoch
         self.best_sr = -1.0  # best evaluation SR so far (-1: none yet)
+        self.candidates = Candidates(cfg.keep_top)
         self.elapsed = 0.0  # seconds of training and evaluation so far, over resumes
         self.log = RunLog(run_dir, cfg.tensorboard) if self.is_writer and run_dir is not None else None
         self.obs = self.env.reset()
@@ -283,26 +294,40 @@ class Trainer:
         self.save()
         if self.log is not None:
             self.log.close()
+        if self.cfg.keep_top > 0 and self.cfg.eval_every:
+            select_best(self)  # the writer's; `best.pt` from the candidates and the last checkpoint
         return logs
 
-    def evaluate_and_keep_best(self) -> dict[str, float]:
-        """Evaluation SR / PE / OE of the current policy on every task (mean over tasks); writes
-        `best.pt` when the SR beats the best so far."""
-        from unibyd.rl.evaluate import EvalConfig, evaluate
+    def evaluate_policy(self, cfg: EvalConfig) -> dict[str, float]:
+        """SR, SR_2cm, PE_cm, OE_deg, lasted of the current policy under `cfg` (mean over tasks)."""
+        from unibyd.rl.evaluate import evaluate
 
-        cfg = EvalConfig(trials=self.cfg.eval_trials, seed=self.epoch)
         results = []
         for g in self.env.groups:
             factory = lambda n, task=g.task: TaskVecEnv(
                 [task], n, self.env.cfg, sim=self.cfg.sim, nthread=self.cfg.nthread
             )
             results.append(evaluate(self.model, factory, cfg).as_dict())
-        keys = ("SR", "SR_2cm", "PE_cm", "OE_deg", "lasted")
-        out = {f"eval/{k}": sum(r[k] for r in results) / len(results) for k in keys}
+        return {k: sum(r[k] for r in results) / len(results) for k in ("SR", "SR_2cm", "PE_cm", "OE_deg", "lasted")}
+
+    def evaluate_and_keep_best(self) -> dict[str, float]:
+        """The periodic evaluation (`eval/...`): writes `best.pt` when the SR beats the best so far,
+        and a candidate checkpoint when it ranks among the `keep_top` (`rl.select_best`)."""
+        from unibyd.rl.evaluate import EvalConfig
+
+        result = self.evaluate_policy(EvalConfig(trials=self.cfg.eval_trials, seed=self.epoch))
+        out = {f"eval/{k}": v for k, v in result.items()}
+        run_dir = self.run_dir if self.is_writer else None
         if out["eval/SR"] > self.best_sr or self.best_sr < 0:
             self.best_sr = out["eval/SR"]
-            if self.is_writer and self.run_dir is not None:
-                self.save(self.run_dir / BEST)
+            if run_dir is not None:
+                self.save(run_dir / BEST)
+        kept, dropped = self.candidates.offer(score(result), self.epoch)
+        if run_dir is not None:
+            for epoch in dropped:
+                candidate_path(run_dir, epoch).unlink(missing_ok=True)
+            if kept:
+                self.save(candidate_path(run_dir, self.epoch))
         return out | {"eval/best_SR": self.best_sr}
 
     # ------------------------------------------------------------------------ checkpoints
@@ -313,7 +338,7 @@ class Trainer:
             "curriculum": self.curriculum.state_dict(), "epoch": self.epoch, "history": list(self.history),
             "rng": torch.get_rng_state(), "generator": self.generator.get_state(),
             "env_generator": self.env.gen.get_state(), "config": dataclasses.asdict(self.cfg), "best_sr": self.best_sr,
-            "elapsed": self.elapsed,
+            "elapsed": self.elapsed, "candidates": self.candidates.to_list(),
         }  # fmt: skip
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -322,6 +347,7 @@ class Trainer:
         self.curriculum.load_state_dict(state["curriculum"])
         self.epoch, self.history = int(state["epoch"]), list(state["history"])
         self.best_sr = float(state.get("best_sr", -1.0))
+        self.candidates = Candidates.from_list(self.cfg.keep_top, state.get("candidates", []))
         self.elapsed = float(state.get("elapsed", 0.0))
         torch.set_rng_state(state["rng"])
         self.generator.set_state(state["generator"])
