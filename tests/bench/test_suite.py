@@ -161,9 +161,11 @@ def test_group_table_is_the_mean_over_tasks_then_over_seeds(tmp_path: Path) -> N
     assert header[3:6] == ["SR [%]", "SR at 2 cm [%]", "PE [cm]"] and body[0][4] == "—"
     for seed, value in ((0, 1.0), (1, 0.5)):
         path = tmp_path / "runs" / "a" / "unibyd" / f"seed{seed}.json"
-        path.write_text(json.dumps(json.loads(path.read_text()) | {"SR_2cm": value}))
+        budget = {"epochs": 500 * (seed + 1), "train_minutes": 10.0 * (seed + 1)}
+        path.write_text(json.dumps(json.loads(path.read_text()) | {"SR_2cm": value} | budget))
     _, body = task_table(load_rows(tmp_path))
     assert body[0][:5] == ["a", "unibyd", "2", "50.0 ± 50.0", "75.0 ± 25.0"]  # task a: SR 1.0 and 0.0
+    assert header[-2:] == ["epochs", "train [min]"] and body[0][-2:] == ["750", "15.0"] and body[1][-1] == "—"
 
 
 def test_reports_follow_the_papers_group_order_and_put_a_demo_across_hands_together(tmp_path: Path) -> None:

@@ -98,11 +98,13 @@ def group_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]
 
 def task_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     """The same task across methods (and hands): SR, SR at 2 cm, PE, OE mean ± std over seeds (`—` where
-    an entry lacks the value: JSONs written before SR at 2 cm was recorded)."""
+    an entry lacks the value: JSONs written before SR at 2 cm was recorded), and the mean epochs and
+    minutes trained (a tier can give a task its own budget)."""
     by: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         by[(r["task"], r["method"])].append(r)
-    header = ["task", "method", "seeds", *(label for _, _, label in TASK_METRICS), "AS (0-10)"]
+    header = ["task", "method", "seeds", *(label for _, _, label in TASK_METRICS), "AS (0-10)", "epochs",
+              "train [min]"]  # fmt: skip
     body = []
     methods, groups = _ordered([m for _, m in by]), _ordered([r["group"] for r in rows])
 
@@ -118,6 +120,8 @@ def task_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
             else:
                 line.append("—")
         line.append(as_cell(rs))
+        for key, fmt in (("epochs", "{:.0f}"), ("train_minutes", "{:.1f}")):  # the budget each entry used
+            line.append(fmt.format(np.mean([r[key] for r in rs])) if all(key in r for r in rs) else "—")
         body.append(line)
     return header, body
 
