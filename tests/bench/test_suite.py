@@ -19,7 +19,7 @@ from unibyd.bench.suite import GRAB_CATEGORIES, GROUP_HANDS, TaskSpec, full_suit
 from unibyd.errors import BenchError
 from unibyd.mdp.curriculum import reward_weights
 
-TINY = Budget(max_epochs=2, max_minutes=None, num_envs=4, eval_every=1, trials=2, t_decay=1.0)
+TINY = Budget(max_epochs=2, max_minutes=None, num_envs=4, eval_every=1, trials=2, t_decay=1.0, select_trials=2)
 LIFT = TaskSpec("lift", "synth:lift", "parallel_gripper", "2-finger")
 
 

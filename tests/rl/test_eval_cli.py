@@ -21,7 +21,8 @@ def test_eval_writes_summaries_report_and_video(lift_file, tmp_path) -> None:
 
     run = tmp_path / "run"
     main(["train", "--demo", str(lift_file), "--hand", "parallel_gripper", "--fps", "30", "--run", str(run),
-          "--quiet", *TINY_ARGS, "--train.max-epochs", "2", "--train.eval-every", "1", "--train.eval-trials", "2"])  # fmt: skip
+          "--quiet", *TINY_ARGS, "--train.max-epochs", "2", "--train.eval-every", "1", "--train.eval-trials", "2",
+          "--train.select-trials", "2"])  # fmt: skip
     video = tmp_path / "rollout.gif"
     main(["eval", "--run", str(run), "--trials", "3", "--video", str(video)])
     summary = json.loads((run / "eval.json").read_text())

@@ -41,6 +41,8 @@ class Budget:
     """Epochs between periodic evaluations (they pick the best checkpoint and time-to-SR)."""
     trials: int = 100
     """Final evaluation trials."""
+    select_trials: int = 64
+    """Trials for each candidate when the best checkpoint is chosen (`TrainConfig.select_trials`)."""
     t_decay: float | None = None
     """Shadow-engine fade-out [epochs] (None: the paper's 150); short budgets need shorter."""
     torch_threads: int | None = 1
@@ -107,7 +109,7 @@ def train_config(method: str, seed: int, budget: Budget) -> TrainConfig:
     cfg = dataclasses.replace(
         cfg, curriculum=cur, seed=seed, max_epochs=budget.max_epochs, max_minutes=budget.max_minutes,
         num_envs=budget.num_envs, eval_every=budget.eval_every, torch_threads=budget.torch_threads,
-        nthread=budget.nthread, snapshot_epochs=budget.snapshots,
+        nthread=budget.nthread, snapshot_epochs=budget.snapshots, select_trials=budget.select_trials,
     )  # fmt: skip
     make = METHODS[method].config
     assert make is not None
