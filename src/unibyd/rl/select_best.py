@@ -69,6 +69,8 @@ def select_best(trainer: Trainer) -> dict | None:
     `select_trials` trials each; the highest `score` becomes `best.pt`. Returns the selection (also
     written to `selection.json`), or None when there is nothing to choose between (fewer than two
     checkpoints, or no run folder). The trainer's model is left as it was."""
+    import time
+
     import torch
 
     from unibyd.rl.evaluate import EvalConfig
@@ -87,7 +89,7 @@ def select_best(trainer: Trainer) -> dict | None:
     periodic = {e: list(s) for s, e in trainer.candidates.entries}
     current = {k: v.clone() for k, v in trainer.model.state_dict().items()}
     cfg = EvalConfig(trials=trainer.cfg.select_trials, seed=SELECT_SEED)
-    rows = []
+    rows, t0 = [], time.perf_counter()
     try:
         for epoch, path in sorted(files.items()):
             load_model(trainer.model, torch.load(path, weights_only=False)["model"], path)
@@ -97,6 +99,7 @@ def select_best(trainer: Trainer) -> dict | None:
         trainer.model.load_state_dict(current)
     winner = max(rows, key=lambda r: (score(r), r["epoch"]))
     atomic_write(run_dir / BEST, files[winner["epoch"]].read_bytes())
-    selection = {"trials": cfg.trials, "seed": cfg.seed, "chosen": winner["epoch"], "candidates": rows}
+    selection = {"trials": cfg.trials, "seed": cfg.seed, "chosen": winner["epoch"], "candidates": rows,
+                 "seconds": time.perf_counter() - t0}  # fmt: skip
     atomic_write(run_dir / SELECTION, json.dumps(selection, indent=1).encode())
     return selection
