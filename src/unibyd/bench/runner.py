@@ -120,10 +120,9 @@ def task_budget(budget: Budget, task: TaskSpec, max_minutes: float | None = None
                 max_epochs: int | None = None) -> Budget:  # fmt: skip
     """`budget` with the task's own minutes and epochs (`TaskSpec.max_minutes` / `max_epochs`, where
     its tier sets them), and those with `max_minutes` / `max_epochs` when given (the command line's)."""
-    minutes = max_minutes or task.max_minutes or budget.max_minutes
-    return dataclasses.replace(
-        budget, max_minutes=minutes, max_epochs=max_epochs or task.max_epochs or budget.max_epochs
-    )
+    minutes = next((m for m in (max_minutes, task.max_minutes) if m is not None), budget.max_minutes)
+    epochs = next((e for e in (max_epochs, task.max_epochs) if e is not None), budget.max_epochs)
+    return dataclasses.replace(budget, max_minutes=minutes, max_epochs=epochs)
 
 
 def _imitator_budget(budget: Budget, share: float) -> Budget:
@@ -143,7 +142,7 @@ def time_to_goal(metrics: list[dict[str, Any]], goal: float = SR_GOAL) -> dict[s
 def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget, paths: Paths) -> dict[str, Any]:
     """Train and evaluate one entry (or load its JSON when it exists); returns the JSON's content."""
     from unibyd.rl.cli import Eval, Train
-    from unibyd.rl.evaluate import EvalConfig
+    from unibyd.rl.evaluate import SUMMARY_KEYS, EvalConfig
     from unibyd.rl.report import read_metrics
     from unibyd.rl.runner import BEST, CHECKPOINT
 
@@ -188,7 +187,7 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
             Eval(run_dir=run_dir, eval=evaluation).run()
         summary = json.loads((run_dir / "eval.json").read_text())
         metrics = read_metrics(run_dir)
-        row |= {k: summary[k] for k in ("SR", "SR_2cm", "PE_cm", "OE_deg", "trials", "lasted")}
+        row |= {k: summary[k] for k in (*SUMMARY_KEYS, "trials")}
         last = metrics[-1] if metrics else {"epoch": 0, "samples": 0.0, "time/elapsed": 0.0}
         keys = ("epoch", "samples", "time/elapsed", "eval/SR", "eval/lasted", "episode/length")
         row |= {

@@ -163,7 +163,7 @@ class Eval:
     def run(self) -> None:
         from unibyd.fileio import atomic_write
         from unibyd.mdp.env import TaskVecEnv
-        from unibyd.rl.evaluate import evaluate
+        from unibyd.rl.evaluate import evaluate, mean_over_tasks
         from unibyd.rl.load import load_run
 
         run = load_run(self.run_dir, self.checkpoint)
@@ -182,7 +182,7 @@ class Eval:
                 videos.append(save_replay_media(sc, qpos, task.expert, sc.hands, task.shape, task.table, out))
                 row |= {"video": str(videos[-1]), "video_success": ok}
             rows.append(row)
-        mean = {k: sum(r[k] for r in rows) / len(rows) for k in ("SR", "SR_2cm", "PE_cm", "OE_deg", "lasted")}
+        mean = mean_over_tasks(rows)
         summary = {"run": str(self.run_dir), "task": " + ".join(t.name for t in tasks), "epoch": run.epoch,
                    **mean, "trials": self.eval.trials, "tasks": rows}  # fmt: skip
         md = f"# Evaluation of {summary['task']} (epoch {run.epoch})\n\n{eval_table(summary)}"

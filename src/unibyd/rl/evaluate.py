@@ -63,6 +63,15 @@ class EvalResult:
         }
 
 
+SUMMARY_KEYS = ("SR", "SR_2cm", "PE_cm", "OE_deg", "lasted")
+"""The figures an evaluation reports (`EvalResult.as_dict`), averaged over a run's tasks."""
+
+
+def mean_over_tasks(results: list[dict[str, float]]) -> dict[str, float]:
+    """`SUMMARY_KEYS` of several tasks' `EvalResult.as_dict()`, each the mean over the tasks."""
+    return {k: sum(r[k] for r in results) / len(results) for k in SUMMARY_KEYS}
+
+
 def perturbed_states(env: TaskVecEnv, cfg: EvalConfig, first: int, n: int) -> torch.Tensor:
     """Start states (n, nstate) at frame 0 of the env's (single) task, trials `first .. first+n-1`."""
     g = env.groups[0]

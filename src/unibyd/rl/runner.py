@@ -300,7 +300,7 @@ class Trainer:
 
     def evaluate_policy(self, cfg: EvalConfig) -> dict[str, float]:
         """SR, SR_2cm, PE_cm, OE_deg, lasted of the current policy under `cfg` (mean over tasks)."""
-        from unibyd.rl.evaluate import evaluate
+        from unibyd.rl.evaluate import evaluate, mean_over_tasks
 
         results = []
         for g in self.env.groups:
@@ -308,7 +308,7 @@ class Trainer:
                 [task], n, self.env.cfg, sim=self.cfg.sim, nthread=self.cfg.nthread
             )
             results.append(evaluate(self.model, factory, cfg).as_dict())
-        return {k: sum(r[k] for r in results) / len(results) for k in ("SR", "SR_2cm", "PE_cm", "OE_deg", "lasted")}
+        return mean_over_tasks(results)
 
     def evaluate_and_keep_best(self) -> dict[str, float]:
         """The periodic evaluation (`eval/...`): writes `best.pt` when the SR beats the best so far,
