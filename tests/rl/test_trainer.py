@@ -119,6 +119,18 @@ def test_the_best_checkpoint_is_chosen_by_re_evaluating_the_candidates(lift_grip
     again = evaluate(trainer.model, lambda n: TaskVecEnv([lift_gripper], n, trainer.env.cfg, nthread=1),
                      EvalConfig(trials=4, seed=SELECT_SEED)).as_dict()  # fmt: skip
     assert score(again) == score(chosen)
+    # resumed when finished (a bench entry killed in its final evaluation): the selection stands as it is
+    written = (tmp_path / SELECTION).read_bytes()
+    resumed = Trainer([lift_gripper], cfg, tmp_path)
+    resumed.load()
+    resumed.evaluate_policy = lambda _cfg: pytest.fail("a finished selection was re-evaluated")
+    resumed.run(epochs=0, progress=False)
+    assert (tmp_path / SELECTION).read_bytes() == written
+    # one epoch more: a new last checkpoint, so a new selection
+    resumed = Trainer([lift_gripper], cfg, tmp_path)
+    resumed.load()
+    resumed.run(epochs=1, progress=False)
+    assert 5 in [r["epoch"] for r in json.loads((tmp_path / SELECTION).read_text())["candidates"]]
 
 
 def test_checkpoint_restores_model_optimiser_and_curriculum(lift_gripper: Task, tmp_path) -> None:

@@ -64,11 +64,24 @@ def candidate_path(run_dir: Path, epoch: int) -> Path:
     return run_dir / CANDIDATES / f"epoch{epoch}.pt"
 
 
+def _finished(run_dir: Path, epochs: list[int], trials: int) -> dict | None:
+    """The selection already written for these candidate epochs and trials (with its `best.pt`), if any."""
+    from unibyd.rl.runner import BEST
+
+    path = run_dir / SELECTION
+    if not path.exists() or not (run_dir / BEST).exists():
+        return None
+    selection = json.loads(path.read_text())
+    same = [r["epoch"] for r in selection["candidates"]] == epochs and selection["trials"] == trials
+    return selection if same and selection["seed"] == SELECT_SEED else None
+
+
 def select_best(trainer: Trainer) -> dict | None:
     """Re-evaluate the candidates and the last checkpoint (`trainer.run_dir/checkpoint.pt`) on
     `select_trials` trials each; the highest `score` becomes `best.pt`. Returns the selection (also
     written to `selection.json`), or None when there is nothing to choose between (fewer than two
-    checkpoints, or no run folder). The trainer's model is left as it was."""
+    checkpoints, or no run folder). A selection already written for the same candidates and trials
+    (a finished run resumed) is returned as it is. The trainer's model is left as it was."""
     import time
 
     import torch
@@ -86,6 +99,9 @@ def select_best(trainer: Trainer) -> dict | None:
         files[trainer.epoch] = run_dir / CHECKPOINT
     if len(files) < 2:
         return None
+    done = _finished(run_dir, sorted(files), trainer.cfg.select_trials)
+    if done is not None:  # a finished run resumed (a bench entry killed in its final evaluation)
+        return done
     periodic = {e: list(s) for s, e in trainer.candidates.entries}
     current = {k: v.clone() for k, v in trainer.model.state_dict().items()}
     cfg = EvalConfig(trials=trainer.cfg.select_trials, seed=SELECT_SEED)
