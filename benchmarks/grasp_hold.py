@@ -6,11 +6,13 @@ with under 5 mm of slip (object in the wrist frame) and the median slip. `--vari
 physics / grip variants the defaults were chosen against.
 
 usage: python benchmarks/grasp_hold.py [--seqs cubesmall_lift ...] [--hands shadow ...] [--variants] [--attract W]
+    [--ik '{"init": "mid"}']
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -52,6 +54,7 @@ def main() -> None:
     ap.add_argument("--seqs", nargs="+", default=["cubesmall_lift", "apple_lift", "cylindersmall_lift", "mug_lift"])
     ap.add_argument("--hands", nargs="+", default=list(HANDS))
     ap.add_argument("--attract", type=float, default=None, help="IKConfig.attract_weight (default: the default)")
+    ap.add_argument("--ik", type=json.loads, default={}, help='other IKConfig fields as JSON, e.g. \'{"init": "mid"}\'')
     ap.add_argument("--variants", action="store_true")
     ap.add_argument("--only", nargs="+", choices=list(VARIANTS), help="with --variants: just these")
     args = ap.parse_args()
@@ -64,7 +67,7 @@ def main() -> None:
         shape = prepared.shape(objects)
         for name in args.hands:
             hand = load_hand(str(SHARED / "assets" / "hands" / HANDS[name]))
-            ik = IKConfig() if args.attract is None else IKConfig(attract_weight=args.attract)
+            ik = IKConfig(**args.ik, **({} if args.attract is None else {"attract_weight": args.attract}))
             expert, _ = retarget_demo(
                 demo, {"right": hand}, RetargetConfig(ik=ik), objects, cache_dir=default_cache_dir()
             )

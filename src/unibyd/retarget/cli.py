@@ -29,6 +29,9 @@ class _Inputs:
     """`lm` (Levenberg-Marquardt, default) or the paper's `adam`."""
     contact: bool = True
     """Penalise penetration of the object and the table."""
+    ik_init: Literal["home", "mid"] = IKConfig.init
+    """Joint angles the IK starts from: the hand's construction pose (`home`) or mid-range
+    (`IKConfig.init`)."""
     attract: float = IKConfig.attract_weight
     """Weight [1/m^2] of a pull onto the object's surface of the robot fingers whose human fingers
     touch it (`IKConfig.attract_weight`, e.g. 300; 0: off, the default; needs `--contact`)."""
@@ -78,7 +81,8 @@ class _Inputs:
         cfg = RetargetConfig(
             fps=self.fps, crop=self.crop, scale=self.scale, contact=self.contact, search=self.search,
             virtual_finger=self.virtual_finger, vf_opposition=self.vf_opposition, surface_tips=self.surface_tips,
-            refine_grasps=self.refine_grasps, ik=IKConfig(solver=self.solver, attract_weight=self.attract),
+            refine_grasps=self.refine_grasps,
+            ik=IKConfig(solver=self.solver, init=self.ik_init, attract_weight=self.attract),
         )  # fmt: skip
         roles = None
         if self.judge == "llm":

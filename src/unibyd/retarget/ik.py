@@ -10,7 +10,8 @@ Objective per frame (`_terms`):
   posture      w_rest |q - q_rest|^2           (a faint pull to the mid-range, for the null space)
   smoothness   w_smooth (|p - p_nb|^2 + l_r^2 |log(R R_nb^T)|^2 + l_q^2 |q - q_nb|^2), p_nb etc. the mean of
                the neighbouring frames' current solutions (a Jacobi sweep over the sequence);
-               levers l_r = 0.1 m, l_q = 0.03 m for hinges (1 for slides) make it metres
+               levers l_r = 0.1 m, l_q for a hinge the farthest mapped keypoint it moves from its
+               axis (`IKConfig.hinge_lever`; 1 for slides) make it metres
   penetration  w_pen sum max(0, margin - d)^2 over hand collision points, `d` the signed distance
                to the object (`SdfGrid`) and the height above the table top (over its footprint).
 
@@ -47,6 +48,8 @@ TABLE_REACH = 0.1
 TABLE_EDGE = 0.03
 """The table's footprint is grown by this [m], more than the points' spacing: no link crosses the
 edge between two points."""
+MIN_LEVER = 0.03
+"""The smallest hinge lever [m] in the smoothness term (a joint that moves no mapped keypoint far)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,12 +74,35 @@ class IKConfig:
     """Adam learning rate of the wrist position and 6-D rotation (paper: 8e-4)."""
     lr_joints: float = 4e-4
     """Adam learning rate of the joint angles (paper: 4e-4)."""
-    smooth_weight: float = 2.0
-    """Weight of the temporal smoothness term [1/m^2]; rotations count with a 10 cm lever, hinge
-    joints with a 3 cm lever, so that all terms are in metres of keypoint motion."""
+    smooth_weight: float = 10.0
+    """Weight of the temporal smoothness term [1/m^2]; wrist rotations count with a 10 cm lever and
+    hinge joints with `hinge_lever`, so that all terms are in metres of keypoint motion. (GRAB
+    `cubesmall_lift` at 30 Hz from home, frames with a finger joint over 10 rad/s at 2 / 10 / 50: Barrett 58 /
+    9 / 0 of 666, fingertip error 21.6 / 27.5 / 28.6 mm; Inspire 0 / 0 at 9.0 / 9.1 mm; the
+    grasps that hold, `benchmarks/grasp_hold.py`, mid-range start: 59 of 160 at 2 with 3 cm levers,
+    59 at 10 with the hinges' own.)"""
+    hinge_lever: float | None = None
+    """Lever [m] of every hinge joint in the smoothness term; None: each hinge's own, the farthest
+    mapped keypoint it moves from its axis (at mid-range, at least `MIN_LEVER`). A fixed 3 cm (the
+    former rule) understates the Barrett's spread joints, which swing a 12 cm finger, 16-fold: on GRAB
+    `cubesmall_lift` at 30 Hz their IK solution hopped between a finger opposing the thumb and one
+    curling beside it, up to 2.5 rad in a frame (weight 2, from mid-range: 62 of 666 frames with a finger joint over
+    10 rad/s; the Inspire: 7), faster than its fingers can follow."""
     rest_weight: float = 1e-7
     """Weight of the pull to the middle of each joint's range [1/rad^2]: negligible beside 0.1 mm
     of fingertip error, it only picks a posture where the keypoints leave joints undetermined."""
+    init: Literal["home", "mid"] = "home"
+    """Joint angles the first frame's solve starts from (later batches start from the frame before):
+    `home`, the construction pose (every joint at 0 clamped into its range: the pose the hand's
+    designer drew, open, each finger facing the way it closes), or `mid`, the middle of each range.
+    Measured (`benchmarks/grasp_hold.py`, 4 lifted GRAB sequences x 5 hands x 8 grasps, 2026-12-16):
+    home holds 66 of 160, mid 59 (Barrett 14 / 10, Allegro 19 / 14, Shadow 19 / 22, Inspire 4 / 3,
+    Panda 10 / 10). On GRAB `cubesmall_lift` the Barrett's index finger, started at mid-range (its
+    spread at 90 deg, a saddle), flexes across the thumb's direction or, with the former 3 cm hinge
+    lever, curled on to 2.2-2.8 rad beside the thumb, pressing the cube into the table; from home it
+    closes towards the thumb, and the expert's own actions (the Retarget replay, 30 Hz) keep the cube
+    on its track for 71 steps instead of 24. Uniformly random configurations are nearer mid-range
+    (the FK -> IK round-trip test starts there)."""
     penetration_weight: float = 3000.0
     """Weight of penetration into the object and the table [1/m^2]."""
     penetration_margin: float = 0.003
@@ -202,8 +228,19 @@ class _Problem:
         lo, hi = self.kin.lower, self.kin.upper
         mid = torch.where(torch.isfinite(lo) & torch.isfinite(hi), 0.5 * (lo + hi), torch.zeros_like(lo))
         self.q_rest = mid
-        lever_q = torch.where(self.kin.is_slide[self.kin._indep_cols], 1.0, 0.03).to(lo.dtype)
+        lever_q = torch.where(self.kin.is_slide[self.kin._indep_cols], 1.0, self._hinge_levers()).to(lo.dtype)
         self.lever2 = torch.cat([torch.ones(3, dtype=lo.dtype), torch.full((3,), 0.01, dtype=lo.dtype), lever_q**2])
+
+    def _hinge_levers(self) -> Tensor:
+        """Each variable's smoothness lever [m] (V,) as a hinge (`IKConfig.hinge_lever`)."""
+        dt = self.kin.lower.dtype
+        if self.cfg.hinge_lever is not None:
+            return torch.full((self.kin.nv,), self.cfg.hinge_lever, dtype=dt)
+        q = self.kin.clamp(self.q_rest.clone())[None]
+        pose = self.kin.forward(torch.zeros((1, 3), dtype=dt), torch.eye(3, dtype=dt)[None], q)
+        x = self.kin.points(pose, self.body, self.local)
+        reach = self.kin.jacobian(pose, q, self.body, x)[0, :, :, 6:].norm(dim=1).amax(dim=0)  # (V,)
+        return reach.clamp_min(MIN_LEVER)
 
 
 Pen = tuple[Tensor, Tensor, Tensor, Tensor, Tensor, Tensor]
@@ -672,6 +709,12 @@ def _put(
     return p, rot, q
 
 
+def _start_pose(prob: _Problem) -> Tensor:
+    """The joint variables the first frame starts from (`IKConfig.init`), (V,)."""
+    start = prob.q_rest if prob.cfg.init == "mid" else torch.zeros_like(prob.q_rest)
+    return prob.kin.clamp(start.clone())
+
+
 def solve(
     kin: HandKinematics,
     body: np.ndarray,
@@ -691,7 +734,7 @@ def solve(
     prob = _Problem(kin, torch.as_tensor(body, dtype=torch.long), t(local), t(weights), t(targets), contact, cfg)
     nframes = targets.shape[0]
     # closed-form wrist init: the home pose's sites (in the root frame) onto the targets
-    home_q = kin.clamp(prob.q_rest.clone())[None]
+    home_q = _start_pose(prob)[None]
     eye = torch.eye(3, dtype=dt)[None]
     home = kin.forward(torch.zeros((1, 3), dtype=dt), eye, home_q)
     src = kin.points(home, prob.body, prob.local)[0]
