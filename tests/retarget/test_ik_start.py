@@ -29,9 +29,9 @@ def _problem(h, cfg: IKConfig) -> tuple[_Problem, list[int]]:
 def test_hinge_levers_are_the_fastest_keypoint_per_radian(source: str) -> None:
     """Each hinge's smoothness lever is the largest speed [m/rad] of a mapped keypoint when that joint
     variable moves at mid-range (MuJoCo finite differences, mimic followers included), at least
-    `MIN_LEVER`; slides count 1 m/m; a fixed `hinge_lever` replaces them all."""
+    `MIN_LEVER` (`hinge_lever=None`); slides count 1 m/m; a fixed `hinge_lever` replaces them all."""
     h = hand(source)
-    prob, sid = _problem(h, IKConfig())
+    prob, sid = _problem(h, IKConfig(hinge_lever=None))
     kin, m = prob.kin, h.model
     d = mujoco.MjData(m)
     q0 = kin.clamp(prob.q_rest.clone()).numpy()
@@ -76,9 +76,9 @@ def _closing_dot(h, qpos: np.ndarray) -> float:
 
 def test_barrett_index_opposes_the_thumb_from_the_home_start(grab, object_dirs, shared_hand) -> None:
     """GRAB `cubesmall_lift`, Barrett, the pinch before the first lift: started from the hand's home
-    pose the IK's index closes towards the thumb; started from mid-range its spread stays near the
-    middle of its range (1.6 rad), where the index flexes across the thumb's direction, never
-    towards it (with the former 3 cm hinge lever it went on to 2.2 rad, flexing the thumb's way)."""
+    pose the IK's index closes towards the thumb in every frame; started from mid-range (the
+    default) its spread goes on to 2.2-2.8 rad, where the index flexes the way the thumb does, in
+    most frames (the spread hops between the two postures)."""
     demo, barrett = grab("cubesmall_lift"), shared_hand("barrett")
     pinch = slice(20, 40)  # 30 Hz frames where the human's thumb and index touch the cube, before it rises
     dots = {}
@@ -89,4 +89,4 @@ def test_barrett_index_opposes_the_thumb_from_the_home_start(grab, object_dirs, 
         assert np.asarray(eh.contacts)[pinch, :2].all()  # thumb and index touch there
         dots[init] = [_closing_dot(barrett, q) for q in eh.qpos[pinch]]
     assert max(dots["home"]) < -0.5
-    assert min(dots["mid"]) > -0.3
+    assert np.mean(np.array(dots["mid"]) > 0.0) > 0.5  # most frames: not closing towards the thumb

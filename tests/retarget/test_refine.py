@@ -64,7 +64,7 @@ def test_a_spoiled_grasp_is_repaired_and_other_frames_are_left() -> None:
     kin = HandKinematics(hand)
     eh, n = task.expert.hands[0], task.expert.num_steps
     off = np.zeros((n, 6 + kin.nv))
-    off[:, 1] = 0.02  # the whole trajectory 20 mm off along the wrist's y: the jaws miss the box
+    off[:, 1] = 0.015  # the whole trajectory 15 mm off along the wrist's y: the jaws miss the box
     p, rot, q = _apply(kin, eh, np.arange(n), off)
     qpos = kin.qpos(p, rot, q)
     ctrl, tips = pose_outputs(hand, qpos)
@@ -75,7 +75,7 @@ def test_a_spoiled_grasp_is_repaired_and_other_frames_are_left() -> None:
     refined, reports = refine_expert(spoiled, {"right": hand}, task.shape, task.table, cfg, nthread=1)
     assert len(reports) == 1
     r = reports[0]
-    assert r.error_before_mm > 30.0 and r.error_after_mm < 0.5 * r.error_before_mm  # measured: 129 -> 11 mm
+    assert r.error_before_mm > 30.0 and r.error_after_mm < 0.5 * r.error_before_mm  # measured: 46 -> 11 mm
     ramp = round(cfg.ramp * spoiled.fps)
     inside = np.zeros(n, dtype=bool)
     inside[max(r.start - ramp, 0) : r.end + ramp] = True

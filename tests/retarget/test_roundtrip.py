@@ -34,7 +34,7 @@ def test_round_trip(source: str) -> None:
     targets_a, truth_a = np.array(targets), np.array(truth)
     init_w = np.array([1.0 if lk.kind != "tip" else 0.3 for lk in mapping.links])
     # configurations drawn uniformly over the joint ranges are nearest, on average, to mid-range (from
-    # the home pose, the default start, a Barrett finger drawn curled the other way is out of reach)
+    # the home pose a Barrett finger drawn curled the other way is out of reach)
     res = solve(kin, m.site_bodyid[sid], m.site_pos[sid], mapping.weights(), targets_a, init_w,
                 IKConfig(smooth_weight=0.0, max_iters=60, init="mid"))  # fmt: skip
     pose = kin.forward(torch.tensor(res.p), torch.tensor(res.rot), torch.tensor(res.q))

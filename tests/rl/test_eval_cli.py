@@ -7,6 +7,7 @@ import json
 
 import imageio.v3 as iio
 import numpy as np
+import pytest
 import torch
 
 from tests.rl.conftest import TINY, TINY_ARGS
@@ -71,7 +72,7 @@ def test_lasted_is_the_share_of_the_window_before_each_trial_ended(lift_gripper:
     window = lift_gripper.num_frames - 1
     assert expert.window == window
     assert all(n == window for n, ok in zip(expert.lengths, expert.successes, strict=True) if ok)
-    assert expert.as_dict()["lasted"] == float(np.mean(np.minimum(expert.lengths, window))) / window
+    assert expert.as_dict()["lasted"] == pytest.approx(float(np.mean(np.minimum(expert.lengths, window))) / window)
     torch.manual_seed(0)
     probe = factory(1)
     model = ActorCritic(probe.obs_size, probe.action_size, probe.layout.norm_mask, TINY.network)

@@ -74,35 +74,32 @@ class IKConfig:
     """Adam learning rate of the wrist position and 6-D rotation (paper: 8e-4)."""
     lr_joints: float = 4e-4
     """Adam learning rate of the joint angles (paper: 4e-4)."""
-    smooth_weight: float = 10.0
+    smooth_weight: float = 2.0
     """Weight of the temporal smoothness term [1/m^2]; wrist rotations count with a 10 cm lever and
-    hinge joints with `hinge_lever`, so that all terms are in metres of keypoint motion. (GRAB
-    `cubesmall_lift` at 30 Hz from home, frames with a finger joint over 10 rad/s at 2 / 10 / 50: Barrett 58 /
-    9 / 0 of 666, fingertip error 21.6 / 27.5 / 28.6 mm; Inspire 0 / 0 at 9.0 / 9.1 mm; the
-    grasps that hold, `benchmarks/grasp_hold.py`, mid-range start: 59 of 160 at 2 with 3 cm levers,
-    59 at 10 with the hinges' own.)"""
-    hinge_lever: float | None = None
-    """Lever [m] of every hinge joint in the smoothness term; None: each hinge's own, the farthest
-    mapped keypoint it moves from its axis (at mid-range, at least `MIN_LEVER`). A fixed 3 cm (the
-    former rule) understates the Barrett's spread joints, which swing a 12 cm finger, 16-fold: on GRAB
-    `cubesmall_lift` at 30 Hz their IK solution hopped between a finger opposing the thumb and one
-    curling beside it, up to 2.5 rad in a frame (weight 2, from mid-range: 62 of 666 frames with a finger joint over
-    10 rad/s; the Inspire: 7), faster than its fingers can follow."""
+    hinge joints with `hinge_lever`, so that all terms are in metres of keypoint motion. (At 10 with
+    the hinges' own levers the Barrett's expert on GRAB `cubesmall_lift` has 9 frames of 666 with a
+    finger joint over 10 rad/s instead of 58, but the built-in three-finger hand's synthetic pour
+    has 31 mm fingertip error instead of 17 and its expert, fully supported, fails from 19 of 20
+    start frames: see docs/retarget.md "Where the IK starts, and how smooth it is".)"""
+    hinge_lever: float | None = 0.03
+    """Lever [m] of every hinge joint in the smoothness term; None: each hinge's own, the fastest
+    mapped keypoint per radian of that joint at mid-range (at least `MIN_LEVER`). 3 cm understates
+    the Barrett's spread joints, which swing a 12 cm finger; their own levers alone change little
+    (Barrett `cubesmall_lift`, 30 Hz: 62 -> 38 frames with a finger joint over 10 rad/s)."""
     rest_weight: float = 1e-7
     """Weight of the pull to the middle of each joint's range [1/rad^2]: negligible beside 0.1 mm
     of fingertip error, it only picks a posture where the keypoints leave joints undetermined."""
-    init: Literal["home", "mid"] = "home"
+    init: Literal["mid", "home"] = "mid"
     """Joint angles the first frame's solve starts from (later batches start from the frame before):
-    `home`, the construction pose (every joint at 0 clamped into its range: the pose the hand's
-    designer drew, open, each finger facing the way it closes), or `mid`, the middle of each range.
-    Measured (`benchmarks/grasp_hold.py`, 4 lifted GRAB sequences x 5 hands x 8 grasps, 2026-12-16):
-    home holds 66 of 160, mid 59 (Barrett 14 / 10, Allegro 19 / 14, Shadow 19 / 22, Inspire 4 / 3,
-    Panda 10 / 10). On GRAB `cubesmall_lift` the Barrett's index finger, started at mid-range (its
-    spread at 90 deg, a saddle), flexes across the thumb's direction or, with the former 3 cm hinge
-    lever, curled on to 2.2-2.8 rad beside the thumb, pressing the cube into the table; from home it
-    closes towards the thumb, and the expert's own actions (the Retarget replay, 30 Hz) keep the cube
-    on its track for 71 steps instead of 24. Uniformly random configurations are nearer mid-range
-    (the FK -> IK round-trip test starts there)."""
+    `mid`, the middle of each joint's range, or `home`, the construction pose (every joint at 0
+    clamped into its range: the hand as its designer drew it). On GRAB `cubesmall_lift` the Barrett's
+    index finger, started at mid-range (its spread at 90 deg, a saddle), curls on to 2.2-2.8 rad
+    beside the thumb and presses the cube into the table (a lower fingertip error than opposing the
+    thumb: 12.8 against 23.5 mm); from home it closes towards the thumb, and the expert's own actions keep
+    the cube on its track for 63 steps instead of 24 (Retarget replay, 30 Hz). Neither start is
+    better everywhere: grasps that hold (`benchmarks/grasp_hold.py`, 4 lifted GRAB sequences x 5 hands
+    x 8 frames) 65 of 160 from home, 59 from mid, but the built-in three-finger hand's synthetic pour
+    has 40 mm fingertip error from home against 17 from mid."""
     penetration_weight: float = 3000.0
     """Weight of penetration into the object and the table [1/m^2]."""
     penetration_margin: float = 0.003
