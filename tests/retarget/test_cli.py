@@ -42,6 +42,13 @@ def test_retarget_json_writes_an_expert(demo_file: Path, tmp_path: Path, capsys)
         ]
     )
     assert json.loads(capsys.readouterr().out)["cached"] is True
+    # another IK start is another result, not the cached one, and the expert records it
+    home = tmp_path / "home.npz"
+    main(["retarget", "--demo", str(demo_file), "--hand", "parallel_gripper", "--fps", "20", "--out", str(home),
+          "--cache-dir", str(tmp_path / "cache"), "--ik-init", "home", "--json"])  # fmt: skip
+    assert json.loads(capsys.readouterr().out)["cached"] is False
+    assert load_expert(home).meta["config"]["ik"]["init"] == "home"
+    assert load_expert(out).meta["config"]["ik"]["init"] == "mid"
 
 
 def test_retarget_show_writes_a_gif(demo_file: Path, tmp_path: Path) -> None:
