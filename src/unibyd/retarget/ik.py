@@ -10,8 +10,8 @@ Objective per frame (`_terms`):
   posture      w_rest |q - q_rest|^2           (a faint pull to the mid-range, for the null space)
   smoothness   w_smooth (|p - p_nb|^2 + l_r^2 |log(R R_nb^T)|^2 + l_q^2 |q - q_nb|^2), p_nb etc. the mean of
                the neighbouring frames' current solutions (a Jacobi sweep over the sequence);
-               levers l_r = 0.1 m, l_q for a hinge the farthest mapped keypoint it moves from its
-               axis (`IKConfig.hinge_lever`; 1 for slides) make it metres
+               levers l_r = 0.1 m, l_q = `IKConfig.hinge_lever` for hinges (3 cm, or each hinge's
+               fastest mapped keypoint per radian; 1 for slides) make it metres
   penetration  w_pen sum max(0, margin - d)^2 over hand collision points, `d` the signed distance
                to the object (`SdfGrid`) and the height above the table top (over its footprint).
 
