@@ -123,7 +123,7 @@ def test_the_best_checkpoint_is_chosen_by_re_evaluating_the_candidates(lift_grip
     written = (tmp_path / SELECTION).read_bytes()
     resumed = Trainer([lift_gripper], cfg, tmp_path)
     resumed.load()
-    resumed.evaluate_policy = lambda _cfg: pytest.fail("a finished selection was re-evaluated")
+    resumed.evaluate_policy = lambda cfg: pytest.fail(f"a finished selection was re-evaluated ({cfg.trials} trials)")
     resumed.run(epochs=0, progress=False)
     assert (tmp_path / SELECTION).read_bytes() == written
     # one epoch more: a new last checkpoint, so a new selection
