@@ -89,7 +89,9 @@ def test_a_rater_scores_every_sequence_blind(site, browser) -> None:
         assert len(images) == 4
         assert all(browser.execute_script("return arguments[0].complete && arguments[0].naturalWidth", i) == 64
                    for i in images)  # fmt: skip
-        page = browser.page_source
+        # the page's HTML from the page itself: chromedriver's `page_source` raced the navigation
+        # once in CI ("Node with given id does not belong to the document")
+        page = browser.execute_script("return document.documentElement.outerHTML")
         assert "SUCCESS" not in page and "FAILED" not in page and "unibyd_seed0" not in page  # blind
         assert "[EVALUATION FOCUS]" in page and "9-10: The manipulation is excellently adapted" in page
         item = browser.find_element(By.NAME, "item").get_attribute("value")
