@@ -730,13 +730,13 @@ def solve(
     t = lambda a: torch.as_tensor(np.asarray(a), dtype=dt)
     prob = _Problem(kin, torch.as_tensor(body, dtype=torch.long), t(local), t(weights), t(targets), contact, cfg)
     nframes = targets.shape[0]
-    # closed-form wrist init: the home pose's sites (in the root frame) onto the targets
-    home_q = _start_pose(prob)[None]
+    # closed-form wrist init: the start pose's sites (in the root frame) onto the targets
+    start_q = _start_pose(prob)[None]
     eye = torch.eye(3, dtype=dt)[None]
-    home = kin.forward(torch.zeros((1, 3), dtype=dt), eye, home_q)
-    src = kin.points(home, prob.body, prob.local)[0]
+    start_pose = kin.forward(torch.zeros((1, 3), dtype=dt), eye, start_q)
+    src = kin.points(start_pose, prob.body, prob.local)[0]
     rot, p = kabsch(src, prob.targets, t(init_weights))
-    q = home_q.expand(nframes, -1).clone()
+    q = start_q.expand(nframes, -1).clone()
     iters = 0
     cost = torch.zeros(nframes, dtype=dt)
     batch = _adam_batch if cfg.solver == "adam" else _lm_batch
