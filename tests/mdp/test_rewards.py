@@ -61,7 +61,7 @@ def _targets(h: HandTensors) -> HandTargets:
     return HandTargets(
         h.wrist_pos.clone(), h.wrist_quat.clone(), h.wrist_linvel.clone(), h.wrist_angvel.clone(), h.wrist_qpos.clone(),
         h.joint_pos.clone(), h.joint_vel.clone(), h.fingertip_pos.clone(), torch.zeros(n, f, dtype=torch.bool),
-        torch.ones(n, f), torch.zeros(n, 0),
+        torch.ones(n, f), torch.full((n, f), float("inf")), torch.zeros(n, 0),
     )  # fmt: skip
 
 

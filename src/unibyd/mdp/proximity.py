@@ -18,6 +18,7 @@ over-estimates the exact link-object distance by at most about the points' spaci
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import torch
 from torch import Tensor
@@ -61,18 +62,44 @@ class TipProximity:
         """(N, F) [m]: each fingertip link's distance to the object (negative inside, +inf beyond the
         distance grid, a link without collision geoms +inf)."""
         h = sim.hands[side]
-        dev = h.tiplink_pos.device
+        return self.link_distance(side, h.tiplink_pos, h.tiplink_quat, sim.obj_pos, sim.obj_quat)
+
+    def link_distance(self, side: str, link_pos: Tensor, link_quat: Tensor, obj_pos: Tensor, obj_quat: Tensor) -> Tensor:
+        """(N, F) [m] as `distance`, from the fingertip links' frames `link_pos` (N, F, 3), `link_quat`
+        (N, F, 4) and the object's `obj_pos` (N, 3), `obj_quat` (N, 4) (w, x, y, z)."""
+        dev = link_pos.device
         if self.sdf.data.device != dev:
             self.sdf = TorchSdf(self.sdf.origin.to(dev), self.sdf.step, self.sdf.data.to(dev))
             self.points = {k: v.to(dev) for k, v in self.points.items()}
             self.valid = {k: v.to(dev) for k, v in self.valid.items()}
         pts = self.points[side]  # (F, P, 3)
-        world = h.tiplink_pos[:, :, None] + torch.einsum("nfij,fpj->nfpi", quat_to_matrix(h.tiplink_quat), pts)
-        obj_rot = quat_to_matrix(sim.obj_quat)  # (N, 3, 3)
-        local = torch.einsum("nji,nfpj->nfpi", obj_rot, world - sim.obj_pos[:, None, None])
+        world = link_pos[:, :, None] + torch.einsum("nfij,fpj->nfpi", quat_to_matrix(link_quat), pts)
+        obj_rot = quat_to_matrix(obj_quat)  # (N, 3, 3)
+        local = torch.einsum("nji,nfpj->nfpi", obj_rot, world - obj_pos[:, None, None])
         d, _ = self.sdf.query(local)  # (N, F, P)
         d = torch.where(self.valid[side], d, torch.full_like(d, float("inf")))
         return d.amin(-1)
+
+    def kinematic_distance(self, scene: Scene, hand_qpos: dict[str, np.ndarray], obj_pos: np.ndarray,
+                           obj_quat: np.ndarray) -> dict[str, Tensor]:  # fmt: skip
+        """Per hand side (T, F) [m]: `distance` of the scene posed kinematically, frame by frame, with
+        hand-model qpos (T, nq) per side and the object at `obj_pos` (T, 3), `obj_quat` (T, 4) (an
+        expert's frames: no physics step)."""
+        m = scene.model
+        data = mujoco.MjData(m)
+        links = {side: [m.body(f"{side}/{f.tip.body}").id for f in hand.morphology.fingers]
+                 for side, hand in scene.hands.items()}  # fmt: skip
+        n = len(obj_pos)
+        pos = {side: np.zeros((n, len(b), 3)) for side, b in links.items()}
+        quat = {side: np.zeros((n, len(b), 4)) for side, b in links.items()}
+        for t in range(n):
+            scene.set_pose(data, {side: q[t] for side, q in hand_qpos.items()}, obj_pos[t], obj_quat[t])
+            mujoco.mj_kinematics(m, data)
+            for side, b in links.items():
+                pos[side][t], quat[side][t] = data.xpos[b], data.xquat[b]
+        f32 = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32)
+        return {side: self.link_distance(side, f32(pos[side]), f32(quat[side]), f32(obj_pos), f32(obj_quat))
+                for side in links}  # fmt: skip
 
     def near(self, sim: SimTensors, distance: float) -> dict[str, Tensor]:
         """Per hand side (N, F) bool: the fingertip link is within `distance` [m] of the object."""

@@ -44,6 +44,7 @@ class HandTargets:
     fingertips: Tensor  # (T, F, 3) [m]
     contacts: Tensor  # (T, F) bool: the finger should touch the object
     tip_distance: Tensor  # (T, F) [m] expert fingertip-object distance
+    tiplink_distance: Tensor  # (T, F) [m] the expert's fingertip *links* (collision surface) to the object; inf without one
     finger_ctrl: Tensor  # (T, nu_f) finger actuator targets (with the grip preload)
 
 
@@ -72,6 +73,12 @@ class ExpertTargets:
         ctrl = expert_ctrl(scene, expert, shape, grip)
         f32 = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32)
         hands = {}
+        links = {side: np.full(expert.hand(side).fingertips.shape[:2], np.inf) for side in scene.hands}
+        if shape is not None:
+            from unibyd.mdp.proximity import TipProximity
+
+            qpos = {side: expert.hand(side).qpos for side in scene.hands}
+            links = TipProximity(scene, shape).kinematic_distance(scene, qpos, expert.obj_pos, expert.obj_quat)
         for side, ids in hand_actuators(scene).items():
             eh, hm = expert.hand(side), scene.hands[side]
             fingers = ctrl[:, ids][:, hm.finger_actuators]
@@ -80,7 +87,7 @@ class ExpertTargets:
                 f32(angular_velocity(eh.wrist_quat, expert.fps, window_s=0.0)), f32(eh.qpos[:, :6]),
                 f32(eh.qpos[:, 6:]),
                 f32(_rate(eh.qpos[:, 6:], dt)), f32(eh.fingertips), torch.as_tensor(eh.contacts.astype(bool)),
-                f32(eh.tip_distance), f32(fingers),
+                f32(eh.tip_distance), f32(links[side]), f32(fingers),
             )  # fmt: skip
         states = np.stack([expert_state(scene, expert, t) for t in range(expert.num_steps)])
         return cls(

@@ -24,7 +24,18 @@ and step. The sensor sees the whole fingertip *link*, which reaches 2-3 cm behin
 point, so the expert "has contact" where the human finger touches *or* the retargeted fingertip point
 is within `expert_touch` = 3 cm of the object: measured on the synthetic handover, a gripper that
 follows the expert within 2 mm brushes the object with its jaw while the expert's fingertip point is
-2.5 cm away and the human's finger has not touched yet.
+2.5 cm away and the human's finger has not touched yet. A long fingertip link can lie along the
+object with its fingertip point farther still, so the expert also "has contact" where its fingertip
+link (in the expert's kinematic pose) is within `expert_link` = 1 cm of it (the paper's `c_target` is
+the demonstration's contact; the retargeted hand's own links are part of that demonstration).
+Measured (GRAB `cubesmall_lift`, the Barrett, whose distal links are 6 cm long): the index finger
+follows a human index that hovers beside the cube, its link 0.6-6.4 mm off the cube at 117 frames
+within 5 mm while its fingertip point is 3-7 cm away, and the expert's own actions at `beta = 1`
+ended on this test from 34 of 63 start frames (16 succeeded); counting the expert's links within
+5 mm or 1 cm, 24 succeed and 17 end on it (the rest on the fingertip test, where the physical
+finger is caught on the cube's far side); with the home-start expert (`IKConfig(init="home",
+hinge_lever=None, smooth_weight=10)`) 1 cm leaves none ending on it, 5 mm 30. The Inspire's and the
+Panda's experts have no such frame.
 
 `N_contact`: the paper counts "effective contact points on the object's surface" in the phase that
 frees the policy from the expert's fingertip positions, so every region of the hand counts, not only
@@ -71,6 +82,9 @@ class TerminationConfig:
     expert_touch: float = 0.03
     """An expert fingertip this close to the object [m] counts as the expert being at the object,
     besides the human's contact flag (see the module docstring)."""
+    expert_link: float = 0.01
+    """So does an expert fingertip *link* this close to the object [m] (its collision surface in the
+    expert's kinematic pose, `HandTargets.tiplink_distance`); 0: off. See the module docstring."""
     n_min_one_hand: int = 2
     n_min_two_hands: int = 3
     contact_near: float = 0.005
