@@ -99,3 +99,17 @@ def grab_shadow_lift(grab, shared_hand, object_dirs) -> Task:  # noqa: F811  (fi
     prepared = prepare_demo(demo, fps=60.0, side="right", object_dirs=object_dirs)
     shape = prepared.shape(object_dirs)
     return Task.build("cubesmall_lift/shadow", {"right": hand}, expert, shape, table_of(prepared, shape))
+
+
+@pytest.fixture(scope="session")
+def grab_barrett_lift(grab, shared_hand, object_dirs) -> Task:  # noqa: F811  (fixtures)
+    """GRAB `cubesmall_lift` retargeted to the Barrett hand at 30 Hz, the benchmark's rate (needs ../shared)."""
+    from unibyd.human.prepare import prepare_demo
+    from unibyd.retarget.pipeline import RetargetConfig, retarget_demo
+    from unibyd.sim.table import table_of
+
+    demo, hand = grab("cubesmall_lift"), shared_hand("barrett")
+    expert, _ = retarget_demo(demo, {"right": hand}, RetargetConfig(fps=30.0), object_dirs)
+    prepared = prepare_demo(demo, fps=30.0, side="right", object_dirs=object_dirs)
+    shape = prepared.shape(object_dirs)
+    return Task.build("cubesmall_lift/barrett", {"right": hand}, expert, shape, table_of(prepared, shape))

@@ -56,3 +56,16 @@ def test_a_near_finger_counts_as_a_contact_region() -> None:
     near = torch.tensor([[False, True], [True, True], [False, False]])
     assert h.contact_regions().tolist() == [1, 0, 0]
     assert h.contact_regions(near).tolist() == [2, 2, 0]
+
+
+def test_expert_tip_link_distance_matches_mujoco(pour_three: Task) -> None:
+    """The expert's own fingertip-link distances (`HandTargets.tiplink_distance`, the expert's
+    kinematic poses) equal MuJoCo's exact geom distance in the expert's states, as the simulated ones do."""
+    task = pour_three
+    frames = torch.arange(0, task.targets.num_frames, 3)
+    ours = task.targets.hands["right"].tiplink_distance[frames].numpy()
+    truth = _mujoco_tip_distance(task, task.targets.states[frames].numpy())
+    close = truth < 0.03
+    assert close.sum() > 0.5 * truth.size and (truth[close] < 0.005).any()
+    err = ours[close] - truth[close]
+    assert err.min() > -0.001 and err.max() < 0.002

@@ -263,9 +263,8 @@ class _Group:
                 tip_err = (h.fingertip_pos - eh.fingertips[f]).norm(dim=-1)
                 near = eh.tip_distance[f] < cfg.tip_check_near
                 tips |= T.fingertip_deviation(tip_err, self.roles[side], schedule.scale, cfg, near)
-                expert_touch = (
-                    eh.contacts[f] | (eh.tip_distance[f] < cfg.expert_touch) | (eh.tiplink_distance[f] < cfg.expert_link)
-                )
+                expert_touch = eh.contacts[f] | (eh.tip_distance[f] < cfg.expert_touch)
+                expert_touch |= eh.tiplink_distance[f] < cfg.expert_link
                 unintended |= T.unintended_contact(touching, expert_touch)
         if schedule.strict:
             out["fingertip"] = tips

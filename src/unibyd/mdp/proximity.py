@@ -64,7 +64,9 @@ class TipProximity:
         h = sim.hands[side]
         return self.link_distance(side, h.tiplink_pos, h.tiplink_quat, sim.obj_pos, sim.obj_quat)
 
-    def link_distance(self, side: str, link_pos: Tensor, link_quat: Tensor, obj_pos: Tensor, obj_quat: Tensor) -> Tensor:
+    def link_distance(
+        self, side: str, link_pos: Tensor, link_quat: Tensor, obj_pos: Tensor, obj_quat: Tensor
+    ) -> Tensor:
         """(N, F) [m] as `distance`, from the fingertip links' frames `link_pos` (N, F, 3), `link_quat`
         (N, F, 4) and the object's `obj_pos` (N, 3), `obj_quat` (N, 4) (w, x, y, z)."""
         dev = link_pos.device

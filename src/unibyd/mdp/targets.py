@@ -44,7 +44,7 @@ class HandTargets:
     fingertips: Tensor  # (T, F, 3) [m]
     contacts: Tensor  # (T, F) bool: the finger should touch the object
     tip_distance: Tensor  # (T, F) [m] expert fingertip-object distance
-    tiplink_distance: Tensor  # (T, F) [m] the expert's fingertip *links* (collision surface) to the object; inf without one
+    tiplink_distance: Tensor  # (T, F) [m] the expert's fingertip links (their surface) to the object; inf: none
     finger_ctrl: Tensor  # (T, nu_f) finger actuator targets (with the grip preload)
 
 
