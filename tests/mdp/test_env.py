@@ -51,7 +51,9 @@ def test_beta_one_reproduces_the_physics_replay(lift_gripper: Task) -> None:
 
 def test_policy_alone_with_zero_actions_drops_the_object(lift_gripper: Task) -> None:
     lifted = torch.nonzero(lift_gripper.targets.obj_pos[:, 2] > lift_gripper.targets.obj_pos[0, 2] + 0.05).flatten()
-    starts = lifted[lifted < lift_gripper.num_frames - 20]
+    # (from the last 25 frames the zero-action grip still holds the box when the demo ends: within the
+    # loose S = 1 thresholds of the set-down, a success)
+    starts = lifted[lifted < lift_gripper.num_frames - 30]
     assert len(starts) > 10
     env = TaskVecEnv([lift_gripper], len(starts))
     env.schedule = dataclasses.replace(START, beta=0.0)

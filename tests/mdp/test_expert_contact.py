@@ -63,16 +63,16 @@ def test_a_link_at_the_object_is_the_expert_touching(lift_gripper: Task) -> None
 def test_the_barretts_expert_passes_its_own_contact_test_more_often(grab_barrett_lift: Task) -> None:
     """GRAB `cubesmall_lift` on the Barrett: the index finger follows a human index hovering beside the
     cube, its 6 cm distal link within 1 cm of the cube while its fingertip point is 3-7 cm away.
-    Counted as the expert touching, fewer of the expert's own episodes at beta = 1 end on the
-    unintended-contact test and more succeed (measured from every 10th frame: 34 -> 17 end on it,
-    16 -> 24 of 63 succeed)."""
+    Counted as the expert touching (and with the 0.1 s window for the fingers' lag when they let go),
+    fewer of the expert's own episodes at beta = 1 end on the unintended-contact test and more
+    succeed (measured from every 10th frame: 34 -> 1 end on it, 16 -> 24 of 63 succeed)."""
     task = grab_barrett_lift
     h = task.targets.hands["right"]
     hover = ~h.contacts & (h.tip_distance >= TerminationConfig().expert_touch) & (h.tiplink_distance < 0.01)
     assert int(hover[:, 1].sum()) > 100 and int(hover[:, [0, 2]].sum()) == 0  # the index only
     starts = torch.arange(0, task.num_frames - 40, 10)
-    off = EnvConfig(termination=dataclasses.replace(TerminationConfig(), expert_link=0.0))
+    off = EnvConfig(termination=dataclasses.replace(TerminationConfig(), expert_link=0.0, expert_touch_window=0.0))
     why_off, ok_off = _endings(task, starts, off)
     why, ok = _endings(task, starts)
-    assert why["unintended_contact"] <= why_off["unintended_contact"] * 0.6
+    assert why_off["unintended_contact"] >= 20 and why["unintended_contact"] <= 3
     assert ok >= ok_off + 5

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import torch
@@ -30,6 +31,26 @@ def test_fingertip_deviation_checks_key_fingers_only() -> None:
     # fingertips not checked (the expert's are far from the object) do not fail
     checked = torch.tensor([[True, True, True], [False, True, True], [True, True, True]])
     assert T.fingertip_deviation(err, ["thumb", "index", "ring"], 0.7, CFG, checked).tolist() == [False, False, True]
+
+
+def test_the_expert_is_at_the_object_by_label_point_link_and_window() -> None:
+    """Frame by frame (12 frames, 2 fingertips, 30 Hz): finger 0 is labelled in contact at frame 5
+    only; finger 1's point is 2.9 cm off at frame 0 (< 3 cm), its link 0.9 cm off at frame 11 (< 1 cm).
+    With a 0.1 s window (3 frames) each such frame spreads to the 3 frames either side."""
+    n = 12
+    contacts = torch.zeros(n, 2, dtype=torch.bool)
+    contacts[5, 0] = True
+    point = torch.full((n, 2), 0.05)
+    point[0, 1] = 0.029
+    link = torch.full((n, 2), 0.05)
+    link[11, 1] = 0.009
+    at = T.expert_touching(contacts, point, link, dataclasses.replace(CFG, expert_touch_window=0.0), 30.0)
+    assert at[:, 0].nonzero().flatten().tolist() == [5] and at[:, 1].nonzero().flatten().tolist() == [0, 11]
+    at = T.expert_touching(contacts, point, link, CFG, 30.0)  # the default window, 0.1 s
+    assert at[:, 0].nonzero().flatten().tolist() == [2, 3, 4, 5, 6, 7, 8]
+    assert at[:, 1].nonzero().flatten().tolist() == [0, 1, 2, 3, 8, 9, 10, 11]
+    off = dataclasses.replace(CFG, expert_link=0.0, expert_touch_window=0.0)
+    assert T.expert_touching(contacts, point, link, off, 30.0)[:, 1].nonzero().flatten().tolist() == [0]
 
 
 def test_unintended_contact_and_contact_count() -> None:

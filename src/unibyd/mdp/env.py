@@ -110,6 +110,10 @@ class _Group:
                 stacklevel=3,
             )
         self.roles = {side: hand.fingertip_roles for side, hand in task.scene.hands.items()}
+        self.expert_touch = {
+            side: T.expert_touching(h.contacts, h.tip_distance, h.tiplink_distance, cfg.termination, 1.0 / self.e.dt)
+            for side, h in self.e.hands.items()
+        }
         self.n_min = cfg.termination.n_min_one_hand if len(self.roles) == 1 else cfg.termination.n_min_two_hands
         self.t_max = self.e.num_frames
         self.frame = torch.zeros(n, dtype=torch.long)
@@ -263,9 +267,7 @@ class _Group:
                 tip_err = (h.fingertip_pos - eh.fingertips[f]).norm(dim=-1)
                 near = eh.tip_distance[f] < cfg.tip_check_near
                 tips |= T.fingertip_deviation(tip_err, self.roles[side], schedule.scale, cfg, near)
-                expert_touch = eh.contacts[f] | (eh.tip_distance[f] < cfg.expert_touch)
-                expert_touch |= eh.tiplink_distance[f] < cfg.expert_link
-                unintended |= T.unintended_contact(touching, expert_touch)
+                unintended |= T.unintended_contact(touching, self.expert_touch[side][f])
         if schedule.strict:
             out["fingertip"] = tips
             if self.has_object:

@@ -32,10 +32,13 @@ Measured (GRAB `cubesmall_lift`, the Barrett, whose distal links are 6 cm long):
 follows a human index that hovers beside the cube, its link 0.6-6.4 mm off the cube at 117 frames
 within 5 mm while its fingertip point is 3-7 cm away, and the expert's own actions at `beta = 1`
 ended on this test from 34 of 63 start frames (16 succeeded); counting the expert's links within
-5 mm or 1 cm, 24 succeed and 17 end on it (the rest on the fingertip test, where the physical
-finger is caught on the cube's far side); with the home-start expert (`IKConfig(init="home",
+5 mm or 1 cm, 24 succeed and 17 end on it; with the home-start expert (`IKConfig(init="home",
 hinge_lever=None, smooth_weight=10)`) 1 cm leaves none ending on it, 5 mm 30. The Inspire's and the
-Panda's experts have no such frame.
+Panda's experts have no such frame. Of those 17, 16 came a frame or two after the human let go
+(the physical finger still on the cube, the PD's lag), so the expert also counts as at the object
+for `expert_touch_window` = 0.1 s around each frame where it is: 1 ends on it, and the rest end on
+the fingertip test where the expert's joints jump (the IK switches posture between frames: the
+Barrett's middle-finger spread by 1.57 rad in one frame at frame 222).
 
 `N_contact`: the paper counts "effective contact points on the object's surface" in the phase that
 frees the policy from the expert's fingertip positions, so every region of the hand counts, not only
@@ -85,6 +88,9 @@ class TerminationConfig:
     expert_link: float = 0.01
     """So does an expert fingertip *link* this close to the object [m] (its collision surface in the
     expert's kinematic pose, `HandTargets.tiplink_distance`); 0: off. See the module docstring."""
+    expert_touch_window: float = 0.1
+    """...and the expert counts as at the object this many seconds before and after a frame where it
+    is (the controller's lag when a finger lets go); 0: that frame only."""
     n_min_one_hand: int = 2
     n_min_two_hands: int = 3
     contact_near: float = 0.005
@@ -117,6 +123,21 @@ def fingertip_deviation(
             over = tip_err[:, f] > getattr(cfg, f"tip_{role}") * scale
             out |= over if checked is None else over & checked[:, f]
     return out
+
+
+def expert_touching(
+    contacts: Tensor, tip_distance: Tensor, tiplink_distance: Tensor, cfg: TerminationConfig, fps: float
+) -> Tensor:
+    """(T, F) bool: where the expert is at the object for the unintended-contact test, from its
+    per-frame (T, F) human contact labels, fingertip-point and fingertip-link distances [m] (see
+    `TerminationConfig.expert_touch`, `expert_link`, `expert_touch_window`)."""
+    at = contacts | (tip_distance < cfg.expert_touch) | (tiplink_distance < cfg.expert_link)
+    w = round(cfg.expert_touch_window * fps)
+    if w <= 0:
+        return at
+    # any frame within w of t: a max-pool over time, per fingertip
+    pooled = torch.nn.functional.max_pool1d(at.T.float()[None], 2 * w + 1, stride=1, padding=w)[0]
+    return pooled.T > 0
 
 
 def unintended_contact(touching: Tensor, expert_contact: Tensor) -> Tensor:
