@@ -80,7 +80,9 @@ class IKConfig:
     the hinges' own levers the Barrett's expert on GRAB `cubesmall_lift` has 9 frames of 666 with a
     finger joint over 10 rad/s instead of 58, but the built-in three-finger hand's synthetic pour
     has 31 mm fingertip error instead of 17 and its expert, fully supported, fails from 19 of 20
-    start frames: see docs/retarget.md "Where the IK starts, and how smooth it is".)"""
+    start frames: see docs/retarget.md "Where the IK starts, and how smooth it is". That is the
+    Jacobi sweep not settling: with `sweep="red_black"` and 50 iterations the pour has 14.7 mm and its
+    supported expert succeeds from every start frame.)"""
     hinge_lever: float | None = 0.03
     """Lever [m] of every hinge joint in the smoothness term; None: each hinge's own, the fastest
     mapped keypoint per radian of that joint at mid-range (at least `MIN_LEVER`). 3 cm understates
@@ -120,6 +122,11 @@ class IKConfig:
     wreck the rest of the pose)."""
     batch_frames: int = 512
     """Frames optimised together."""
+    sweep: Literal["jacobi", "red_black"] = "jacobi"
+    """How LM (one small system per frame) meets the smoothness term, which couples each frame to its
+    neighbours: `jacobi` moves every frame at once towards its neighbours' current solutions;
+    `red_black` moves the even frames, then the odd ones towards the even ones' new solutions (a
+    Gauss-Seidel sweep, each frame moving every other iteration)."""
     repair_iters: int = 25
     """LM iterations of the repair stage (0: none; LM only): after the contact stage, the frames where
     MuJoCo's collision of the hand's convex geoms with the object's pieces and the table finds a
@@ -495,7 +502,7 @@ def _lm_batch(
     terms = _PoseTerms(prob, pose, q, frames, _penetration(prob, pose, frames) if prob.contact is not None else None)
     sub = torch.arange(nb_all)  # the frames that `terms` describe
     it = 0
-    for it in range(1, (iters or cfg.max_iters) + 1):  # noqa: B007  (returned)
+    for it in range(1, (iters or cfg.max_iters) + 1):
         idx = torch.nonzero(active, as_tuple=True)[0]
         if len(idx) < len(sub):  # frames frozen since: drop them from the terms
             terms.keep(active[sub])
@@ -521,15 +528,17 @@ def _lm_batch(
         pc_new = _pose_cost(prob, pose_new, q_new, fr, pen_new)
         cost_new = pc_new + _smooth_cost(prob, p_new, rot_new, q_new, nb)
         better = cost_new < ca
+        turn = torch.ones_like(better) if cfg.sweep == "jacobi" else (fr % 2) == (it % 2)
+        better &= turn
         gain = torch.where(better, (ca - cost_new) / ca.clamp_min(1e-12), torch.zeros_like(ca))
-        la = torch.where(better, la / 3.0, la * 4.0).clamp(1e-7, 1e7)
+        la = torch.where(turn, torch.where(better, la / 3.0, la * 4.0), la).clamp(1e-7, 1e7)
         p[idx] = torch.where(better[:, None], p_new, pa)
         q[idx] = torch.where(better[:, None], q_new, qa)
         rot[idx] = torch.where(better[:, None, None], rot_new, ra)
         cost[idx] = torch.where(better, cost_new, ca)
         lam[idx] = la
         terms.take(better, pose_new, pen_new, pc_new)
-        settled = ((gain < cfg.tol) & better) | (la >= 1e6)
+        settled = (((gain < cfg.tol) & better) | (la >= 1e6)) & turn
         active[idx[settled]] = False
         if float(active.double().mean()) <= 0.01:
             break
