@@ -1,0 +1,96 @@
+"""Can the curriculum start? The expert's own actions at `beta = 1` (full shadow-engine support, the
+imitation phase's failure criteria: epoch 0 of the trainer) from every k-th start frame, per GRAB
+sequence x hand.
+
+Prints how many of those episodes succeed, their median length [steps], which criteria ended the
+others, and how many (frame, fingertip) pairs the expert's own fingertip link puts within
+`TerminationConfig.expert_link` of the object while neither the human's contact label nor the
+fingertip point (within `expert_touch`) says it touches. `--strict-expert` switches the expert's link
+and time window off (`expert_link = 0`, `expert_touch_window = 0`: the criteria before 2026-12-18).
+
+usage: python benchmarks/expert_at_beta_one.py [--seqs cubesmall_lift ...] [--hands barrett ...]
+    [--fps 30] [--every 10] [--ik '{"hinge_lever": null, "smooth_weight": 10}'] [--strict-expert]
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import dataclasses
+import json
+import sys
+import warnings
+from pathlib import Path
+
+import torch
+
+warnings.filterwarnings("ignore")
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from retarget_speed import HANDS, SHARED  # noqa: E402
+
+
+def main() -> None:
+    from unibyd.hands.load import load_hand
+    from unibyd.human.demo import load_demo
+    from unibyd.human.prepare import prepare_demo
+    from unibyd.mdp.curriculum import Curriculum
+    from unibyd.mdp.env import EnvConfig, TaskVecEnv
+    from unibyd.mdp.task import Task
+    from unibyd.retarget.ik import IKConfig
+    from unibyd.retarget.pipeline import RetargetConfig, default_cache_dir, retarget_demo
+    from unibyd.sim.table import table_of
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seqs", nargs="+", default=["cubesmall_lift"])
+    ap.add_argument("--hands", nargs="+", default=list(HANDS))
+    ap.add_argument("--fps", type=float, default=30.0, help="control rate [Hz] (the benchmark's)")
+    ap.add_argument("--every", type=int, default=10, help="start frames this many apart")
+    ap.add_argument("--ik", type=json.loads, default={}, help="IKConfig fields as JSON")
+    ap.add_argument("--strict-expert", action="store_true", help="expert_link = 0, expert_touch_window = 0")
+    args = ap.parse_args()
+    objects = [SHARED / "assets" / "objects"]
+    env_cfg = EnvConfig()
+    if args.strict_expert:
+        term = dataclasses.replace(env_cfg.termination, expert_link=0.0, expert_touch_window=0.0)
+        env_cfg = dataclasses.replace(env_cfg, termination=term)
+    term = env_cfg.termination
+    print(f"{'sequence':16s} {'hand':8s} {'starts':>6s} {'success':>7s} {'median':>6s}  link-only pairs  ended on")
+    for seq in args.seqs:
+        demo = load_demo(SHARED / "data" / "grab_s1" / f"{seq}.npz")
+        prepared = prepare_demo(demo, fps=args.fps, side="right", object_dirs=objects)
+        shape = prepared.shape(objects)
+        for name in args.hands:
+            hand = load_hand(str(SHARED / "assets" / "hands" / HANDS[name]))
+            cfg = RetargetConfig(fps=args.fps, ik=IKConfig(**args.ik))
+            expert, _ = retarget_demo(demo, {"right": hand}, cfg, objects, cache_dir=default_cache_dir())
+            task = Task.build(f"{seq}/{name}", {"right": hand}, expert, shape, table_of(prepared, shape))
+            h = task.targets.hands["right"]
+            link_only = ~h.contacts & (h.tip_distance >= term.expert_touch) & (h.tiplink_distance < term.expert_link)
+            starts = torch.arange(0, max(task.num_frames - 40, 1), args.every)
+            env = TaskVecEnv([task], len(starts), env_cfg, nthread=1)
+            env.schedule = Curriculum().schedule()
+            env.reset_at(starts)
+            n = len(starts)
+            alive, success = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
+            length = torch.zeros(n, dtype=torch.long)
+            why: collections.Counter[str] = collections.Counter()
+            for _ in range(task.num_frames):
+                out = env.step(torch.zeros(n, env.action_size))
+                for k, v in out.failures.items():
+                    why[k] += int((v & alive & out.terminated).sum())
+                success |= out.success & alive
+                length += alive.long()
+                alive &= ~out.done
+                if not alive.any():
+                    break
+            ended = ", ".join(f"{k} {v}" for k, v in why.items() if v) or "-"
+            print(
+                f"{seq:16s} {name:8s} {n:6d} {int(success.sum()):7d} {int(length.median()):6d}  "
+                f"{int(link_only.sum()):15d}  {ended}",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
