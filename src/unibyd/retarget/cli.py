@@ -32,6 +32,17 @@ class _Inputs:
     ik_init: Literal["home", "mid"] = IKConfig.init
     """Joint angles the IK starts from: the hand's construction pose (`home`) or mid-range
     (`IKConfig.init`)."""
+    ik_smooth: float = IKConfig.smooth_weight
+    """Weight of the IK's temporal smoothness (`IKConfig.smooth_weight`)."""
+    ik_own_levers: bool = False
+    """Each hinge's own lever in the smoothness (`IKConfig.hinge_lever = None`) instead of 3 cm."""
+    ik_sweep: Literal["jacobi", "red_black"] = IKConfig.sweep
+    """How LM meets the smoothness coupling (`IKConfig.sweep`; `red_black` wants `--ik-iters 50`)."""
+    ik_iters: int = IKConfig.max_iters
+    """LM iterations (`IKConfig.max_iters`)."""
+    choose_starts: tuple[Literal["home", "mid"], ...] = ()
+    """Further IK starts; each held segment keeps the one that holds the object in physics
+    (`RetargetConfig.choose_starts`; one-hand demos)."""
     attract: float = IKConfig.attract_weight
     """Weight [1/m^2] of a pull onto the object's surface of the robot fingers whose human fingers
     touch it (`IKConfig.attract_weight`, e.g. 300; 0: off, the default; needs `--contact`)."""
@@ -81,8 +92,10 @@ class _Inputs:
         cfg = RetargetConfig(
             fps=self.fps, crop=self.crop, scale=self.scale, contact=self.contact, search=self.search,
             virtual_finger=self.virtual_finger, vf_opposition=self.vf_opposition, surface_tips=self.surface_tips,
-            refine_grasps=self.refine_grasps,
-            ik=IKConfig(solver=self.solver, init=self.ik_init, attract_weight=self.attract),
+            refine_grasps=self.refine_grasps, choose_starts=self.choose_starts,
+            ik=IKConfig(solver=self.solver, init=self.ik_init, attract_weight=self.attract,
+                        smooth_weight=self.ik_smooth, hinge_lever=None if self.ik_own_levers else IKConfig.hinge_lever,
+                        sweep=self.ik_sweep, max_iters=self.ik_iters),
         )  # fmt: skip
         roles = None
         if self.judge == "llm":

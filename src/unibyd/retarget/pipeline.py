@@ -112,6 +112,10 @@ class RetargetConfig:
     keep the object on its path (`retarget.refine`, settings in `refine`); one-hand demos. Off by
     default (see docs/retarget.md for what it measured)."""
     refine: RefineConfig = dataclasses.field(default_factory=RefineConfig)
+    choose_starts: tuple[Literal["mid", "home"], ...] = ()
+    """IK starts to solve from besides `ik.init` (e.g. `("home",)`); each held segment keeps the
+    solution whose own actions hold the object best in physics (`retarget.choose`), blended between
+    segments; one-hand demos. Empty (default): `ik.init` alone."""
     search: bool = True
     """Run the propose -> validate -> retarget -> judge loop (`retarget.loop`) for a mapping; off:
     the morphology-derived mapping as it is."""
@@ -554,6 +558,22 @@ def retarget_demo(
         obj_angvel=angular_velocity(prepared.obj_quat, fps),
     )  # fmt: skip
     table = table_of(prepared, shape)
+    chosen: list[dict[str, Any]] = []
+    starts = [init for init in cfg.choose_starts if init != cfg.ik.init]
+    if starts and shape is not None and len(out_hands) == 1:
+        from unibyd.retarget.choose import choose_per_segment
+
+        others = [
+            retarget_demo(
+                demo, hands, dataclasses.replace(cfg, choose_starts=(), refine_grasps=False,
+                                                 ik=dataclasses.replace(cfg.ik, init=init)),
+                object_dirs, mappings, cache_dir,
+            )[0]
+            for init in starts
+        ]  # fmt: skip
+        expert, choices = choose_per_segment([expert, *others], hands, shape, table, cfg.refine)
+        chosen = [dataclasses.asdict(c) | {"init": [cfg.ik.init, *starts][c.chosen]} for c in choices]
+        reports[0].fingertip_err_mm, reports[0].fingertip_err_p95_mm = fingertip_error_mm(expert.hands[0])
     refined: list[dict[str, Any]] = []
     if cfg.refine_grasps and shape is not None and len(out_hands) == 1:
         rbar = None
@@ -574,6 +594,7 @@ def retarget_demo(
     expert.meta = {
         "key": key, "demo": demo.source, "demo_path": str(demo.path or ""), "window": prepared.meta.get("window"),
         "config": dataclasses.asdict(cfg), "report": [dataclasses.asdict(r) for r in reports], "refined": refined,
+        "chosen": chosen,
     }  # fmt: skip
     if path is not None:
         expert.save(path)

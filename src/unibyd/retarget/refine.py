@@ -133,7 +133,7 @@ def _ramp_weights(segments: list[tuple[int, int]], n: int, ramp: int) -> np.ndar
     return w
 
 
-def _track(
+def replay_errors(
     scene: Any, hand: HandModel, kin: HandKinematics, expert: ExpertTrajectory, shape: ObjectShape, grip: Any,
     starts: np.ndarray, horizon: int, unit_offsets: np.ndarray, nthread: int | None = None,
 ) -> np.ndarray:  # fmt: skip
@@ -186,7 +186,7 @@ def refine_expert(
     eh = expert.hands[0]
     hand = hands[eh.side]
     kin = HandKinematics(hand)
-    physics = dataclasses.replace(physics or PhysicsConfig(), control_hz=expert.fps)
+    physics = (physics or PhysicsConfig()).at_rate(expert.fps)  # the task scene's timestep
     scene = build_scene({eh.side: hand}, shape, table, expert.obj_pos[0], physics=physics)
     span = np.where(np.isfinite((kin.upper - kin.lower).numpy()), (kin.upper - kin.lower).numpy(), 1.0)
     box = np.concatenate([np.full(3, cfg.trans), np.full(3, cfg.rot), cfg.fingers * span])
@@ -198,7 +198,8 @@ def refine_expert(
         starts = np.unique(np.linspace(a, b - 1, cfg.starts).round().astype(int))
         unit = rng.uniform(-1.0, 1.0, (cfg.samples, len(box)))
         unit[0] = 0.0
-        worst = _track(scene, hand, kin, expert, shape, grip or GripConfig(), starts, horizon, unit * box, nthread)
+        grip = grip or GripConfig()
+        worst = replay_errors(scene, hand, kin, expert, shape, grip, starts, horizon, unit * box, nthread)
         ok = worst < cfg.tol
         size = np.abs(unit).max(axis=1)
         best = int(np.flatnonzero(ok)[np.argmin(size[ok])]) if ok.any() else int(np.argmin(worst))
