@@ -10,6 +10,7 @@ and time window off (`expert_link = 0`, `expert_touch_window = 0`: the criteria 
 
 usage: python benchmarks/expert_at_beta_one.py [--seqs cubesmall_lift ...] [--hands barrett ...]
     [--fps 30] [--every 10] [--ik '{"hinge_lever": null, "smooth_weight": 10}'] [--strict-expert]
+    [--choose-starts home]
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ def main() -> None:
     ap.add_argument("--every", type=int, default=10, help="start frames this many apart")
     ap.add_argument("--ik", type=json.loads, default={}, help="IKConfig fields as JSON")
     ap.add_argument("--strict-expert", action="store_true", help="expert_link = 0, expert_touch_window = 0")
+    ap.add_argument("--choose-starts", nargs="*", default=[], help="RetargetConfig.choose_starts, e.g. home")
     args = ap.parse_args()
     objects = [SHARED / "assets" / "objects"]
     env_cfg = EnvConfig()
@@ -62,7 +64,7 @@ def main() -> None:
         shape = prepared.shape(objects)
         for name in args.hands:
             hand = load_hand(str(SHARED / "assets" / "hands" / HANDS[name]))
-            cfg = RetargetConfig(fps=args.fps, ik=IKConfig(**args.ik))
+            cfg = RetargetConfig(fps=args.fps, ik=IKConfig(**args.ik), choose_starts=tuple(args.choose_starts))
             expert, _ = retarget_demo(demo, {"right": hand}, cfg, objects, cache_dir=default_cache_dir())
             task = Task.build(f"{seq}/{name}", {"right": hand}, expert, shape, table_of(prepared, shape))
             h = task.targets.hands["right"]

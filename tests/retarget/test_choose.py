@@ -20,11 +20,15 @@ def test_frame_plan_by_hand() -> None:
     assert f.tolist() == pytest.approx([0, 0, 0, 0, 0.25, 0.5, 0.75, 0, 0, 0, 0])
 
 
-def test_the_candidate_that_holds_is_chosen() -> None:
-    """The synthetic gripper lift, and a copy 15 mm off along the wrist's y (the jaws miss the box):
-    listed first or second, the copy loses the held segment, and the result is the intact expert."""
+def test_the_candidate_that_holds_is_chosen(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The synthetic gripper lift, and a copy 15 mm off along the wrist's y (the jaws miss the box).
+    Replayed from the held segment's first frame to its end, the intact expert's box ends 78 mm off
+    its path (it slips), the copy's 124 mm: with 10 cm as the tolerance the intact one holds, so the
+    copy listed first loses the segment, and listed second it is never chosen; with 2 cm neither
+    holds and the first is kept."""
     from tests.mdp.conftest import synthetic_task
     from unibyd.human.rotations import from_matrices
+    from unibyd.retarget import choose
     from unibyd.retarget.pipeline import pose_outputs
     from unibyd.retarget.refine import _apply
 
@@ -41,9 +45,12 @@ def test_the_candidate_that_holds_is_chosen() -> None:
     spoiled = dataclasses.replace(task.expert, hands=(moved,))
     assert task.shape is not None
     hands = {"right": hand}
+    kept, report = choose_per_segment([spoiled, task.expert], hands, task.shape, task.table, nthread=1)
+    assert kept is spoiled and len(report) == 1 and report[0].chosen == 0
+    assert report[0].error_mm[0] > report[0].error_mm[1] + 20.0 > 40.0  # measured: 124 against 78 mm
+    monkeypatch.setattr(choose, "TOL", 0.1)
     chosen, report = choose_per_segment([spoiled, task.expert], hands, task.shape, task.table, nthread=1)
-    assert len(report) == 1 and report[0].chosen == 1
-    assert report[0].error_mm[0] > report[0].error_mm[1] + 20.0  # measured: 124 against 78 mm
+    assert report[0].chosen == 1
     assert np.allclose(chosen.hands[0].qpos, eh.qpos, atol=1e-9)  # one segment: intact throughout
     assert np.allclose(chosen.hands[0].ctrl, eh.ctrl, atol=1e-6)
     same, report2 = choose_per_segment([task.expert, spoiled], hands, task.shape, task.table, nthread=1)
@@ -53,7 +60,7 @@ def test_the_candidate_that_holds_is_chosen() -> None:
 def test_the_barretts_lift_holds_in_more_segments_than_either_start(grab, object_dirs, shared_hand) -> None:
     """GRAB `cubesmall_lift` at 30 Hz on the Barrett (own hinge levers, smoothness weight 10): from
     mid-range the IK's grasps hold 8 of the 12 held segments within 2 cm, from the home pose 3; the
-    choice holds 9 (measured), and each segment keeps the lesser error."""
+    choice holds 9 (measured): it switches to the home start where only that one holds."""
     from unibyd.retarget.ik import IKConfig
     from unibyd.retarget.pipeline import RetargetConfig, retarget_demo
 
@@ -61,6 +68,6 @@ def test_the_barretts_lift_holds_in_more_segments_than_either_start(grab, object
     expert, _ = retarget_demo(grab("cubesmall_lift"), {"right": shared_hand("barrett")}, cfg, object_dirs)
     chosen = expert.meta["chosen"]
     errors = np.array([c["error_mm"] for c in chosen])
-    assert len(chosen) == 12 and [c["chosen"] for c in chosen] == errors.argmin(axis=1).tolist()
-    held = (errors < 20.0).sum(axis=0)
-    assert (errors.min(axis=1) < 20.0).sum() > held.max() and {c["init"] for c in chosen} == {"mid", "home"}
+    held = errors < 20.0
+    assert len(chosen) == 12 and [c["chosen"] for c in chosen] == (~held[:, 0] & held[:, 1]).astype(int).tolist()
+    assert held.any(axis=1).sum() > held.sum(axis=0).max() and {c["init"] for c in chosen} == {"mid", "home"}

@@ -7,8 +7,13 @@ eleven, neither through both (docs/retarget.md, "How LM meets the smoothness"). 
 from each start (`RetargetConfig.choose_starts`), and each held segment (`refine.held_segments`: a
 run of frames where two or more fingers touch and the object is lifted) keeps the candidate whose
 own actions, replayed without support from the segment's first frame to its end (posed as that
-candidate, the object where the demonstration has it: `refine.replay_errors`), keep the object closest to
-the demonstration (the worst position error over the replay). The first candidate wins ties.
+candidate, the object where the demonstration has it: `refine.replay_errors`), keeps the object
+within `TOL` of the demonstration (the worst position error over the replay) where the first
+candidate does not; among several, the one with the least error. Elsewhere the first candidate is
+kept: each switch adds a blend between two postures, and on the Barrett's lift switching at every
+segment to the least error (4 of 12 segments, each within a few mm of the first candidate's or
+failing both) left the expert's own actions at `beta = 1` succeeding from 21 of 63 start frames
+instead of 51 with the one switch that turns a dropped segment into a held one.
 
 Between two segments the wrist (position linearly, orientation by slerp) and the finger variables
 blend from one segment's candidate to the next one's over the free frames; before the first segment
@@ -30,6 +35,9 @@ from unibyd.human.rotations import from_matrices, matrices, to_local
 from unibyd.retarget.expert import ExpertTrajectory
 from unibyd.retarget.kinematics import HandKinematics
 from unibyd.retarget.refine import RefineConfig, held_segments, replay_errors
+
+TOL = 0.02
+"""Worst object position error [m] of a segment's replay that counts as held."""
 
 
 @dataclasses.dataclass
@@ -115,7 +123,9 @@ def choose_per_segment(
     for a, b in segments:
         err = [1e3 * float(replay_errors(scene, hand, kin, c, shape, grip, np.array([a]), b - a, none, nthread)[0])
                for c in candidates]  # fmt: skip
-        out.append(SegmentChoice(a, b, err, int(np.argmin(err))))
+        held = [k for k, e in enumerate(err) if e < 1e3 * TOL]
+        pick = 0 if err[0] < 1e3 * TOL or not held else min(held, key=lambda k: err[k])
+        out.append(SegmentChoice(a, b, err, pick))
     if not out or all(s.chosen == 0 for s in out):
         return first, out
     plan = frame_plan(segments, [s.chosen for s in out], first.num_steps)

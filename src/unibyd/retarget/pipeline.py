@@ -50,7 +50,9 @@ from unibyd.retarget.refine import RefineConfig, refine_expert
 from unibyd.sim.scene import build_scene
 from unibyd.sim.table import Table, table_of
 
-CACHE_VERSION = 4
+CACHE_VERSION = 5
+"""Bumped where the same settings now give another expert (5: the grasp refinement replays at the
+task's timestep; the per-segment start choice)."""
 
 
 @dataclasses.dataclass
