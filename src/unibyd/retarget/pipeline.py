@@ -115,9 +115,10 @@ class RetargetConfig:
     default (see docs/retarget.md for what it measured)."""
     refine: RefineConfig = dataclasses.field(default_factory=RefineConfig)
     choose_starts: tuple[Literal["mid", "home"], ...] = ()
-    """IK starts to solve from besides `ik.init` (e.g. `("home",)`); each held segment keeps the
-    solution whose own actions hold the object best in physics (`retarget.choose`), blended between
-    segments; one-hand demos. Empty (default): `ik.init` alone."""
+    """IK starts to solve from besides `ik.init` (e.g. `("home",)`); a held segment whose object the
+    `ik.init` solution's own actions drop in physics takes the solution of a start that holds it
+    (`retarget.choose`), blended in between segments; one-hand demos. Empty (default): `ik.init`
+    alone."""
     search: bool = True
     """Run the propose -> validate -> retarget -> judge loop (`retarget.loop`) for a mapping; off:
     the morphology-derived mapping as it is."""
