@@ -28,18 +28,14 @@ import torch
 warnings.filterwarnings("ignore")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from retarget_speed import HANDS, SHARED  # noqa: E402
+from retarget_speed import HANDS, grab_experts  # noqa: E402
 
 
 def main() -> None:
-    from unibyd.hands.load import load_hand
-    from unibyd.human.demo import load_demo
-    from unibyd.human.prepare import prepare_demo
     from unibyd.mdp.curriculum import Curriculum
     from unibyd.mdp.env import EnvConfig, TaskVecEnv
     from unibyd.mdp.task import Task
     from unibyd.retarget.ik import IKConfig
-    from unibyd.retarget.pipeline import RetargetConfig, default_cache_dir, retarget_demo
     from unibyd.sim.table import table_of
 
     ap = argparse.ArgumentParser()
@@ -51,47 +47,42 @@ def main() -> None:
     ap.add_argument("--strict-expert", action="store_true", help="expert_link = 0, expert_touch_window = 0")
     ap.add_argument("--choose-starts", nargs="*", default=[], help="RetargetConfig.choose_starts, e.g. home")
     args = ap.parse_args()
-    objects = [SHARED / "assets" / "objects"]
     env_cfg = EnvConfig()
     if args.strict_expert:
         term = dataclasses.replace(env_cfg.termination, expert_link=0.0, expert_touch_window=0.0)
         env_cfg = dataclasses.replace(env_cfg, termination=term)
     term = env_cfg.termination
     print(f"{'sequence':16s} {'hand':8s} {'starts':>6s} {'success':>7s} {'median':>6s}  link-only pairs  ended on")
-    for seq in args.seqs:
-        demo = load_demo(SHARED / "data" / "grab_s1" / f"{seq}.npz")
-        prepared = prepare_demo(demo, fps=args.fps, side="right", object_dirs=objects)
-        shape = prepared.shape(objects)
-        for name in args.hands:
-            hand = load_hand(str(SHARED / "assets" / "hands" / HANDS[name]))
-            cfg = RetargetConfig(fps=args.fps, ik=IKConfig(**args.ik), choose_starts=tuple(args.choose_starts))
-            expert, _ = retarget_demo(demo, {"right": hand}, cfg, objects, cache_dir=default_cache_dir())
-            task = Task.build(f"{seq}/{name}", {"right": hand}, expert, shape, table_of(prepared, shape))
-            h = task.targets.hands["right"]
-            link_only = ~h.contacts & (h.tip_distance >= term.expert_touch) & (h.tiplink_distance < term.expert_link)
-            starts = torch.arange(0, max(task.num_frames - 40, 1), args.every)
-            env = TaskVecEnv([task], len(starts), env_cfg, nthread=1)
-            env.schedule = Curriculum().schedule()
-            env.reset_at(starts)
-            n = len(starts)
-            alive, success = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
-            length = torch.zeros(n, dtype=torch.long)
-            why: collections.Counter[str] = collections.Counter()
-            for _ in range(task.num_frames):
-                out = env.step(torch.zeros(n, env.action_size))
-                for k, v in out.failures.items():
-                    why[k] += int((v & alive & out.terminated).sum())
-                success |= out.success & alive
-                length += alive.long()
-                alive &= ~out.done
-                if not alive.any():
-                    break
-            ended = ", ".join(f"{k} {v}" for k, v in why.items() if v) or "-"
-            print(
-                f"{seq:16s} {name:8s} {n:6d} {int(success.sum()):7d} {int(length.median()):6d}  "
-                f"{int(link_only.sum()):15d}  {ended}",
-                flush=True,
-            )
+    experts = grab_experts(
+        args.seqs, args.hands, args.fps, ik=IKConfig(**args.ik), choose_starts=tuple(args.choose_starts)
+    )
+    for seq, name, hand, prepared, shape, expert, _ in experts:
+        task = Task.build(f"{seq}/{name}", {"right": hand}, expert, shape, table_of(prepared, shape))
+        h = task.targets.hands["right"]
+        link_only = ~h.contacts & (h.tip_distance >= term.expert_touch) & (h.tiplink_distance < term.expert_link)
+        starts = torch.arange(0, max(task.num_frames - 40, 1), args.every)
+        env = TaskVecEnv([task], len(starts), env_cfg, nthread=1)
+        env.schedule = Curriculum().schedule()
+        env.reset_at(starts)
+        n = len(starts)
+        alive, success = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
+        length = torch.zeros(n, dtype=torch.long)
+        why: collections.Counter[str] = collections.Counter()
+        for _ in range(task.num_frames):
+            out = env.step(torch.zeros(n, env.action_size))
+            for k, v in out.failures.items():
+                why[k] += int((v & alive & out.terminated).sum())
+            success |= out.success & alive
+            length += alive.long()
+            alive &= ~out.done
+            if not alive.any():
+                break
+        ended = ", ".join(f"{k} {v}" for k, v in why.items() if v) or "-"
+        print(
+            f"{seq:16s} {name:8s} {n:6d} {int(success.sum()):7d} {int(length.median()):6d}  "
+            f"{int(link_only.sum()):15d}  {ended}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -25,16 +25,12 @@ import torch
 warnings.filterwarnings("ignore")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from retarget_speed import HANDS, SHARED  # noqa: E402
+from retarget_speed import HANDS, grab_experts  # noqa: E402
 
 
 def main() -> None:
-    from unibyd.hands.load import load_hand
-    from unibyd.human.demo import load_demo
-    from unibyd.human.prepare import prepare_demo
     from unibyd.mdp.terminations import evaluation_failure
     from unibyd.retarget.ik import IKConfig
-    from unibyd.retarget.pipeline import RetargetConfig, default_cache_dir, retarget_demo
     from unibyd.sim.physics import PhysicsConfig
     from unibyd.sim.replay import replay
     from unibyd.sim.scene import build_scene
@@ -46,41 +42,35 @@ def main() -> None:
     ap.add_argument("--fps", type=float, default=60.0, help="control rate [Hz] (the benchmark trains at 30)")
     ap.add_argument("--ik", type=json.loads, default={}, help="IKConfig fields as JSON")
     args = ap.parse_args()
-    objects = [SHARED / "assets" / "objects"]
     print(
         f"{'sequence':20s} {'hand':8s} {'steps':>5s} | Retarget: SR  PE   OE  mean PE"
         " | full support: SR  PE   OE  mean PE | held steps  tip mm  fast frames"
     )
-    for seq in args.seqs:
-        demo = load_demo(SHARED / "data" / "grab_s1" / f"{seq}.npz")
-        prepared = prepare_demo(demo, fps=args.fps, side="right", object_dirs=objects)
-        shape = prepared.shape(objects)
-        for name in args.hands:
-            hand = load_hand(str(SHARED / "assets" / "hands" / HANDS[name]))
-            cfg = RetargetConfig(fps=args.fps, ik=IKConfig(**args.ik))
-            expert, report = retarget_demo(demo, {"right": hand}, cfg, objects, cache_dir=default_cache_dir())
-            table = table_of(prepared, shape)
-            physics = PhysicsConfig().at_rate(args.fps)
-            scene = build_scene({"right": hand}, shape, table, expert.obj_pos[0], physics=physics)
-            cells, held = [], 0
-            for beta in (0.0, 1.0):
-                r = replay(scene, expert, beta, shape=shape)
-                m = r.metrics
-                div = "" if r.diverged_at is None else f" (diverged at step {r.diverged_at})"
-                cells.append(f"{m.sr:4.0%} {m.pe_cm:4.1f} {m.oe_deg:4.0f} {r.pe.mean() * 100:7.2f}{div}")
-                if beta == 0.0:
-                    off = np.flatnonzero(evaluation_failure(torch.as_tensor(r.pe), torch.as_tensor(r.oe)).numpy())
-                    held = int(off[0]) if len(off) else len(r.pe)
-            eh, m_ = expert.hands[0], hand.model
-            fingers = np.setdiff1d(m_.jnt_qposadr, hand.wrist_qpos_adr)  # hinge / slide finger joints
-            speed = np.abs(np.diff(eh.qpos[:, fingers], axis=0)) * args.fps
-            fast = int((speed > 10.0).any(axis=1).sum())
-            tip = report.hands[0].fingertip_err_mm
-            print(
-                f"{seq:20s} {name:8s} {expert.num_steps:5d} |          {cells[0]} |              {cells[1]} "
-                f"| {held:5d}/{len(r.pe):<5d} {tip:6.1f} {fast:6d}",
-                flush=True,
-            )
+    for seq, name, hand, prepared, shape, expert, report in grab_experts(
+        args.seqs, args.hands, args.fps, ik=IKConfig(**args.ik)
+    ):
+        table = table_of(prepared, shape)
+        physics = PhysicsConfig().at_rate(args.fps)
+        scene = build_scene({"right": hand}, shape, table, expert.obj_pos[0], physics=physics)
+        cells, held = [], 0
+        for beta in (0.0, 1.0):
+            r = replay(scene, expert, beta, shape=shape)
+            m = r.metrics
+            div = "" if r.diverged_at is None else f" (diverged at step {r.diverged_at})"
+            cells.append(f"{m.sr:4.0%} {m.pe_cm:4.1f} {m.oe_deg:4.0f} {r.pe.mean() * 100:7.2f}{div}")
+            if beta == 0.0:
+                off = np.flatnonzero(evaluation_failure(torch.as_tensor(r.pe), torch.as_tensor(r.oe)).numpy())
+                held = int(off[0]) if len(off) else len(r.pe)
+        eh, m_ = expert.hands[0], hand.model
+        fingers = np.setdiff1d(m_.jnt_qposadr, hand.wrist_qpos_adr)  # hinge / slide finger joints
+        speed = np.abs(np.diff(eh.qpos[:, fingers], axis=0)) * args.fps
+        fast = int((speed > 10.0).any(axis=1).sum())
+        tip = report.hands[0].fingertip_err_mm
+        print(
+            f"{seq:20s} {name:8s} {expert.num_steps:5d} |          {cells[0]} |              {cells[1]} "
+            f"| {held:5d}/{len(r.pe):<5d} {tip:6.1f} {fast:6d}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -40,6 +40,26 @@ HANDS = {
 }
 
 
+def grab_experts(seqs, names, fps, **config):
+    """For each GRAB sequence x shared hand: `(seq, name, hand, prepared demo, shape, expert, report)`,
+    retargeted at `fps` with `RetargetConfig(**config)` (cached)."""
+    from unibyd.hands.load import load_hand
+    from unibyd.human.demo import load_demo
+    from unibyd.human.prepare import prepare_demo
+    from unibyd.retarget.pipeline import RetargetConfig, default_cache_dir, retarget_demo
+
+    objects = [SHARED / "assets" / "objects"]
+    for seq in seqs:
+        demo = load_demo(SHARED / "data" / "grab_s1" / f"{seq}.npz")
+        prepared = prepare_demo(demo, fps=fps, side="right", object_dirs=objects)
+        shape = prepared.shape(objects)
+        for name in names:
+            hand = load_hand(str(SHARED / "assets" / "hands" / HANDS[name]))
+            cfg = RetargetConfig(fps=fps, **config)
+            expert, report = retarget_demo(demo, {"right": hand}, cfg, objects, cache_dir=default_cache_dir())
+            yield seq, name, hand, prepared, shape, expert, report
+
+
 def solve_and_measure(demo, hand, shape, cfg, mapping):
     """Solve every frame of one-hand `demo`: (ExpertHand, fingertip error per frame [mm], seconds)."""
     from unibyd.retarget.pipeline import hand_outputs, retarget_track

@@ -31,10 +31,10 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from unibyd.hands.spec import HandModel
 from unibyd.human.objects import ObjectShape
-from unibyd.human.rotations import from_matrices, matrices, to_local
+from unibyd.human.rotations import matrices
 from unibyd.retarget.expert import ExpertTrajectory
 from unibyd.retarget.kinematics import HandKinematics
-from unibyd.retarget.refine import RefineConfig, held_segments, replay_errors
+from unibyd.retarget.refine import RefineConfig, held_segments, posed, replay_errors, replay_scene
 
 TOL = 0.02
 """Worst object position error [m] of a segment's replay that counts as held."""
@@ -71,8 +71,6 @@ Plan = tuple[np.ndarray, np.ndarray, np.ndarray]
 def stitch(candidates: list[ExpertTrajectory], hand: HandModel, shape: ObjectShape, plan: Plan) -> ExpertTrajectory:
     """One-hand expert whose frame t blends candidate `plan[0][t]` into `plan[1][t]` by `plan[2][t]`;
     the fingertips, actuator targets and fingertip-object distances are recomputed."""
-    from unibyd.retarget.pipeline import pose_outputs
-
     kin = HandKinematics(hand)
     src, dst, f = plan
     t = np.arange(len(f))
@@ -85,14 +83,7 @@ def stitch(candidates: list[ExpertTrajectory], hand: HandModel, shape: ObjectSha
     r = rot[src, t].copy()
     for i in np.flatnonzero(f > 0):
         r[i] = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([rot[src[i], i], rot[dst[i], i]])))(f[i]).as_matrix()
-    qpos = kin.qpos(p, r, q)
-    ctrl, tips = pose_outputs(hand, qpos)
-    base = candidates[0]
-    dist = shape.signed_distance(to_local(tips, base.obj_pos, base.obj_quat), exact_within=0.02)
-    eh = dataclasses.replace(
-        hs[0], wrist_pos=p, wrist_quat=from_matrices(r), qpos=qpos, ctrl=ctrl, fingertips=tips, tip_distance=dist
-    )
-    return dataclasses.replace(base, hands=(eh,))
+    return posed(hand, kin, hs[0], candidates[0], shape, t, p, r, q)
 
 
 def choose_per_segment(
@@ -105,8 +96,6 @@ def choose_per_segment(
     as the task scene has them. A two-hand expert, or a single candidate, comes back
     as the first candidate."""
     from unibyd.sim.grip import GripConfig
-    from unibyd.sim.physics import PhysicsConfig
-    from unibyd.sim.scene import build_scene
 
     first = candidates[0]
     if len(candidates) < 2 or len(first.hands) != 1:
@@ -114,8 +103,7 @@ def choose_per_segment(
     eh = first.hands[0]
     hand = hands[eh.side]
     kin = HandKinematics(hand)
-    physics = (physics or PhysicsConfig()).at_rate(first.fps)  # the task scene's timestep
-    scene = build_scene({eh.side: hand}, shape, table, first.obj_pos[0], physics=physics)
+    scene = replay_scene(first, hand, shape, table, physics)
     segments = held_segments(eh.contacts, first.obj_pos[:, 2], cfg or RefineConfig(), first.fps)
     none = np.zeros((1, 6 + kin.nv))
     grip = grip or GripConfig()

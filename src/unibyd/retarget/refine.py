@@ -94,9 +94,18 @@ def _posed(
     frames: np.ndarray, offsets: np.ndarray,
 ) -> ExpertTrajectory:  # fmt: skip
     """A one-hand 'trajectory' whose rows are `frames` (R,) of `expert` with `offsets` (R, 6 + V) applied."""
+    return posed(hand, kin, eh, expert, shape, frames, *_apply(kin, eh, frames, offsets))
+
+
+def posed(
+    hand: HandModel, kin: HandKinematics, eh: ExpertHand, expert: ExpertTrajectory, shape: ObjectShape,
+    frames: np.ndarray, p: np.ndarray, rot: np.ndarray, q: np.ndarray,
+) -> ExpertTrajectory:  # fmt: skip
+    """A one-hand 'trajectory' whose rows are `frames` (R,) of `expert` with the wrist at `p` (R, 3),
+    `rot` (R, 3, 3) and the finger variables `q` (R, V): its fingertips, actuator targets and
+    fingertip-object distances recomputed."""
     from unibyd.retarget.pipeline import pose_outputs
 
-    p, rot, q = _apply(kin, eh, frames, offsets)
     qpos = kin.qpos(p, rot, q)
     ctrl, tips = pose_outputs(hand, qpos)
     dist = shape.signed_distance(to_local(tips, expert.obj_pos[frames], expert.obj_quat[frames]), exact_within=0.02)
@@ -168,6 +177,16 @@ def replay_errors(
     return worst.numpy().reshape(c, n).max(axis=1)
 
 
+def replay_scene(expert: ExpertTrajectory, hand: HandModel, shape: ObjectShape, table: Any, physics: Any) -> Any:
+    """The one-hand task scene that a segment's replay runs in: `physics` (`PhysicsConfig`, default
+    the task's) at the expert's control rate and timestep, the object where the expert starts it."""
+    from unibyd.sim.physics import PhysicsConfig
+    from unibyd.sim.scene import build_scene
+
+    physics = (physics or PhysicsConfig()).at_rate(expert.fps)
+    return build_scene({expert.hands[0].side: hand}, shape, table, expert.obj_pos[0], physics=physics)
+
+
 def refine_expert(
     expert: ExpertTrajectory, hands: dict[str, HandModel], shape: ObjectShape, table: Any = None,
     cfg: RefineConfig = RefineConfig(), physics: Any = None, grip: Any = None,
@@ -178,16 +197,13 @@ def refine_expert(
     set to the expert's) and `grip` (`GripConfig`) as the task scene has them. A two-hand expert
     comes back unchanged."""
     from unibyd.sim.grip import GripConfig
-    from unibyd.sim.physics import PhysicsConfig
-    from unibyd.sim.scene import build_scene
 
     if len(expert.hands) != 1:
         return expert, []
     eh = expert.hands[0]
     hand = hands[eh.side]
     kin = HandKinematics(hand)
-    physics = (physics or PhysicsConfig()).at_rate(expert.fps)  # the task scene's timestep
-    scene = build_scene({eh.side: hand}, shape, table, expert.obj_pos[0], physics=physics)
+    scene = replay_scene(expert, hand, shape, table, physics)
     span = np.where(np.isfinite((kin.upper - kin.lower).numpy()), (kin.upper - kin.lower).numpy(), 1.0)
     box = np.concatenate([np.full(3, cfg.trans), np.full(3, cfg.rot), cfg.fingers * span])
     rng = np.random.default_rng(cfg.seed)
