@@ -59,8 +59,8 @@ def test_the_candidate_that_holds_is_chosen(monkeypatch: pytest.MonkeyPatch) -> 
 
 def test_the_barretts_lift_holds_in_more_segments_than_either_start(grab, object_dirs, shared_hand) -> None:
     """GRAB `cubesmall_lift` at 30 Hz on the Barrett (own hinge levers, smoothness weight 10): from
-    mid-range the IK's grasps hold 8 of the 12 held segments within 2 cm, from the home pose 3; the
-    choice holds 9 (measured): it switches to the home start where only that one holds."""
+    mid-range the IK's grasps hold 7 of the 12 held segments within 2 cm, from the home pose 2; the
+    choice holds 8 (measured): it switches to the home start where only that one holds."""
     from unibyd.retarget.ik import IKConfig
     from unibyd.retarget.pipeline import RetargetConfig, retarget_demo
 

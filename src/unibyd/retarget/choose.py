@@ -2,7 +2,7 @@
 
 LM finds a local minimum, and where the keypoints leave a joint nearly free (the Barrett's spread)
 the start decides which: on GRAB `cubesmall_lift` the Barrett's expert started from the hand's home
-pose holds the cube through the first lift, the one started at mid-range through eight of the other
+pose holds the cube through the first lift, the one started at mid-range through seven of the other
 eleven, neither through both (docs/retarget.md, "How LM meets the smoothness"). So the IK is solved
 from each start (`RetargetConfig.choose_starts`), and each held segment (`refine.held_segments`: a
 run of frames where two or more fingers touch and the object is lifted) keeps the candidate whose
