@@ -1,0 +1,70 @@
+"""How fragile is the expert's grasp? The evaluation (no support, from frame 0, the fixed 3 cm / 30 deg
+test) with the expert's own actions plus Gaussian noise of `sigma` (in action units, each action in
+[-1, 1]), per GRAB sequence x hand: the mean steps the episodes last. A policy imitates its expert
+only to within some action error (the trainer logs it as `policy/expert_gap`); where the grasp
+fails at that much noise, imitation alone will not hold the object.
+
+usage: python benchmarks/expert_noise.py [--seqs cubesmall_lift ...] [--hands barrett ...] [--fps 30]
+    [--sigmas 0 0.02 0.05 0.1] [--envs 16] [--ik '{"hinge_lever": null, "smooth_weight": 10}']
+    [--choose-starts home]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+from pathlib import Path
+
+import torch
+
+warnings.filterwarnings("ignore")
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from retarget_speed import HANDS, grab_experts  # noqa: E402
+
+
+def main() -> None:
+    from unibyd.mdp.curriculum import Schedule
+    from unibyd.mdp.env import TaskVecEnv
+    from unibyd.mdp.task import Task
+    from unibyd.retarget.ik import IKConfig
+    from unibyd.sim.table import table_of
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seqs", nargs="+", default=["cubesmall_lift"])
+    ap.add_argument("--hands", nargs="+", default=list(HANDS))
+    ap.add_argument("--fps", type=float, default=30.0, help="control rate [Hz] (the benchmark's)")
+    ap.add_argument("--sigmas", nargs="+", type=float, default=[0.0, 0.02, 0.05, 0.1])
+    ap.add_argument("--envs", type=int, default=16, help="episodes per sigma")
+    ap.add_argument("--ik", type=json.loads, default={}, help="IKConfig fields as JSON")
+    ap.add_argument("--choose-starts", nargs="*", default=[], help="RetargetConfig.choose_starts, e.g. home")
+    args = ap.parse_args()
+    print(f"{'sequence':16s} {'hand':8s} " + " ".join(f"{'sigma ' + str(s):>11s}" for s in args.sigmas) + "  [steps]")
+    experts = grab_experts(
+        args.seqs, args.hands, args.fps, ik=IKConfig(**args.ik), choose_starts=tuple(args.choose_starts)
+    )
+    for seq, name, hand, prepared, shape, expert, _ in experts:
+        task = Task.build(f"{seq}/{name}", {"right": hand}, expert, shape, table_of(prepared, shape))
+        cells = []
+        for sigma in args.sigmas:
+            n = args.envs
+            env = TaskVecEnv([task], n, nthread=1)
+            env.schedule = Schedule.evaluation()
+            env.reset()
+            gen = torch.Generator().manual_seed(0)
+            alive, lasted = torch.ones(n, dtype=torch.bool), torch.zeros(n)
+            for _ in range(task.num_frames):
+                noise = sigma * torch.randn(n, env.action_size, generator=gen)
+                out = env.step((env.expert_action() + noise).clamp(-1.0, 1.0))
+                lasted += alive.float()
+                alive &= ~out.done
+                if not alive.any():
+                    break
+            cells.append(f"{float(lasted.mean()):11.0f}")
+        print(f"{seq:16s} {name:8s} " + " ".join(cells), flush=True)
+
+
+if __name__ == "__main__":
+    main()
