@@ -138,6 +138,9 @@ class Retarget(_Inputs):
                 f"{h.max_table_penetration_mm:.1f} mm, scale {h.scale:.2f}, mapping "
                 f"{_mapping_status(h.accepted, len(h.rounds))}"
             )
+        for c in expert.meta.get("chosen", []):  # `--choose-starts`: each held segment's replays
+            errors = ", ".join(f"{i} {e:.0f} mm" for i, e in zip(c["starts"], c["error_mm"], strict=True))
+            print(f"held frames {c['start']}-{c['end'] - 1}: worst object error {errors} -> {c['init']}")
         print(f"{report.frames} frames in {report.seconds:.2f} s{' (cached)' if report.cached else ''} -> {path}")
 
 

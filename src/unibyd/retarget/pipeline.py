@@ -575,7 +575,8 @@ def retarget_demo(
             for init in starts
         ]  # fmt: skip
         expert, choices = choose_per_segment([expert, *others], hands, shape, table, cfg.refine)
-        chosen = [dataclasses.asdict(c) | {"init": [cfg.ik.init, *starts][c.chosen]} for c in choices]
+        inits = [cfg.ik.init, *starts]
+        chosen = [dataclasses.asdict(c) | {"init": inits[c.chosen], "starts": inits} for c in choices]
         reports[0].fingertip_err_mm, reports[0].fingertip_err_p95_mm = fingertip_error_mm(expert.hands[0])
     refined: list[dict[str, Any]] = []
     if cfg.refine_grasps and shape is not None and len(out_hands) == 1:
