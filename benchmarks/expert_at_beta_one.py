@@ -16,9 +16,7 @@ usage: python benchmarks/expert_at_beta_one.py [--seqs cubesmall_lift ...] [--ha
 from __future__ import annotations
 
 import argparse
-import collections
 import dataclasses
-import json
 import sys
 import warnings
 from pathlib import Path
@@ -28,24 +26,19 @@ import torch
 warnings.filterwarnings("ignore")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from retarget_speed import HANDS, grab_experts  # noqa: E402
+from retarget_speed import add_expert_args, experts_of  # noqa: E402
 
 
 def main() -> None:
     from unibyd.mdp.curriculum import Curriculum
-    from unibyd.mdp.env import EnvConfig, TaskVecEnv
+    from unibyd.mdp.env import EnvConfig, TaskVecEnv, first_episodes
     from unibyd.mdp.task import Task
-    from unibyd.retarget.ik import IKConfig
     from unibyd.sim.table import table_of
 
     ap = argparse.ArgumentParser()
-    ap.add_argument("--seqs", nargs="+", default=["cubesmall_lift"])
-    ap.add_argument("--hands", nargs="+", default=list(HANDS))
-    ap.add_argument("--fps", type=float, default=30.0, help="control rate [Hz] (the benchmark's)")
+    add_expert_args(ap)
     ap.add_argument("--every", type=int, default=10, help="start frames this many apart")
-    ap.add_argument("--ik", type=json.loads, default={}, help="IKConfig fields as JSON")
     ap.add_argument("--strict-expert", action="store_true", help="expert_link = 0, expert_touch_window = 0")
-    ap.add_argument("--choose-starts", nargs="*", default=[], help="RetargetConfig.choose_starts, e.g. home")
     args = ap.parse_args()
     env_cfg = EnvConfig()
     if args.strict_expert:
@@ -53,10 +46,7 @@ def main() -> None:
         env_cfg = dataclasses.replace(env_cfg, termination=term)
     term = env_cfg.termination
     print(f"{'sequence':16s} {'hand':8s} {'starts':>6s} {'success':>7s} {'median':>6s}  link-only pairs  ended on")
-    experts = grab_experts(
-        args.seqs, args.hands, args.fps, ik=IKConfig(**args.ik), choose_starts=tuple(args.choose_starts)
-    )
-    for seq, name, hand, prepared, shape, expert, _ in experts:
+    for seq, name, hand, prepared, shape, expert, _ in experts_of(args):
         task = Task.build(f"{seq}/{name}", {"right": hand}, expert, shape, table_of(prepared, shape))
         h = task.targets.hands["right"]
         link_only = ~h.contacts & (h.tip_distance >= term.expert_touch) & (h.tiplink_distance < term.expert_link)
@@ -64,19 +54,9 @@ def main() -> None:
         env = TaskVecEnv([task], len(starts), env_cfg, nthread=1)
         env.schedule = Curriculum().schedule()
         env.reset_at(starts)
+        why: dict[str, int] = {}
+        success, _, length = first_episodes(env, max_steps=task.num_frames, failures=why)
         n = len(starts)
-        alive, success = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
-        length = torch.zeros(n, dtype=torch.long)
-        why: collections.Counter[str] = collections.Counter()
-        for _ in range(task.num_frames):
-            out = env.step(torch.zeros(n, env.action_size))
-            for k, v in out.failures.items():
-                why[k] += int((v & alive & out.terminated).sum())
-            success |= out.success & alive
-            length += alive.long()
-            alive &= ~out.done
-            if not alive.any():
-                break
         ended = ", ".join(f"{k} {v}" for k, v in why.items() if v) or "-"
         print(
             f"{seq:16s} {name:8s} {n:6d} {int(success.sum()):7d} {int(length.median()):6d}  "

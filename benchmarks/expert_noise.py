@@ -12,7 +12,6 @@ usage: python benchmarks/expert_noise.py [--seqs cubesmall_lift ...] [--hands ba
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import warnings
 from pathlib import Path
@@ -22,30 +21,22 @@ import torch
 warnings.filterwarnings("ignore")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from retarget_speed import HANDS, grab_experts  # noqa: E402
+from retarget_speed import add_expert_args, experts_of  # noqa: E402
 
 
 def main() -> None:
     from unibyd.mdp.curriculum import Schedule
     from unibyd.mdp.env import TaskVecEnv
     from unibyd.mdp.task import Task
-    from unibyd.retarget.ik import IKConfig
     from unibyd.sim.table import table_of
 
     ap = argparse.ArgumentParser()
-    ap.add_argument("--seqs", nargs="+", default=["cubesmall_lift"])
-    ap.add_argument("--hands", nargs="+", default=list(HANDS))
-    ap.add_argument("--fps", type=float, default=30.0, help="control rate [Hz] (the benchmark's)")
+    add_expert_args(ap)
     ap.add_argument("--sigmas", nargs="+", type=float, default=[0.0, 0.02, 0.05, 0.1])
     ap.add_argument("--envs", type=int, default=16, help="episodes per sigma")
-    ap.add_argument("--ik", type=json.loads, default={}, help="IKConfig fields as JSON")
-    ap.add_argument("--choose-starts", nargs="*", default=[], help="RetargetConfig.choose_starts, e.g. home")
     args = ap.parse_args()
     print(f"{'sequence':16s} {'hand':8s} " + " ".join(f"{'sigma ' + str(s):>11s}" for s in args.sigmas) + "  [steps]")
-    experts = grab_experts(
-        args.seqs, args.hands, args.fps, ik=IKConfig(**args.ik), choose_starts=tuple(args.choose_starts)
-    )
-    for seq, name, hand, prepared, shape, expert, _ in experts:
+    for seq, name, hand, prepared, shape, expert, _ in experts_of(args):
         task = Task.build(f"{seq}/{name}", {"right": hand}, expert, shape, table_of(prepared, shape))
         cells = []
         for sigma in args.sigmas:

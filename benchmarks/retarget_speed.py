@@ -20,6 +20,7 @@ usage: python benchmarks/retarget_speed.py [--data DIR] [--hands DIR] [--seqs cu
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -58,6 +59,23 @@ def grab_experts(seqs, names, fps, **config):
             cfg = RetargetConfig(fps=fps, **config)
             expert, report = retarget_demo(demo, {"right": hand}, cfg, objects, cache_dir=default_cache_dir())
             yield seq, name, hand, prepared, shape, expert, report
+
+
+def add_expert_args(ap: argparse.ArgumentParser) -> None:
+    """The options that say which GRAB experts a benchmark builds (`experts_of`)."""
+    ap.add_argument("--seqs", nargs="+", default=["cubesmall_lift"])
+    ap.add_argument("--hands", nargs="+", default=list(HANDS))
+    ap.add_argument("--fps", type=float, default=30.0, help="control rate [Hz] (the benchmark's)")
+    ap.add_argument("--ik", type=json.loads, default={}, help="IKConfig fields as JSON")
+    ap.add_argument("--choose-starts", nargs="*", default=[], help="RetargetConfig.choose_starts, e.g. home")
+
+
+def experts_of(args: argparse.Namespace):
+    """`grab_experts` of the options `add_expert_args` added."""
+    from unibyd.retarget.ik import IKConfig
+
+    config = {"ik": IKConfig(**args.ik), "choose_starts": tuple(args.choose_starts)}
+    return grab_experts(args.seqs, args.hands, args.fps, **config)
 
 
 def solve_and_measure(demo, hand, shape, cfg, mapping):

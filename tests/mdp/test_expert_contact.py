@@ -9,7 +9,7 @@ import dataclasses
 import torch
 
 from unibyd.mdp.curriculum import Curriculum
-from unibyd.mdp.env import EnvConfig, TaskVecEnv
+from unibyd.mdp.env import EnvConfig, TaskVecEnv, first_episodes
 from unibyd.mdp.task import Task
 from unibyd.mdp.terminations import TerminationConfig
 
@@ -27,23 +27,14 @@ def _without_contact_labels(task: Task, link: float) -> Task:
     return dataclasses.replace(task, targets=dataclasses.replace(task.targets, hands={"right": h}))
 
 
-def _endings(task: Task, starts: torch.Tensor, cfg: EnvConfig = EnvConfig()) -> tuple[collections.Counter, int]:
+def _endings(task: Task, starts: torch.Tensor, cfg: EnvConfig = EnvConfig()) -> tuple[dict[str, int], int]:
     """Failure criteria that ended the first episode from each of `starts` at beta = 1 with the
     expert's actions, and how many of those episodes succeeded."""
     env = TaskVecEnv([task], len(starts), cfg, nthread=1)
     env.schedule = START
     env.reset_at(starts)
-    n = len(starts)
-    alive, success = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
-    why: collections.Counter = collections.Counter()
-    for _ in range(task.num_frames):
-        out = env.step(torch.zeros(n, env.action_size))
-        for k, v in out.failures.items():
-            why[k] += int((v & alive & out.terminated).sum())
-        success |= out.success & alive
-        alive &= ~out.done
-        if not alive.any():
-            break
+    why: dict[str, int] = collections.defaultdict(int)
+    success = first_episodes(env, max_steps=task.num_frames, failures=why)[0]
     return why, int(success.sum())
 
 

@@ -316,17 +316,22 @@ def _cat_dicts(parts: list[dict[str, Tensor]], sizes: list[int], dtype: torch.dt
 
 
 def first_episodes(
-    env: TaskVecEnv, act: Callable[[TaskVecEnv], Tensor] | None = None, max_steps: int | None = None
-) -> tuple[Tensor, Tensor, Tensor]:
+    env: TaskVecEnv, act: Callable[[TaskVecEnv], Tensor] | None = None, max_steps: int | None = None,
+    failures: dict[str, int] | None = None,
+) -> tuple[Tensor, Tensor, Tensor]:  # fmt: skip
     """Step until every env's current episode has ended (or `max_steps`), with actions `act(env)`
     (N, A) (default: zero actions); the (N,) success and ended masks and lengths [steps] of those
-    episodes (later episodes of an env are ignored)."""
+    episodes (later episodes of an env are ignored). With `failures`, each failure criterion's name
+    is counted there once per episode it ended (several may end one)."""
     n = env.num_envs
     alive, success = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
     length = torch.zeros(n, dtype=torch.long)
     steps = 0
     while alive.any() and (max_steps is None or steps < max_steps):
         out = env.step(torch.zeros(n, env.action_size) if act is None else act(env))
+        if failures is not None:
+            for k, v in out.failures.items():
+                failures[k] = failures.get(k, 0) + int((v & alive & out.terminated).sum())
         success |= out.success & alive
         length += alive.long()
         alive &= ~out.done

@@ -40,6 +40,10 @@ TOL = 0.02
 """Worst object position error [m] of a segment's replay that counts as held."""
 
 
+Plan = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""Per frame: the candidate blended from, the one blended to, the fraction of the second."""
+
+
 @dataclasses.dataclass
 class SegmentChoice:
     start: int
@@ -62,10 +66,6 @@ def frame_plan(segments: list[tuple[int, int]], chosen: list[int], n: int) -> Pl
     if segments:
         a[segments[-1][1] :], b[segments[-1][1] :] = chosen[-1], chosen[-1]
     return a, b, f
-
-
-Plan = tuple[np.ndarray, np.ndarray, np.ndarray]
-"""Per frame: the candidate blended from, the one blended to, the fraction of the second."""
 
 
 def stitch(candidates: list[ExpertTrajectory], hand: HandModel, shape: ObjectShape, plan: Plan) -> ExpertTrajectory:
