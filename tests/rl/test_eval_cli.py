@@ -13,7 +13,7 @@ import torch
 from tests.rl.conftest import TINY, TINY_ARGS
 from unibyd.mdp.env import TaskVecEnv
 from unibyd.mdp.task import Task
-from unibyd.rl.evaluate import EvalConfig, evaluate, rollout_qpos
+from unibyd.rl.evaluate import EvalConfig, evaluate, from_frames, rollout_qpos
 from unibyd.rl.networks import ActorCritic
 
 
@@ -32,6 +32,14 @@ def test_eval_writes_summaries_report_and_video(lift_file, tmp_path) -> None:
     report = (run / "report.md").read_text()
     assert "Trained 2 epochs" in report and "curves.png" in report and "rollout.gif" in report
     assert iio.imread(video).shape[0] >= 1
+    main(["eval", "--run", str(run), "--trials", "2", "--from-frames", "20"])
+    summary = json.loads((run / "eval.json").read_text())
+    ff = summary["tasks"][0]["from_frames"]
+    window = ff["policy"]["remaining"][0]
+    assert ff["policy"]["starts"] == ff["expert"]["starts"] == list(range(0, window, 20))
+    assert (run / "from_frames.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "From every 20th frame" in (run / "eval.md").read_text()
+    assert "from_frames.png" in (run / "report.md").read_text()
 
 
 def test_rollout_is_the_evaluation_trial_zero(lift_gripper: Task) -> None:
@@ -78,3 +86,28 @@ def test_lasted_is_the_share_of_the_window_before_each_trial_ended(lift_gripper:
     model = ActorCritic(probe.obs_size, probe.action_size, probe.layout.norm_mask, TINY.network)
     untrained = evaluate(model, factory, EvalConfig(trials=2))
     assert not untrained.successes.any() and 0.0 < untrained.lasted < expert.lasted
+
+
+def test_from_frames_starts_in_the_experts_state_at_every_kth_frame(lift_gripper: Task) -> None:
+    """`from_frames`: one unperturbed episode from each k-th frame; frame 0's is the evaluation's
+    trial 0; no episode outlasts the window; a success lasts exactly the steps left; batching does
+    not change an episode."""
+    factory = lambda n: TaskVecEnv([lift_gripper], n, nthread=1)
+    window = lift_gripper.num_frames - 1
+    torch.manual_seed(0)
+    probe = factory(1)
+    model = ActorCritic(probe.obs_size, probe.action_size, probe.layout.norm_mask, TINY.network)
+    for who in (None, model):
+        res = from_frames(who, factory, every=7)
+        assert res.starts.tolist() == list(range(0, window, 7))
+        assert (res.remaining == window - res.starts).all()
+        assert (res.lengths >= 1).all() and (res.lengths <= res.remaining).all()
+        assert (res.lengths[res.successes] == res.remaining[res.successes]).all()
+        trial0 = evaluate(who, factory, EvalConfig(trials=1))
+        assert res.lengths[0] == trial0.lengths[0] and res.successes[0] == trial0.successes[0]
+        again = from_frames(who, factory, every=7, batch=3)
+        assert (again.lengths == res.lengths).all() and (again.successes == res.successes).all()
+    expert, untrained = from_frames(None, factory, every=7), from_frames(model, factory, every=7)
+    assert expert.successes.sum() > untrained.successes.sum()  # the expert's actions carry the box to the end
+    with pytest.raises(ValueError, match="positive"):
+        from_frames(None, factory, every=0)

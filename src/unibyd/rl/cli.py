@@ -14,14 +14,14 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import tyro
 
 from unibyd.config_io import to_json_dict
 from unibyd.retarget.cli import _Inputs
 from unibyd.rl.evaluate import EvalConfig
-from unibyd.rl.report import eval_table, write_report
+from unibyd.rl.report import eval_table, from_frames_lines, write_report
 from unibyd.rl.runner import CHECKPOINT, TrainConfig
 from unibyd.rl.select_best import SELECTION
 from unibyd.sim.grip import GripConfig
@@ -159,6 +159,10 @@ class Eval:
     """Print the result as JSON."""
     video: Path | None = None
     """Also render evaluation trial 0 (expert beside the policy in physics) as a GIF or MP4."""
+    from_frames: int = 0
+    """Also start the policy, and the expert's own actions, at every this-many-th frame (in the
+    expert's state there, unperturbed): where along the demonstration each loses the object
+    (`rl.evaluate.from_frames`; `RUN/from_frames.png`, and in eval.json). 0: off."""
 
     def run(self) -> None:
         from unibyd.fileio import atomic_write
@@ -181,11 +185,13 @@ class Eval:
                 sc = task.scene
                 videos.append(save_replay_media(sc, qpos, task.expert, sc.hands, task.shape, task.table, out))
                 row |= {"video": str(videos[-1]), "video_success": ok}
+            if self.from_frames > 0:
+                row |= self._from_frames(model, task, cfg, k if len(tasks) > 1 else None)
             rows.append(row)
         mean = mean_over_tasks(rows)
         summary = {"run": str(self.run_dir), "task": " + ".join(t.name for t in tasks), "epoch": run.epoch,
                    **mean, "trials": self.eval.trials, "tasks": rows}  # fmt: skip
-        md = f"# Evaluation of {summary['task']} (epoch {run.epoch})\n\n{eval_table(summary)}"
+        md = f"# Evaluation of {summary['task']} (epoch {run.epoch})\n\n{eval_table(summary)}{from_frames_lines(rows)}"
         atomic_write(self.run_dir / "eval.md", md.encode())
         atomic_write(self.run_dir / "eval.json", json.dumps(summary, indent=1).encode())
         write_report(self.run_dir, summary, videos)
@@ -193,3 +199,16 @@ class Eval:
             print(json.dumps(summary, indent=1))
         else:
             print(md)
+
+    def _from_frames(self, model, task, cfg, k: int | None) -> dict[str, Any]:
+        """The policy's and the expert's `from_frames` on `task`, plotted into the run folder."""
+        from unibyd.mdp.env import TaskVecEnv
+        from unibyd.rl.evaluate import from_frames
+        from unibyd.viz.from_frames_plot import plot_from_frames
+
+        factory = lambda n: TaskVecEnv([task], n, cfg.env, nthread=cfg.nthread)
+        policy, expert = from_frames(model, factory, self.from_frames), from_frames(None, factory, self.from_frames)
+        plot = self.run_dir / ("from_frames.png" if k is None else f"from_frames_{k}.png")
+        plot_from_frames(policy, expert, plot, task.name)
+        return {"from_frames": {"policy": policy.as_dict(), "expert": expert.as_dict(), "plot": str(plot),
+                                "policy_summary": policy.summary(), "expert_summary": expert.summary()}}  # fmt: skip

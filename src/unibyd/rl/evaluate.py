@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 import torch
@@ -133,6 +134,59 @@ def evaluate(model: ActorCritic | None, env_factory, cfg: EvalConfig = EvalConfi
     failed = (np.array([np.inf]), np.array([np.inf]))
     metrics = summarise([e if s else failed for e, s in zip(errors, successes, strict=True)])
     return EvalResult(metrics, float(np.mean(strict)), np.array(successes), np.array(lengths), window)
+
+
+@dataclasses.dataclass
+class FromFrames:
+    """Episodes of the policy alone started at every `every`-th frame of a task, in the expert's state
+    there (unperturbed), deterministic, with the evaluation's test: where along the demonstration the
+    policy loses the object. All arrays (K,), one entry per start frame."""
+
+    every: int
+    starts: np.ndarray  # start frames
+    lengths: np.ndarray  # control steps each episode lasted
+    remaining: np.ndarray  # steps from the start frame to the window's end (a success lasts all of them)
+    successes: np.ndarray  # bool: reached the window's end within the test
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"every": self.every, "starts": self.starts.tolist(), "lengths": self.lengths.tolist(),
+                "remaining": self.remaining.tolist(), "successes": self.successes.tolist()}  # fmt: skip
+
+    def summary(self) -> str:
+        """One line: the median steps lasted and the starts that reached the window's end."""
+        return (f"median {int(np.median(self.lengths))} steps, reaching the window's end from "
+                f"{int(self.successes.sum())} of {len(self.starts)} starts")  # fmt: skip
+
+
+def from_frames(model: ActorCritic | None, env_factory, every: int = 10, batch: int = 256) -> FromFrames:
+    """Run `model` (None: the expert's own actions, i.e. the Retarget replay) from frames 0, `every`,
+    2 `every`, ... of the single task of `env_factory(n)`'s envs; see `FromFrames`. Frame 0's episode
+    is the evaluation's trial 0."""
+    if every < 1:
+        raise ValueError(f"every must be a positive number of frames, got {every}")
+    probe: TaskVecEnv = env_factory(1)
+    window = probe.groups[0].task.num_frames - 1
+    probe.close()
+    starts = np.arange(0, window, every)
+    lengths, successes = np.zeros(len(starts), dtype=np.int64), np.zeros(len(starts), dtype=bool)
+    for first in range(0, len(starts), batch):
+        idx = starts[first : first + batch]
+        n = len(idx)
+        env: TaskVecEnv = env_factory(n)
+        env.schedule = Schedule.evaluation()
+        obs = env.reset_at(torch.as_tensor(idx))
+        alive, ok = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
+        length = torch.zeros(n, dtype=torch.long)
+        while alive.any():
+            action = model.act(obs, deterministic=True)[0] if model is not None else env.expert_action()
+            out = env.step(action)
+            ok |= out.success & alive
+            length += alive.long()
+            alive &= ~out.done
+            obs = out.obs
+        env.close()
+        lengths[first : first + n], successes[first : first + n] = length.numpy(), ok.numpy()
+    return FromFrames(every, starts, lengths, window - starts, successes)
 
 
 def rollout_qpos(model: ActorCritic, env: TaskVecEnv) -> tuple[np.ndarray, bool]:

@@ -45,6 +45,24 @@ def eval_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def from_frames_lines(rows: Sequence[dict[str, Any]], run_dir: Path | None = None) -> str:
+    """Markdown lines of the tasks' `unibyd eval --from-frames` results (empty where none ran); plot
+    links relative to `run_dir` when given."""
+    lines = []
+    for r in rows:
+        ff = r.get("from_frames")
+        if not ff:
+            continue
+        plot = Path(ff["plot"])
+        rel = os.path.relpath(plot.resolve(), run_dir.resolve()) if run_dir is not None else plot.name
+        lines.append(
+            f"\nFrom every {ff['policy']['every']}th frame of {r.get('task', '')} (the expert's state there, "
+            f"unperturbed): the policy {ff['policy_summary']}; the expert's own actions {ff['expert_summary']}.\n"
+            f"![steps lasted by start frame]({rel})\n"
+        )
+    return "".join(lines)
+
+
 def write_report(run_dir: Path, summary: dict[str, Any], videos: Sequence[Path] = ()) -> Path:
     """Write `run_dir/report.md` and `run_dir/curves.png`; returns the report's path."""
     from unibyd.viz.training_plots import plot_training
@@ -71,6 +89,7 @@ def write_report(run_dir: Path, summary: dict[str, Any], videos: Sequence[Path] 
         f"\n## Evaluation (epoch {summary['epoch']}: the policy alone, deterministic, from frame 0, "
         f"perturbed trials)\n\n{eval_table(summary)}"
     )
+    lines.append(from_frames_lines(summary.get("tasks") or [], run_dir))
     if logs:
         lines.append("![training curves](curves.png)\n")
     for video in videos:
