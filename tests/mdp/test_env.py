@@ -89,6 +89,25 @@ def test_random_starts_in_training_and_time_outs_apart_from_terminations(lift_gr
     assert torch.allclose(out.reward, out.terms["imitation"])  # w_imi = 1, w_goal = 0 at epoch 0
 
 
+def test_a_share_of_training_episodes_starts_at_frame_zero(lift_gripper: Task) -> None:
+    """`start_zero`: that share of training starts at frame 0 (plus the uniform draw's own hits),
+    every start with 1, the uniform draw unchanged with 0; evaluation always starts at 0."""
+    training, evaluation = Curriculum().schedule(), Schedule.evaluation()
+    draws = {}
+    for share in (0.0, 0.3, 1.0):
+        group = TaskVecEnv([lift_gripper], 1, EnvConfig(seed=5, start_zero=share), nthread=1).groups[0]
+        draws[share] = group.start_frames(4000, training)
+        assert (group.start_frames(8, evaluation) == 0).all()
+    last = int(draws[0.0].max())
+    uniform = 1 / (last + 1)
+    expected = 0.3 + 0.7 * uniform
+    assert abs(float((draws[0.3] == 0).float().mean()) - expected) < 3 * (expected * (1 - expected) / 4000) ** 0.5
+    assert (draws[1.0] == 0).all()
+    reference = TaskVecEnv([lift_gripper], 1, EnvConfig(seed=5), nthread=1).groups[0].start_frames(4000, training)
+    assert torch.equal(draws[0.0], reference)
+    assert torch.equal(draws[0.3][draws[0.3] != 0], reference[draws[0.3] != 0])  # the same uniform draw
+
+
 def test_three_finger_pour_and_two_hand_handover_at_beta_one(pour_three: Task, handover_gripper: Task) -> None:
     for task in (pour_three, handover_gripper):
         starts = torch.arange(0, task.num_frames - 5, 9)

@@ -57,6 +57,10 @@ class EnvConfig:
     """Time-out [steps] of a training episode (None: until the trajectory ends)."""
     random_start: bool = True
     """Training episodes start at a random frame (else frame 0)."""
+    start_zero: float = 0.0
+    """With `random_start`: the share of training episodes that start at frame 0, where every
+    evaluation trial starts, instead of at a uniformly random frame (0: the paper's uniform starts;
+    with 667 frames frame 0 then gets 0.15 % of them)."""
     seed: int = 0
     """Seed of the start frames."""
 
@@ -135,7 +139,10 @@ class _Group:
         if not (schedule.training and self.cfg.random_start):
             return torch.zeros(k, dtype=torch.long)
         last = max(self.t_max - 2 - self.cfg.termination.t_stable, 0)
-        return torch.randint(0, last + 1, (k,), generator=self.gen)
+        frames = torch.randint(0, last + 1, (k,), generator=self.gen)
+        if self.cfg.start_zero > 0:  # drawn only then, so the default's starts stay as they were
+            frames[torch.rand(k, generator=self.gen) < self.cfg.start_zero] = 0
+        return frames
 
     def reset(self, ids: Tensor, schedule: Schedule) -> None:
         frames = self.start_frames(len(ids), schedule)
