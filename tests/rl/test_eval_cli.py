@@ -38,7 +38,7 @@ def test_eval_writes_summaries_report_and_video(lift_file, tmp_path) -> None:
     window = ff["policy"]["remaining"][0]
     assert ff["policy"]["starts"] == ff["expert"]["starts"] == list(range(0, window, 20))
     assert (run / "from_frames.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "From every 20th frame" in (run / "eval.md").read_text()
+    assert "Started every 20 frames" in (run / "eval.md").read_text()
     assert "from_frames.png" in (run / "report.md").read_text()
 
 

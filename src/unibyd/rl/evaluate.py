@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -99,6 +100,29 @@ def perturbed_states(env: TaskVecEnv, cfg: EvalConfig, first: int, n: int) -> to
     return out
 
 
+def first_episodes_of(
+    model: ActorCritic | None, env: TaskVecEnv, obs: torch.Tensor,
+    on_step: Callable[[Any, torch.Tensor], None] | None = None,
+) -> tuple[torch.Tensor, torch.Tensor]:  # fmt: skip
+    """Step `env` (its schedule set, its episodes just started with observations `obs`) with `model`'s
+    deterministic actions (None: the expert's own) until every env's first episode has ended; the
+    (N,) success mask and lengths [steps]. `on_step(step_result, alive)` sees each step, `alive` the
+    envs whose first episode it still belongs to."""
+    n = env.num_envs
+    alive, ok = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
+    length = torch.zeros(n, dtype=torch.long)
+    while alive.any():
+        action = model.act(obs, deterministic=True)[0] if model is not None else env.expert_action()
+        out = env.step(action)
+        if on_step is not None:
+            on_step(out, alive)
+        ok |= out.success & alive
+        length += alive.long()
+        alive &= ~out.done
+        obs = out.obs
+    return ok, length
+
+
 def evaluate(model: ActorCritic | None, env_factory, cfg: EvalConfig = EvalConfig()) -> EvalResult:
     """Run `cfg.trials` evaluation episodes of `model` in envs from `env_factory(n)` (one task).
     `model` None: the expert's own actions (the Retarget baseline: its physics replay, unsupported)."""
@@ -110,20 +134,14 @@ def evaluate(model: ActorCritic | None, env_factory, cfg: EvalConfig = EvalConfi
         window = env.groups[0].task.num_frames - 1
         env.schedule = Schedule.evaluation()
         obs = env.reset_at(torch.zeros(n, dtype=torch.long), perturbed_states(env, cfg, first, n))
-        alive = torch.ones(n, dtype=torch.bool)
         pe, oe = [[] for _ in range(n)], [[] for _ in range(n)]
-        ok = torch.zeros(n, dtype=torch.bool)
-        length = torch.zeros(n, dtype=torch.long)
-        while alive.any():
-            action = model.act(obs, deterministic=True)[0] if model is not None else env.expert_action()
-            out = env.step(action)
+
+        def record(out, alive: torch.Tensor, pe=pe, oe=oe) -> None:
             for i in torch.nonzero(alive).flatten().tolist():
                 pe[i].append(float(out.pe[i]))
                 oe[i].append(float(out.oe[i]))
-            ok |= out.success & alive
-            length += alive.long()
-            alive &= ~out.done
-            obs = out.obs
+
+        ok, length = first_episodes_of(model, env, obs, record)
         env.close()
         for i in range(n):
             errors.append((np.array(pe[i]), np.array(oe[i])))
@@ -174,16 +192,7 @@ def from_frames(model: ActorCritic | None, env_factory, every: int = 10, batch: 
         n = len(idx)
         env: TaskVecEnv = env_factory(n)
         env.schedule = Schedule.evaluation()
-        obs = env.reset_at(torch.as_tensor(idx))
-        alive, ok = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
-        length = torch.zeros(n, dtype=torch.long)
-        while alive.any():
-            action = model.act(obs, deterministic=True)[0] if model is not None else env.expert_action()
-            out = env.step(action)
-            ok |= out.success & alive
-            length += alive.long()
-            alive &= ~out.done
-            obs = out.obs
+        ok, length = first_episodes_of(model, env, env.reset_at(torch.as_tensor(idx)))
         env.close()
         lengths[first : first + n], successes[first : first + n] = length.numpy(), ok.numpy()
     return FromFrames(every, starts, lengths, window - starts, successes)

@@ -56,8 +56,9 @@ def from_frames_lines(rows: Sequence[dict[str, Any]], run_dir: Path | None = Non
         plot = Path(ff["plot"])
         rel = os.path.relpath(plot.resolve(), run_dir.resolve()) if run_dir is not None else plot.name
         lines.append(
-            f"\nFrom every {ff['policy']['every']}th frame of {r.get('task', '')} (the expert's state there, "
-            f"unperturbed): the policy {ff['policy_summary']}; the expert's own actions {ff['expert_summary']}.\n"
+            f"\nStarted every {ff['policy']['every']} frames of {r.get('task', '')} (in the expert's state "
+            f"there, unperturbed): the policy {ff['policy_summary']}; the expert's own actions "
+            f"{ff['expert_summary']}.\n"
             f"![steps lasted by start frame]({rel})\n"
         )
     return "".join(lines)
