@@ -13,7 +13,7 @@ import torch
 
 from tests.conftest import shared_dir
 from unibyd.bench.methods import HAND_TERMS, METHODS
-from unibyd.bench.report import group_table, load_rows, task_table, write_report
+from unibyd.bench.report import curve_series, group_table, load_rows, task_table, write_report
 from unibyd.bench.runner import Budget, Paths, entry_path, run_sweep, task_budget, train_config
 from unibyd.bench.suite import GRAB_CATEGORIES, GROUP_HANDS, TaskSpec, full_suite, select, tier_tasks
 from unibyd.errors import BenchError
@@ -124,6 +124,20 @@ def test_sweep_writes_one_json_per_entry_resumes_and_reports(tmp_path: Path) -> 
     with pytest.raises(BenchError, match="--data"):
         run_sweep([TaskSpec("lift", "grab:cubesmall_lift", "parallel_gripper", "2-finger")], ["base"], 1,
                   tmp_path, TINY, Paths())  # fmt: skip
+
+
+def test_curves_count_a_two_stage_entrys_imitator_first_and_keep_episode_length() -> None:
+    """ManipTrans's residual curve starts where its imitator stopped, as its `steps_to_sr` does; a
+    check without an ended episode (or an older JSON) has no length."""
+    curve = [{"samples": 2048.0, "time/elapsed": 30.0, "eval/SR": 0.25, "episode/length": 12.5},
+             {"samples": 4096.0, "time/elapsed": 90.0, "eval/SR": 1.0}]  # fmt: skip
+    two_stage = curve_series({"curve": curve, "imitator_env_steps": 1000.0, "imitator_minutes": 2.0})
+    assert two_stage["steps"] == [3048.0, 5096.0] and two_stage["minutes"] == [2.5, 3.5]
+    assert two_stage["SR"] == [25.0, 100.0] and two_stage["length"][0] == 12.5
+    assert np.isnan(two_stage["length"][1])
+    one_stage = curve_series({"curve": curve})
+    assert one_stage["steps"] == [2048.0, 4096.0] and one_stage["minutes"] == [0.5, 1.5]
+    assert curve_series({"curve": None}) == {"steps": [], "minutes": [], "SR": [], "length": []}
 
 
 def test_a_tiers_task_budget_and_the_command_lines_override(tmp_path: Path) -> None:

@@ -2,7 +2,8 @@
 
 Table 1 layout: one row per method, per hand group SR [%] / PE [cm] / OE [deg], each the mean over
 the group's tasks of a seed, then mean +- std over seeds; plus env steps to 80 % SR. Written as
-`results.md`, `results.csv` and `curves.png` (periodic evaluation SR over env steps and minutes).
+`results.md`, `results.csv` and `curves.png` (periodic evaluation SR and training episode length over
+env steps and minutes).
 AS (`unibyd score` on an entry's run folder, `OUT/runs/<task>/<method>/seed<k>/`) where it was
 computed, `—` where not.
 """
@@ -139,8 +140,28 @@ def _csv(header: list[str], body: list[list[str]]) -> bytes:
     return buf.getvalue().encode()
 
 
+CURVE_KEYS = ("steps", "minutes", "SR", "length")
+
+
+def curve_series(row: dict[str, Any]) -> dict[str, list[float]]:
+    """One entry's periodic checks as series: `steps` (env steps), `minutes` (training wall-clock),
+    `SR` [%] (the periodic evaluation's) and `length` (the mean training episode length [steps] at that
+    epoch; NaN where the JSON predates it). A two-stage entry (ManipTrans) counts its imitator's steps
+    and minutes first, as its `env_steps` and `steps_to_sr` do."""
+    steps0, minutes0 = float(row.get("imitator_env_steps", 0.0)), float(row.get("imitator_minutes", 0.0))
+    curve = row.get("curve") or []
+    return {
+        "steps": [steps0 + float(p["samples"]) for p in curve],
+        "minutes": [minutes0 + float(p["time/elapsed"]) / 60.0 for p in curve],
+        "SR": [100.0 * float(p["eval/SR"]) for p in curve],
+        "length": [float(p.get("episode/length", float("nan"))) for p in curve],
+    }
+
+
 def plot_curves(rows: list[dict[str, Any]], path: Path) -> Path | None:
-    """Periodic evaluation SR over env steps and over minutes, one line per (task, method, seed)."""
+    """The paper's appendix figure: periodic evaluation SR (top) and training episode length (bottom)
+    over env steps (left) and training minutes (right), one line per (task, method, seed), a colour
+    per method."""
     curves = [r for r in rows if r.get("curve")]
     if not curves:
         return None
@@ -149,19 +170,20 @@ def plot_curves(rows: list[dict[str, Any]], path: Path) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex="col", constrained_layout=True)
     colours: dict[str, Any] = {}
     for r in curves:
-        c = colours.setdefault(r["method"], f"C{len(colours)}")
-        xs = [p["samples"] for p in r["curve"]]
-        ts = [p["time/elapsed"] / 60.0 for p in r["curve"]]
-        sr = [100.0 * p["eval/SR"] for p in r["curve"]]
+        c = colours.setdefault(r["method"], f"C{len(colours) % 10}")
+        s = curve_series(r)
         label = r["method"] if r is next(q for q in curves if q["method"] == r["method"]) else None
-        axes[0].plot(xs, sr, color=c, alpha=0.8, label=label)
-        axes[1].plot(ts, sr, color=c, alpha=0.8)
-    axes[0].set(xlabel="env steps", ylabel="evaluation SR [%]", ylim=(-3, 103))
-    axes[1].set(xlabel="training minutes", ylim=(-3, 103))
-    axes[0].legend(fontsize=8)
+        for row, key in enumerate(("SR", "length")):
+            axes[row, 0].plot(s["steps"], s[key], color=c, alpha=0.8, label=label if row == 0 else None)
+            axes[row, 1].plot(s["minutes"], s[key], color=c, alpha=0.8)
+    axes[0, 0].set(ylabel="evaluation SR [%]", ylim=(-3, 103))
+    axes[0, 1].set(ylim=(-3, 103))
+    axes[1, 0].set(xlabel="env steps", ylabel="training episode length [steps]")
+    axes[1, 1].set(xlabel="training minutes")
+    axes[0, 0].legend(fontsize=8)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
@@ -203,7 +225,7 @@ def write_report(out: Path, videos: bool = False) -> Path:
     text = (f"# Benchmark: {len(rows)} runs\n\nMethods:\n{mech}\n\n## By hand group (mean ± std over seeds)\n\n"
             f"{markdown(gh, gb)}\n## By task\n\n{markdown(th, tb)}")  # fmt: skip
     if curves is not None:
-        text += "\n![evaluation SR over env steps and minutes](curves.png)\n"
+        text += "\n![evaluation SR and episode length over env steps and minutes](curves.png)\n"
     figures = epoch_figures(out, rows) if videos else []
     if figures:
         text += "\n## Rollouts at the snapshot epochs (evaluation trial 0; GIF beside each PNG)\n\n"
