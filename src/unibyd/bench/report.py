@@ -1,9 +1,11 @@
 """`unibyd bench report DIR`: the sweep's JSONs as the paper's tables and training curves.
 
-Table 1 layout: one row per method, per hand group SR [%] / PE [cm] / OE [deg], each the mean over
-the group's tasks of a seed, then mean +- std over seeds; plus env steps to 80 % SR. Written as
-`results.md`, `results.csv` and `curves.png` (periodic evaluation SR and training episode length over
-env steps and minutes).
+The paper's Tables 1 and 2 and the appendix ablations in its own layout (`bench.paper_tables`:
+metric rows per hand group, a column per method; `results_table1.csv`, `results_table2.csv`,
+`results_appendix.csv`); then one row per method, per hand group SR [%] / PE [cm] / OE [deg], each
+the mean over the group's tasks of a seed, then mean +- std over seeds, plus env steps to 80 % SR
+(`results.csv`). Written with `results.md` and `curves.png` (periodic evaluation SR and training
+episode length over env steps and minutes).
 AS (`unibyd score` on an entry's run folder, `OUT/runs/<task>/<method>/seed<k>/`) where it was
 computed, `—` where not.
 """
@@ -222,7 +224,14 @@ def write_report(out: Path, videos: bool = False) -> Path:
     curves = plot_curves(rows, out / "curves.png")
     mech = "\n".join(f"- `{m}`: {next(r['mechanism'] for r in rows if r['method'] == m)}"
                      for m in _ordered([r["method"] for r in rows]))  # fmt: skip
-    text = (f"# Benchmark: {len(rows)} runs\n\nMethods:\n{mech}\n\n## By hand group (mean ± std over seeds)\n\n"
+    from unibyd.bench.paper_tables import paper_tables
+
+    tables = paper_tables(rows)
+    for stem, _, h, b in tables:
+        atomic_write(out / f"results_{stem}.csv", _csv(h, b))
+    paper = "".join(f"## {title}\n\n{markdown(h, b)}\n" for _, title, h, b in tables)
+    text = (f"# Benchmark: {len(rows)} runs\n\nMethods:\n{mech}\n\n{paper}"
+            f"## Every method by hand group (mean ± std over seeds)\n\n"
             f"{markdown(gh, gb)}\n## By task\n\n{markdown(th, tb)}")  # fmt: skip
     if curves is not None:
         text += "\n![evaluation SR and episode length over env steps and minutes](curves.png)\n"

@@ -1,0 +1,87 @@
+"""The sweep's results in the paper's own table layout: a block of metric rows (SR, PE, OE, AS) per
+hand group, one column per method, the best value of each row in bold.
+
+- Table 1: the comparison (Retarget, ManipTrans-style, DexMachina-style, Only-RL, UniBYD);
+- Table 2: the ablation ladder (base, +SE, +GR, +GR+LSC, UniBYD);
+- the appendix ablations: UniBYD beside each of its one-mechanism removals and the sensitivity sweep.
+
+Each cell is, as in `report.group_table`, the mean over the group's tasks for each seed, then mean ±
+std over seeds; `—` where the method has no run in the group (or, for AS, no `unibyd score`). A
+table is written only where at least one of its methods other than UniBYD has a run.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+
+from unibyd.bench.report import mean_std
+
+TABLES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("table1", "Table 1: UniBYD against the baselines", ("retarget", "maniptrans", "dexmachina", "only_rl", "unibyd")),
+    ("table2", "Table 2: ablation of the shadow engine (SE), goal reward (GR) and LSC",
+     ("base", "se", "gr", "gr_lsc", "unibyd")),
+    ("appendix", "Appendix: one mechanism removed, and the sensitivity sweep",
+     ("unibyd", "no_vmorph", "no_bound", "no_entropy", "no_anneal", "linear_support",
+      "t_decay_x0.5", "t_decay_x1.5", "t_early_x0.5", "t_early_x1.5", "t_entropy_decay_x0.5",
+      "t_entropy_decay_x1.5")),
+)  # fmt: skip
+"""(file stem, title, methods) of each table."""
+LABELS = {"retarget": "Retarget", "maniptrans": "ManipTrans-style", "dexmachina": "DexMachina-style",
+          "only_rl": "Only-RL", "base": "base", "se": "+SE", "gr": "+GR", "gr_lsc": "+GR+LSC",
+          "unibyd": "UniBYD"}  # fmt: skip
+"""Column heads as the paper writes them (other methods: their registry name)."""
+ROWS = (("SR", 100.0, "SR ↑ (%)", max), ("PE_cm", 1.0, "PE ↓ (cm)", min), ("OE_deg", 1.0, "OE ↓ (°)", min),
+        ("AS", 1.0, "AS ↑", max))  # fmt: skip
+"""(row key, scale, label, which value is best)."""
+
+
+def per_seed(rows: list[dict[str, Any]], key: str, scale: float) -> list[float]:
+    """One method's runs in one group: for each seed the mean of `scale * row[key]` over its tasks
+    (runs without the value left out; a seed with none gives nothing)."""
+    by_seed: dict[int, list[float]] = defaultdict(list)
+    for r in rows:
+        if r.get(key) is not None:
+            by_seed[int(r["seed"])].append(scale * float(r[key]))
+    return [float(np.mean(v)) for _, v in sorted(by_seed.items())]
+
+
+def paper_table(rows: list[dict[str, Any]], methods: tuple[str, ...]) -> tuple[list[str], list[list[str]]] | None:
+    """Header and body of one table in the paper's layout over `methods` (those with runs, in the
+    given order), or None when no method of it but UniBYD has a run. Rows: hand group, metric, then
+    `mean ± std` per method; the best mean of a row (over two or more methods) in bold."""
+    from unibyd.bench.report import _ordered
+
+    present = [m for m in methods if any(r["method"] == m for r in rows)]
+    if not [m for m in present if m != "unibyd"]:
+        return None
+    groups = _ordered([r["group"] for r in rows if r["method"] in present])
+    header = ["hand group", "metric", *(LABELS.get(m, m) for m in present)]
+    body = []
+    for g in groups:
+        for key, scale, label, best in ROWS:
+            values = {m: per_seed([r for r in rows if (r["method"], r["group"]) == (m, g)], key, scale)
+                      for m in present}  # fmt: skip
+            means = {m: mean_std(v)[0] for m, v in values.items() if v}
+            top = best(means.values()) if len(means) >= 2 else None
+            cells = []
+            for m in present:
+                if not values[m]:
+                    cells.append("—")
+                    continue
+                text = "{:.2f} ± {:.2f}".format(*mean_std(values[m]))
+                cells.append(f"**{text}**" if top is not None and means[m] == top else text)
+            body.append([g, label, *cells])
+    return header, body
+
+
+def paper_tables(rows: list[dict[str, Any]]) -> list[tuple[str, str, list[str], list[list[str]]]]:
+    """(file stem, title, header, body) of each of `TABLES` the sweep has runs for."""
+    out = []
+    for stem, title, methods in TABLES:
+        table = paper_table(rows, methods)
+        if table is not None:
+            out.append((stem, title, *table))
+    return out

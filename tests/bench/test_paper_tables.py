@@ -1,0 +1,51 @@
+"""The paper's table layout: metric rows per hand group, a column per method, best value in bold."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from unibyd.bench.paper_tables import paper_tables
+from unibyd.bench.report import write_report
+
+
+def _row(task: str, group: str, method: str, seed: int, sr: float, pe: float = 1.0, **more: float) -> dict:
+    return {"task": task, "group": group, "method": method, "seed": seed, "SR": sr, "PE_cm": pe, "OE_deg": 10.0,
+            "AS": None, "mechanism": "m"} | more  # fmt: skip
+
+
+ROWS = [
+    _row("lift/panda", "2-finger", "base", 0, 0.5, 2.0),
+    _row("pour/panda", "2-finger", "base", 0, 1.0, 2.0),  # seed 0: (50 + 100) / 2 = 75
+    _row("lift/panda", "2-finger", "base", 1, 0.0, 3.0),  # seed 1: 0 -> 37.5 ± 37.5
+    _row("lift/panda", "2-finger", "se", 0, 1.0, 0.5),
+    _row("lift/panda", "2-finger", "unibyd", 0, 1.0, 0.4, AS=8.0),
+    _row("lift/barrett", "3-finger", "base", 0, 0.2),
+]
+
+
+def test_table_2_has_a_block_per_group_a_column_per_method_and_the_best_in_bold() -> None:
+    tables = paper_tables(ROWS)
+    assert [stem for stem, *_ in tables] == ["table2"]  # Table 1: no baseline besides UniBYD ran
+    _, title, header, body = tables[0]
+    assert title.startswith("Table 2") and header == ["hand group", "metric", "base", "+SE", "UniBYD"]
+    rows = {(g, metric): cells for g, metric, *cells in body}
+    assert [k for k in rows] == [(g, m) for g in ("2-finger", "3-finger") for m in ("SR ↑ (%)", "PE ↓ (cm)",
+                                                                                    "OE ↓ (°)", "AS ↑")]  # fmt: skip
+    assert rows[("2-finger", "SR ↑ (%)")] == ["37.50 ± 37.50", "**100.00 ± 0.00**", "**100.00 ± 0.00**"]  # a tie
+    assert rows[("2-finger", "PE ↓ (cm)")] == ["2.50 ± 0.50", "0.50 ± 0.00", "**0.40 ± 0.00**"]  # lowest is best
+    assert rows[("2-finger", "AS ↑")] == ["—", "—", "8.00 ± 0.00"]  # one value: nothing to beat
+    assert rows[("3-finger", "SR ↑ (%)")] == ["20.00 ± 0.00", "—", "—"]
+
+
+def test_the_report_writes_each_paper_table_as_markdown_and_csv(tmp_path: Path) -> None:
+    for r in [*ROWS, _row("lift/panda", "2-finger", "retarget", 0, 0.0)]:
+        path = tmp_path / "runs" / r["task"].replace("/", "__") / r["method"] / f"seed{r['seed']}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(r))
+    text = write_report(tmp_path).read_text()
+    assert text.index("## Table 1") < text.index("## Table 2") < text.index("## Every method")
+    assert "| hand group | metric | Retarget | UniBYD |" in text and "Appendix" not in text
+    csv = (tmp_path / "results_table2.csv").read_text().splitlines()
+    assert csv[0] == "hand group,metric,base,+SE,UniBYD" and len(csv) == 1 + 2 * 4
+    assert not (tmp_path / "results_appendix.csv").exists()
