@@ -1,0 +1,74 @@
+"""Where does an expert's grasp fail: the closure or the placement? The evaluation (no support, the
+fixed 3 cm / 30 deg test) started in the expert's state at chosen frames, with the expert's own
+actions plus a constant offset: the wrist held `dz` [m] lower or higher (world z; the relative wrist
+action gets `dz / (wrist_speed dt)`, so each step's target is the expert's next wrist pose + dz) and
+the chosen finger actions (`--fingers`, a regular expression on the actuator names) moved by
+`squeeze` (action units, each action in [-1, 1]). Prints the steps each start lasts and the frame it
+failed at; one batch of envs for the whole grid.
+
+usage: python benchmarks/expert_offsets.py [--seqs cubesmall_lift] [--hands barrett] [--starts 100 140 150]
+    [--dz 0 -0.01 -0.02] [--squeeze 0 0.5] [--fingers 'med|dist'] [--ik '{"hinge_lever": null, "smooth_weight": 10}']
+    [--choose-starts home]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import re
+import sys
+import warnings
+from pathlib import Path
+
+import torch
+
+warnings.filterwarnings("ignore")
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from retarget_speed import add_expert_args, experts_of  # noqa: E402
+
+
+def main() -> None:
+    from unibyd.mdp.actions import WRIST, ActionConfig
+    from unibyd.mdp.curriculum import Schedule
+    from unibyd.mdp.env import TaskVecEnv
+    from unibyd.mdp.task import Task
+    from unibyd.sim.table import table_of
+
+    ap = argparse.ArgumentParser()
+    add_expert_args(ap)
+    ap.add_argument("--starts", nargs="+", type=int, default=[0, 100, 140, 150])
+    ap.add_argument("--dz", nargs="+", type=float, default=[0.0, -0.01, -0.02, -0.03])
+    ap.add_argument("--squeeze", nargs="+", type=float, default=[0.0, 0.5])
+    ap.add_argument("--fingers", default=".", help="regular expression: the finger actuators squeezed")
+    args = ap.parse_args()
+    grid = list(itertools.product(args.starts, args.dz, args.squeeze))
+    head = ("start", "dz [cm]", "squeeze", "lasted", "failed at")
+    print(f"{'sequence':16s} {'hand':8s} " + " ".join(f"{h:>{max(len(h), 5)}s}" for h in head))
+    for seq, name, hand, prepared, shape, expert, _ in experts_of(args):
+        task = Task.build(f"{seq}/{name}", {"right": hand}, expert, shape, table_of(prepared, shape))
+        env = TaskVecEnv([task], len(grid), nthread=1)
+        model = env.groups[0].task.scene.model
+        fingers = [model.actuator(i).name for i in range(model.nu) if "wrist" not in model.actuator(i).name]
+        chosen = [k for k, a in enumerate(fingers) if re.search(args.fingers, a)]
+        offset = torch.zeros(len(grid), env.action_size)
+        step = ActionConfig().wrist_speed / expert.fps  # [m] of a full wrist action per step
+        for i, (_, dz, squeeze) in enumerate(grid):
+            offset[i, 2] = dz / step
+            offset[i, [WRIST + k for k in chosen]] = squeeze
+        env.schedule = Schedule.evaluation()
+        env.reset_at(torch.tensor([s for s, _, _ in grid]))
+        alive, lasted = torch.ones(len(grid), dtype=torch.bool), torch.zeros(len(grid), dtype=torch.long)
+        while alive.any():
+            out = env.step((env.expert_action() + offset).clamp(-1.0, 1.0))
+            lasted += alive.long()
+            alive &= ~out.done
+        for (start, dz, squeeze), n in zip(grid, lasted.tolist(), strict=True):
+            end = start + n
+            failed = "—" if end >= task.num_frames - 1 else str(end)
+            print(f"{seq:16s} {name:8s} {start:5d} {100 * dz:7.1f} {squeeze:7.2f} {n:6d} {failed:>9s}", flush=True)
+        print(f"  squeezed: {', '.join(fingers[k] for k in chosen)}")
+
+
+if __name__ == "__main__":
+    main()
