@@ -49,6 +49,7 @@ class Bench:
     def run(self) -> None:
         from tqdm import tqdm
 
+        from unibyd.bench.progress import watch
         from unibyd.bench.report import write_report
         from unibyd.bench.runner import Budget, Paths, run_sweep, task_budget
         from unibyd.bench.suite import select, tier_tasks
@@ -66,13 +67,22 @@ class Bench:
         paths = Paths(self.data, self.hands_dir, self.objects)
         n = len(tasks) * len(methods) * seeds
         with tqdm(total=n, desc=f"bench {self.tier}", unit="run") as bar:
+            status = {"running": "", "last": ""}  # the entries in flight (their epochs), the last one done
+
+            def show(**now: str) -> None:
+                status.update(now)
+                bar.set_postfix_str(" | ".join(v for v in status.values() if v))
 
             def done(row: dict) -> None:
-                bar.set_postfix(last=f"{row['task']} {row['method']} SR={row['SR']:.2f}")
+                show(last=f"last: {row['task']} {row['method']} s{row['seed']} SR={row['SR']:.2f}")
                 bar.update()
 
-            run_sweep(tasks, methods, seeds, self.out, budget, paths, self.workers, done,
-                      executor=self.executor, ray_address=self.ray_address)  # fmt: skip
+            stop = watch(self.out, lambda text: show(running=text))
+            try:
+                run_sweep(tasks, methods, seeds, self.out, budget, paths, self.workers, done,
+                          executor=self.executor, ray_address=self.ray_address)  # fmt: skip
+            finally:
+                stop()
         print(f"report: {write_report(self.out)}")
 
 
