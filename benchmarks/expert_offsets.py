@@ -4,7 +4,8 @@ actions plus a constant offset: the wrist held `dz` [m] lower or higher (world z
 action gets `dz / (wrist_speed dt)`, so each step's target is the expert's next wrist pose + dz) and
 the chosen finger actions (`--fingers`, a regular expression on the actuator names) moved by
 `squeeze` (action units, each action in [-1, 1]). Prints the steps each start lasts and the frame it
-failed at; one batch of envs for the whole grid.
+failed at, and the median over the starts of each offset; one batch of envs for the whole grid
+(`--every K`: the starts 0, K, 2K, ... instead of `--starts`).
 
 usage: python benchmarks/expert_offsets.py [--seqs cubesmall_lift] [--hands barrett] [--starts 100 140 150]
     [--dz 0 -0.01 -0.02] [--squeeze 0 0.5] [--fingers 'med|dist'] [--ik '{"hinge_lever": null, "smooth_weight": 10}']
@@ -20,6 +21,7 @@ import sys
 import warnings
 from pathlib import Path
 
+import numpy as np
 import torch
 
 warnings.filterwarnings("ignore")
@@ -41,12 +43,14 @@ def main() -> None:
     ap.add_argument("--dz", nargs="+", type=float, default=[0.0, -0.01, -0.02, -0.03])
     ap.add_argument("--squeeze", nargs="+", type=float, default=[0.0, 0.5])
     ap.add_argument("--fingers", default=".", help="regular expression: the finger actuators squeezed")
+    ap.add_argument("--every", type=int, default=0, help="start at every this many frames (0: --starts)")
     args = ap.parse_args()
-    grid = list(itertools.product(args.starts, args.dz, args.squeeze))
     head = ("start", "dz [cm]", "squeeze", "lasted", "failed at")
     print(f"{'sequence':16s} {'hand':8s} " + " ".join(f"{h:>{max(len(h), 5)}s}" for h in head))
     for seq, name, hand, prepared, shape, expert, _ in experts_of(args):
         task = Task.build(f"{seq}/{name}", {"right": hand}, expert, shape, table_of(prepared, shape))
+        starts = range(0, task.num_frames - 1, args.every) if args.every > 0 else args.starts
+        grid = list(itertools.product(starts, args.dz, args.squeeze))
         env = TaskVecEnv([task], len(grid), nthread=1)
         model = env.groups[0].task.scene.model
         fingers = [model.actuator(i).name for i in range(model.nu) if "wrist" not in model.actuator(i).name]
@@ -67,6 +71,9 @@ def main() -> None:
             end = start + n
             failed = "—" if end >= task.num_frames - 1 else str(end)
             print(f"{seq:16s} {name:8s} {start:5d} {100 * dz:7.1f} {squeeze:7.2f} {n:6d} {failed:>9s}", flush=True)
+        for dz, squeeze in itertools.product(args.dz, args.squeeze):
+            mine = [n for (_, z, q), n in zip(grid, lasted.tolist(), strict=True) if (z, q) == (dz, squeeze)]
+            print(f"  dz {100 * dz:.1f} cm, squeeze {squeeze:.2f}: median {int(np.median(mine))} steps over the starts")
         print(f"  squeezed: {', '.join(fingers[k] for k in chosen)}")
 
 
