@@ -12,12 +12,9 @@ table is written only where at least one of its methods other than UniBYD has a 
 
 from __future__ import annotations
 
-from collections import defaultdict
 from typing import Any
 
-import numpy as np
-
-from unibyd.bench.report import mean_std
+from unibyd.bench.report import mean_std, per_seed
 
 TABLES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("table1", "Table 1: UniBYD against the baselines", ("retarget", "maniptrans", "dexmachina", "only_rl", "unibyd")),
@@ -36,16 +33,6 @@ LABELS = {"retarget": "Retarget", "maniptrans": "ManipTrans-style", "dexmachina"
 ROWS = (("SR", 100.0, "SR ↑ (%)", max), ("PE_cm", 1.0, "PE ↓ (cm)", min), ("OE_deg", 1.0, "OE ↓ (°)", min),
         ("AS", 1.0, "AS ↑", max))  # fmt: skip
 """(row key, scale, label, which value is best)."""
-
-
-def per_seed(rows: list[dict[str, Any]], key: str, scale: float) -> list[float]:
-    """One method's runs in one group: for each seed the mean of `scale * row[key]` over its tasks
-    (runs without the value left out; a seed with none gives nothing)."""
-    by_seed: dict[int, list[float]] = defaultdict(list)
-    for r in rows:
-        if r.get(key) is not None:
-            by_seed[int(r["seed"])].append(scale * float(r[key]))
-    return [float(np.mean(v)) for _, v in sorted(by_seed.items())]
 
 
 def paper_table(rows: list[dict[str, Any]], methods: tuple[str, ...]) -> tuple[list[str], list[list[str]]] | None:

@@ -73,24 +73,30 @@ def mean_std(values: list[float]) -> tuple[float, float]:
     return float(a.mean()), float(a.std())
 
 
+def per_seed(rows: list[dict[str, Any]], key: str, scale: float = 1.0) -> list[float]:
+    """One method's runs in one group: for each seed the mean of `scale * row[key]` over its tasks
+    (runs without the value left out; a seed with none gives nothing), in seed order."""
+    by_seed: dict[int, list[float]] = defaultdict(list)
+    for r in rows:
+        if r.get(key) is not None:
+            by_seed[int(r["seed"])].append(scale * float(r[key]))
+    return [float(np.mean(v)) for _, v in sorted(by_seed.items())]
+
+
 def group_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     """Header and rows of the methods x groups table (strings, `mean ± std`)."""
     groups = _ordered([r["group"] for r in rows])
     methods = _ordered([r["method"] for r in rows])
-    # per (method, group, seed): the mean over the group's tasks
-    cell: dict[tuple[str, str, int], list[dict[str, Any]]] = defaultdict(list)
-    for r in rows:
-        cell[(r["method"], r["group"], r["seed"])].append(r)
     header = ["method"] + [f"{g} {label}" for g in groups for _, _, label in METRICS]
     header += ["env steps to 80 % SR", "AS (0-10)"]
     body = []
     for m in methods:
         line = [m]
         for g in groups:
-            seeds = sorted(s for (mm, gg, s) in cell if mm == m and gg == g)
+            mine = [r for r in rows if (r["method"], r["group"]) == (m, g)]
             for key, scale, _ in METRICS:
-                per_seed = [scale * float(np.mean([r[key] for r in cell[(m, g, s)]])) for s in seeds]
-                line.append("—" if not per_seed else "{:.1f} ± {:.1f}".format(*mean_std(per_seed)))
+                values = per_seed(mine, key, scale)  # per seed the mean over the group's tasks
+                line.append("—" if not values else "{:.1f} ± {:.1f}".format(*mean_std(values)))
         reached = [r["steps_to_sr"] for r in rows if r["method"] == m and r.get("steps_to_sr") is not None]
         total = sum(1 for r in rows if r["method"] == m)
         line.append(f"{np.mean(reached):.3g} ({len(reached)}/{total} runs)" if reached else f"never (0/{total})")
@@ -140,9 +146,6 @@ def _csv(header: list[str], body: list[list[str]]) -> bytes:
     w.writerow(header)
     w.writerows(body)
     return buf.getvalue().encode()
-
-
-CURVE_KEYS = ("steps", "minutes", "SR", "length")
 
 
 def curve_series(row: dict[str, Any]) -> dict[str, list[float]]:
