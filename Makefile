@@ -5,6 +5,8 @@ BIN := $(VENV)/bin
 SRC := src tests benchmarks
 # torch first, so that the unpinned requirement in pyproject is already met (override for CUDA builds)
 TORCH ?= torch==2.13.0
+# test processes (pytest-xdist): one per core, at most 4 (each holds torch, MuJoCo and Warp); 0 runs serially
+TEST_WORKERS ?= auto
 
 .PHONY: venv demo test lint format type bench clean
 
@@ -21,7 +23,7 @@ demo: venv  ## hands, synthetic demos, retargeting, replays, task episodes -> ou
 	$(BIN)/unibyd demo
 
 test: venv  ## the test suite (uses ../shared or $$UNIBYD_SHARED when present, skips without)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --maxprocesses 4 --dist loadfile --durations 15
 
 lint: venv
 	$(BIN)/ruff check $(SRC)
