@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -34,6 +35,16 @@ def test_in_flight_lists_unfinished_entries_and_a_first_stage(tmp_path: Path) ->
     _log(runs / "maniptrans" / "seed0" / "metrics.jsonl", range(1, 3))  # second stage
     assert describe(tmp_path) == "base s1 ep 12, maniptrans s0 ep 2"
     assert describe(tmp_path / "nothing") == ""
+
+
+def test_an_entry_whose_log_stopped_growing_is_not_in_flight(tmp_path: Path) -> None:
+    runs = tmp_path / "runs" / "lift__panda"
+    _log(runs / "base" / "seed0" / "metrics.jsonl", range(1, 6))
+    _log(runs / "se" / "seed0" / "metrics.jsonl", range(1, 9))  # a killed sweep's entry, 20 min ago
+    old = time.time() - 1200
+    os.utime(runs / "se" / "seed0" / "metrics.jsonl", (old, old))
+    assert in_flight(tmp_path) == [("base s0", 5)]
+    assert in_flight(tmp_path, stale_after=1800) == [("base s0", 5), ("se s0", 8)]
 
 
 def test_watch_reports_until_stopped(tmp_path: Path) -> None:

@@ -105,8 +105,11 @@ def test_each_method_switches_exactly_its_mechanism() -> None:
 
 
 def test_sweep_writes_one_json_per_entry_resumes_and_reports(tmp_path: Path) -> None:
-    rows = run_sweep([LIFT], ["retarget", "base"], 1, tmp_path, TINY, Paths())
-    assert [r["method"] for r in rows] == ["retarget", "base"]
+    heard: list[str] = []
+    rows = run_sweep(
+        [LIFT], ["retarget", "base"], 1, tmp_path, TINY, Paths(), progress=lambda r: heard.append(r["method"])
+    )
+    assert [r["method"] for r in rows] == ["retarget", "base"] == heard
     files = [entry_path(tmp_path, LIFT, m, 0) for m in ("retarget", "base")]
     assert all(f.exists() for f in files)
     trained = json.loads(files[1].read_text())
@@ -115,8 +118,11 @@ def test_sweep_writes_one_json_per_entry_resumes_and_reports(tmp_path: Path) -> 
     assert len(trained["curve"]) == TINY.max_epochs  # evaluated every epoch
     assert json.loads(files[0].read_text())["epochs"] == 0  # the Retarget baseline trains nothing
     stamps = [f.stat().st_mtime_ns for f in files]
-    again = run_sweep([LIFT], ["retarget", "base"], 1, tmp_path, TINY, Paths())
+    again = run_sweep(
+        [LIFT], ["retarget", "base"], 1, tmp_path, TINY, Paths(), progress=lambda r: heard.append(r["method"])
+    )
     assert [f.stat().st_mtime_ns for f in files] == stamps and again == rows  # skipped, same content
+    assert heard == ["retarget", "base"]  # entries read back are not reported as run (the bar's rate)
     text = write_report(tmp_path).read_text()
     assert "| retarget |" in text and "| base |" in text and (tmp_path / "results.csv").exists()
     with pytest.raises(BenchError, match="unknown methods"):

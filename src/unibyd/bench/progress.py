@@ -3,18 +3,23 @@ local pool and for Ray alike (the run folders are under `--out`, which every nod
 
 An entry is in flight when its run folder `OUT/runs/<task>/<method>/seed<k>/` has a `metrics.jsonl`
 and its JSON `seed<k>.json` is not written yet; a ManipTrans-style entry trains its hand-only
-imitator first, in `seed<k>/imitator/`.
+imitator first, in `seed<k>/imitator/`. An entry whose log has not grown for `STALE_AFTER` seconds
+is not in flight: a sweep killed mid-entry leaves it so until a later sweep resumes it.
 """
 
 from __future__ import annotations
 
 import json
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 
 TAIL_BYTES = 8192
 """How much of a `metrics.jsonl` is read from its end to find the last logged epoch (a line is ~2 KB)."""
+STALE_AFTER = 900.0
+"""Seconds without a new metrics line after which an entry counts as stopped, not in flight (an epoch
+takes seconds; an entry's final evaluation a few minutes)."""
 
 
 def last_epoch(metrics: Path) -> int | None:
@@ -35,18 +40,20 @@ def last_epoch(metrics: Path) -> int | None:
     return None
 
 
-def in_flight(out: Path) -> list[tuple[str, int]]:
+def in_flight(out: Path, stale_after: float = STALE_AFTER) -> list[tuple[str, int]]:
     """(label, epoch) of each entry under `out` that is training now, label `<method> s<seed>` with
-    ` imitator` while a two-stage entry trains its first stage; sorted by label."""
+    ` imitator` while a two-stage entry trains its first stage; sorted by label. Entries whose log is
+    older than `stale_after` seconds are left out (stopped, waiting to be resumed)."""
     found = []
+    now = time.time()
     for run in sorted((out / "runs").glob("*/*/seed*")):
         if not run.is_dir() or run.with_suffix(".json").exists():
             continue
-        label = f"{run.parent.name} s{run.name.removeprefix('seed')}"
-        epoch = last_epoch(run / "metrics.jsonl")
-        if epoch is None and not (run / "imitator" / "done").exists():
-            epoch, label = last_epoch(run / "imitator" / "metrics.jsonl"), f"{label} imitator"
-        if epoch is not None:
+        label, metrics = f"{run.parent.name} s{run.name.removeprefix('seed')}", run / "metrics.jsonl"
+        if not metrics.exists() and not (run / "imitator" / "done").exists():
+            label, metrics = f"{label} imitator", run / "imitator" / "metrics.jsonl"
+        epoch = last_epoch(metrics)
+        if epoch is not None and now - metrics.stat().st_mtime <= stale_after:
             found.append((label, epoch))
     return found
 

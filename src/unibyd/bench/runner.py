@@ -223,13 +223,17 @@ def run_sweep(
     has every task and method of its first seeds rather than all seeds of its first tasks).
     `executor` `local`: here, `workers` > 1 in that many processes; `ray`: one Ray task per entry on
     the cluster at `ray_address` (None: `$RAY_ADDRESS`, else a local Ray instance), each asking for
-    the CPUs its budget uses. `budget`: every entry's, or a task's budget by task (`task_budget`)."""
+    the CPUs its budget uses. `budget`: every entry's, or a task's budget by task (`task_budget`).
+    Entries whose JSON exists are read back first and not reported to `progress`, which hears of
+    each entry this call runs (so a resumed sweep's rate and ETA count only those)."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise BenchError(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")
     budget_of = budget if callable(budget) else (lambda _: budget)
     jobs = [(t, m, s, budget_of(t)) for s in range(seeds) for t in tasks for m in methods]
-    rows: list[dict[str, Any]] = []
+    done = {j[:3] for j in jobs if entry_path(out, *j[:3]).exists()}
+    rows: list[dict[str, Any]] = [json.loads(entry_path(out, *j[:3]).read_text()) for j in jobs if j[:3] in done]
+    jobs = [j for j in jobs if j[:3] not in done]
 
     def finished(row: dict[str, Any]) -> None:
         rows.append(row)
@@ -257,21 +261,13 @@ def run_sweep(
 def _run_on_ray(
     jobs: list[tuple[TaskSpec, str, int, Budget]], out: Path, paths: Paths, address: str | None
 ) -> Iterator[dict[str, Any]]:
-    """Each entry as a Ray task; yields rows as they finish. Entries whose JSON exists are read here,
-    not sent. The output and data folders must be on a file system every node sees (the tasks write
-    their JSONs and run folders into `out`)."""
+    """Each entry as a Ray task; yields rows as they finish. The output and data folders must be on a
+    file system every node sees (the tasks write their JSONs and run folders into `out`)."""
     try:
         import ray
     except ImportError:
         raise BenchError("--executor ray needs Ray: pip install 'unibyd[ray]'") from None
-    todo = []
-    for t, m, s, b in jobs:
-        path = entry_path(out, t, m, s)
-        if path.exists():
-            yield json.loads(path.read_text())
-        else:
-            todo.append((t, m, s, b))
-    if not todo:
+    if not jobs:
         return
     started = not ray.is_initialized()
     if started:
@@ -280,7 +276,7 @@ def _run_on_ray(
         remote = ray.remote(max_retries=1)(run_entry)
         pending = [
             remote.options(num_cpus=max(b.nthread or 1, b.torch_threads or 1)).remote(t, m, s, out.resolve(), b, paths)
-            for t, m, s, b in todo
+            for t, m, s, b in jobs
         ]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
