@@ -51,7 +51,7 @@ class Bench:
 
         from unibyd.bench.progress import watch
         from unibyd.bench.report import write_report
-        from unibyd.bench.runner import Budget, Paths, entry_path, run_sweep, task_budget
+        from unibyd.bench.runner import Budget, Paths, finished_entries, run_sweep, task_budget
         from unibyd.bench.suite import select, tier_tasks
 
         tasks = select(tier_tasks(self.tier), self.hands, self.groups)
@@ -66,7 +66,7 @@ class Bench:
 
         paths = Paths(self.data, self.hands_dir, self.objects)
         n = len(tasks) * len(methods) * seeds
-        done_before = sum(entry_path(self.out, t, m, s).exists() for s in range(seeds) for t in tasks for m in methods)
+        done_before = len(finished_entries(self.out, ((t, m, s) for s in range(seeds) for t in tasks for m in methods)))
         with tqdm(total=n, initial=done_before, desc=f"bench {self.tier}", unit="run") as bar:
             status = {"running": "", "last": ""}  # the entries in flight (their epochs), the last one done
 

@@ -16,7 +16,7 @@ import json
 import os
 import socket
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, Literal
 
@@ -71,6 +71,12 @@ class Paths:
 
 def entry_path(out: Path, task: TaskSpec, method: str, seed: int) -> Path:
     return out / "runs" / task.name.replace("/", "__") / method / f"seed{seed}.json"
+
+
+def finished_entries(out: Path, entries: Iterable[tuple[TaskSpec, str, int]]) -> dict[tuple[TaskSpec, str, int], Path]:
+    """The JSON of each of `entries` (task, method, seed) that a sweep has already written under `out`."""
+    paths = {e: entry_path(out, *e) for e in entries}
+    return {e: p for e, p in paths.items() if p.exists()}
 
 
 def _demo_file(out: Path, task: TaskSpec, paths: Paths) -> Path:
@@ -231,8 +237,8 @@ def run_sweep(
         raise BenchError(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")
     budget_of = budget if callable(budget) else (lambda _: budget)
     jobs = [(t, m, s, budget_of(t)) for s in range(seeds) for t in tasks for m in methods]
-    done = {j[:3] for j in jobs if entry_path(out, *j[:3]).exists()}
-    rows: list[dict[str, Any]] = [json.loads(entry_path(out, *j[:3]).read_text()) for j in jobs if j[:3] in done]
+    done = finished_entries(out, (j[:3] for j in jobs))
+    rows: list[dict[str, Any]] = [json.loads(path.read_text()) for path in done.values()]
     jobs = [j for j in jobs if j[:3] not in done]
 
     def finished(row: dict[str, Any]) -> None:
