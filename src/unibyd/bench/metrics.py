@@ -12,11 +12,20 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 POS_TOL_M = 0.03
 ROT_TOL_RAD = float(np.deg2rad(30.0))
+SR_GOAL = 0.8
+"""Periodic evaluation SR whose first crossing is reported (env steps, minutes and epoch to SR)."""
+
+
+def first_at_goal(records: Sequence[dict[str, Any]], goal: float = SR_GOAL) -> dict[str, Any] | None:
+    """The first of a run's logged epochs (`metrics.jsonl` records, or an entry's `curve`) whose
+    periodic evaluation SR (`eval/SR`) reached `goal`; None if none did."""
+    return next((m for m in records if m.get("eval/SR", -1.0) >= goal), None)
 
 
 def position_error(pos: np.ndarray, target: np.ndarray) -> np.ndarray:

@@ -4,8 +4,10 @@ The paper's Tables 1 and 2 and the appendix ablations in its own layout (`bench.
 metric rows per hand group, a column per method; `results_table1.csv`, `results_table2.csv`,
 `results_appendix.csv`); then one row per method, per hand group SR [%] / PE [cm] / OE [deg], each
 the mean over the group's tasks of a seed, then mean +- std over seeds, plus env steps to 80 % SR
-(`results.csv`). Written with `results.md` and `curves.png` (periodic evaluation SR and training
-episode length over env steps and minutes).
+(`results.csv`); per task the same over seeds (`results_tasks.csv`); every seed's SR and first
+epoch at 80 % (`results_seeds.csv`, `bench.seeds`), with the sweep's summed training time. Written
+with `results.md` and `curves.png` (periodic evaluation SR and training episode length over env
+steps and minutes).
 AS (`unibyd score` on an entry's run folder, `OUT/runs/<task>/<method>/seed<k>/`) where it was
 computed, `—` where not.
 """
@@ -233,9 +235,15 @@ def write_report(out: Path, videos: bool = False) -> Path:
     for stem, _, h, b in tables:
         atomic_write(out / f"results_{stem}.csv", _csv(h, b))
     paper = "".join(f"## {title}\n\n{markdown(h, b)}\n" for _, title, h, b in tables)
-    text = (f"# Benchmark: {len(rows)} runs\n\nMethods:\n{mech}\n\n{paper}"
+    from unibyd.bench.seeds import compute_summary, seed_table
+
+    sh, sb = seed_table(rows, list(dict.fromkeys(line[0] for line in tb)), _ordered([r["method"] for r in rows]))
+    atomic_write(out / "results_seeds.csv", _csv(sh, sb))
+    text = (f"# Benchmark: {len(rows)} runs\n\n{compute_summary(rows)}\n\nMethods:\n{mech}\n\n{paper}"
             f"## Every method by hand group (mean ± std over seeds)\n\n"
-            f"{markdown(gh, gb)}\n## By task\n\n{markdown(th, tb)}")  # fmt: skip
+            f"{markdown(gh, gb)}\n## By task\n\n{markdown(th, tb)}\n"
+            f"## Per seed: SR [%] (at 2 cm), first epoch whose periodic SR reached 80 %\n\n"
+            f"{markdown(sh, sb)}")  # fmt: skip
     if curves is not None:
         text += "\n![evaluation SR and episode length over env steps and minutes](curves.png)\n"
     figures = epoch_figures(out, rows) if videos else []

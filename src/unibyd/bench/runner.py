@@ -21,13 +21,11 @@ from pathlib import Path
 from typing import Any, Literal
 
 from unibyd.bench.methods import METHODS
+from unibyd.bench.metrics import SR_GOAL, first_at_goal
 from unibyd.bench.suite import TaskSpec
 from unibyd.errors import BenchError
 from unibyd.fileio import atomic_write
 from unibyd.rl.runner import TrainConfig
-
-SR_GOAL = 0.8
-"""Periodic evaluation SR whose first crossing is reported as env steps and minutes to SR."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,10 +137,10 @@ def _imitator_budget(budget: Budget, share: float) -> Budget:
 
 def time_to_goal(metrics: list[dict[str, Any]], goal: float = SR_GOAL) -> dict[str, float | None]:
     """Env steps and minutes at the first periodic evaluation with SR >= goal (None: never)."""
-    for m in metrics:
-        if m.get("eval/SR", -1.0) >= goal:
-            return {"steps_to_sr": float(m["samples"]), "minutes_to_sr": m["time/elapsed"] / 60.0}
-    return {"steps_to_sr": None, "minutes_to_sr": None}
+    m = first_at_goal(metrics, goal)
+    if m is None:
+        return {"steps_to_sr": None, "minutes_to_sr": None}
+    return {"steps_to_sr": float(m["samples"]), "minutes_to_sr": m["time/elapsed"] / 60.0}
 
 
 def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget, paths: Paths) -> dict[str, Any]:
