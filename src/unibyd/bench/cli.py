@@ -27,6 +27,9 @@ class Bench:
     """Only these hand groups (e.g. 2-finger)."""
     seeds: int | None = None
     """Seeds per entry (default: 1 for smoke, 3 otherwise)."""
+    first_seed: int = 0
+    """The first seed: the sweep runs seeds `first_seed .. first_seed + seeds - 1` (e.g. `--seeds 2
+    --first-seed 3` adds seeds 3 and 4 to a folder that has 0-2)."""
     workers: int = 1
     """Entries run side by side in separate processes."""
     executor: Literal["local", "ray"] = "local"
@@ -58,15 +61,17 @@ class Bench:
         if not tasks:
             raise SystemExit(f"error: no task of tier {self.tier} matches --hands {self.hands} --groups {self.groups}")
         methods = self.methods or (SMOKE_METHODS if self.tier == "smoke" else DEV_METHODS)
-        seeds = self.seeds or (1 if self.tier == "smoke" else 3)
+        if self.first_seed < 0:
+            raise SystemExit(f"error: --first-seed must be >= 0, not {self.first_seed}")
+        seeds = range(self.first_seed, self.first_seed + (self.seeds or (1 if self.tier == "smoke" else 3)))
         tier_budget = Budget.smoke() if self.tier == "smoke" else Budget(max_minutes=30.0)
 
         def budget(task: TaskSpec) -> Budget:
             return task_budget(tier_budget, task, self.max_minutes, self.max_epochs)
 
         paths = Paths(self.data, self.hands_dir, self.objects)
-        n = len(tasks) * len(methods) * seeds
-        done_before = len(finished_entries(self.out, ((t, m, s) for s in range(seeds) for t in tasks for m in methods)))
+        n = len(tasks) * len(methods) * len(seeds)
+        done_before = len(finished_entries(self.out, ((t, m, s) for s in seeds for t in tasks for m in methods)))
         with tqdm(total=n, initial=done_before, desc=f"bench {self.tier}", unit="run") as bar:
             status = {"running": "", "last": ""}  # the entries in flight (their epochs), the last one done
 

@@ -218,13 +218,14 @@ Executor = Literal["local", "ray"]
 
 
 def run_sweep(
-    tasks: Sequence[TaskSpec], methods: Sequence[str], seeds: int, out: Path,
+    tasks: Sequence[TaskSpec], methods: Sequence[str], seeds: int | Sequence[int], out: Path,
     budget: Budget | Callable[[TaskSpec], Budget], paths: Paths,
     workers: int = 1, progress: Callable[[dict[str, Any]], None] | None = None, executor: Executor = "local",
     ray_address: str | None = None,
 ) -> list[dict[str, Any]]:  # fmt: skip
     """Every (task, method, seed) entry, in completion order; started seed by seed (a sweep cut short
-    has every task and method of its first seeds rather than all seeds of its first tasks).
+    has every task and method of its first seeds rather than all seeds of its first tasks). `seeds`:
+    how many (0 .. seeds - 1), or which.
     `executor` `local`: here, `workers` > 1 in that many processes; `ray`: one Ray task per entry on
     the cluster at `ray_address` (None: `$RAY_ADDRESS`, else a local Ray instance), each asking for
     the CPUs its budget uses. `budget`: every entry's, or a task's budget by task (`task_budget`).
@@ -234,7 +235,8 @@ def run_sweep(
     if unknown:
         raise BenchError(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")
     budget_of = budget if callable(budget) else (lambda _: budget)
-    jobs = [(t, m, s, budget_of(t)) for s in range(seeds) for t in tasks for m in methods]
+    seed_list = range(seeds) if isinstance(seeds, int) else seeds
+    jobs = [(t, m, s, budget_of(t)) for s in seed_list for t in tasks for m in methods]
     done = finished_entries(out, (j[:3] for j in jobs))
     rows: list[dict[str, Any]] = [json.loads(path.read_text()) for path in done.values()]
     jobs = [j for j in jobs if j[:3] not in done]
