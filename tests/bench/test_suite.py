@@ -12,8 +12,9 @@ import pytest
 import torch
 
 from tests.conftest import shared_dir
+from unibyd.bench.curves import curve_series
 from unibyd.bench.methods import HAND_TERMS, METHODS
-from unibyd.bench.report import curve_series, group_table, load_rows, task_table, write_report
+from unibyd.bench.report import group_table, load_rows, task_table, write_report
 from unibyd.bench.runner import Budget, Paths, entry_path, run_sweep, task_budget, train_config
 from unibyd.bench.suite import GRAB_CATEGORIES, GROUP_HANDS, TaskSpec, full_suite, select, tier_tasks
 from unibyd.errors import BenchError

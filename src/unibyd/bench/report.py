@@ -6,8 +6,8 @@ metric rows per hand group, a column per method; `results_table1.csv`, `results_
 the mean over the group's tasks of a seed, then mean +- std over seeds, plus env steps to 80 % SR
 (`results.csv`); per task the same over seeds (`results_tasks.csv`); every seed's SR and first
 epoch at 80 % (`results_seeds.csv`, `bench.seeds`), with the sweep's summed training time. Written
-with `results.md` and `curves.png` (periodic evaluation SR and training episode length over env
-steps and minutes).
+with `results.md` and, per task, its training curves (`bench.curves`: periodic evaluation SR and
+training episode length over env steps and minutes, per method and per seed).
 AS (`unibyd score` on an entry's run folder, `OUT/runs/<task>/<method>/seed<k>/`) where it was
 computed, `—` where not.
 """
@@ -150,53 +150,6 @@ def _csv(header: list[str], body: list[list[str]]) -> bytes:
     return buf.getvalue().encode()
 
 
-def curve_series(row: dict[str, Any]) -> dict[str, list[float]]:
-    """One entry's periodic checks as series: `steps` (env steps), `minutes` (training wall-clock),
-    `SR` [%] (the periodic evaluation's) and `length` (the mean training episode length [steps] at that
-    epoch; NaN where the JSON predates it). A two-stage entry (ManipTrans) counts its imitator's steps
-    and minutes first, as its `env_steps` and `steps_to_sr` do."""
-    steps0, minutes0 = float(row.get("imitator_env_steps", 0.0)), float(row.get("imitator_minutes", 0.0))
-    curve = row.get("curve") or []
-    return {
-        "steps": [steps0 + float(p["samples"]) for p in curve],
-        "minutes": [minutes0 + float(p["time/elapsed"]) / 60.0 for p in curve],
-        "SR": [100.0 * float(p["eval/SR"]) for p in curve],
-        "length": [float(p.get("episode/length", float("nan"))) for p in curve],
-    }
-
-
-def plot_curves(rows: list[dict[str, Any]], path: Path) -> Path | None:
-    """The paper's appendix figure: periodic evaluation SR (top) and training episode length (bottom)
-    over env steps (left) and training minutes (right), one line per (task, method, seed), a colour
-    per method."""
-    curves = [r for r in rows if r.get("curve")]
-    if not curves:
-        return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex="col", constrained_layout=True)
-    colours: dict[str, Any] = {}
-    for r in curves:
-        c = colours.setdefault(r["method"], f"C{len(colours) % 10}")
-        s = curve_series(r)
-        label = r["method"] if r is next(q for q in curves if q["method"] == r["method"]) else None
-        for row, key in enumerate(("SR", "length")):
-            axes[row, 0].plot(s["steps"], s[key], color=c, alpha=0.8, label=label if row == 0 else None)
-            axes[row, 1].plot(s["minutes"], s[key], color=c, alpha=0.8)
-    axes[0, 0].set(ylabel="evaluation SR [%]", ylim=(-3, 103))
-    axes[0, 1].set(ylim=(-3, 103))
-    axes[1, 0].set(xlabel="env steps", ylabel="training episode length [steps]")
-    axes[1, 1].set(xlabel="training minutes")
-    axes[0, 0].legend(fontsize=8)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return atomic_write(path, buf.getvalue())
-
-
 def epoch_figures(out: Path, rows: list[dict[str, Any]]) -> list[tuple[str, Path]]:
     """The epoch figure (`bench.epochs`) of every trained entry with snapshots, into `out/figures/`;
     (entry label, PNG path) each. Figures newer than their run's last checkpoint are kept."""
@@ -226,7 +179,10 @@ def write_report(out: Path, videos: bool = False) -> Path:
     th, tb = task_table(rows)
     atomic_write(out / "results.csv", _csv(gh, gb))
     atomic_write(out / "results_tasks.csv", _csv(th, tb))
-    curves = plot_curves(rows, out / "curves.png")
+    from unibyd.bench.curves import plot_curves
+
+    methods = _ordered([r["method"] for r in rows])
+    curves = plot_curves(rows, out / "figures", methods)
     mech = "\n".join(f"- `{m}`: {next(r['mechanism'] for r in rows if r['method'] == m)}"
                      for m in _ordered([r["method"] for r in rows]))  # fmt: skip
     from unibyd.bench.paper_tables import paper_tables
@@ -237,15 +193,17 @@ def write_report(out: Path, videos: bool = False) -> Path:
     paper = "".join(f"## {title}\n\n{markdown(h, b)}\n" for _, title, h, b in tables)
     from unibyd.bench.seeds import compute_summary, seed_table
 
-    sh, sb = seed_table(rows, list(dict.fromkeys(line[0] for line in tb)), _ordered([r["method"] for r in rows]))
+    sh, sb = seed_table(rows, list(dict.fromkeys(line[0] for line in tb)), methods)
     atomic_write(out / "results_seeds.csv", _csv(sh, sb))
     text = (f"# Benchmark: {len(rows)} runs\n\n{compute_summary(rows)}\n\nMethods:\n{mech}\n\n{paper}"
             f"## Every method by hand group (mean ± std over seeds)\n\n"
             f"{markdown(gh, gb)}\n## By task\n\n{markdown(th, tb)}\n"
             f"## Per seed: SR [%] (at 2 cm), first epoch whose periodic SR reached 80 %\n\n"
             f"{markdown(sh, sb)}")  # fmt: skip
-    if curves is not None:
-        text += "\n![evaluation SR and episode length over env steps and minutes](curves.png)\n"
+    for task, overview, seeds in curves:
+        text += (f"\n### Training curves: {task}\n\n"
+                 f"![{task}: evaluation SR and episode length over env steps and minutes]({overview.relative_to(out)})"
+                 f"\n\n![{task}: each seed]({seeds.relative_to(out)})\n")  # fmt: skip
     figures = epoch_figures(out, rows) if videos else []
     if figures:
         text += "\n## Rollouts at the snapshot epochs (evaluation trial 0; GIF beside each PNG)\n\n"
