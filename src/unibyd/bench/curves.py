@@ -4,8 +4,9 @@
   (bottom) over env steps (left) and training minutes (right); per method the mean over its seeds
   (bold, labelled with the seed count) over the span every seed covers, each seed a faint line;
 - `OUT/figures/<task>_curves_seeds.png`: a panel per method, SR over env steps, a line per seed
-  labelled with its final SR. Where a method's seeds split (some cross 80 %, some stay near 0),
-  the mean reads as a middling curve no seed followed; this figure shows which seed did what.
+  labelled with its reported SR (100 trials of its kept checkpoint). Where a method's seeds split
+  (some cross 80 %, some stay near 0), the mean reads as a middling curve no seed followed; this
+  figure shows which seed did what.
 """
 
 from __future__ import annotations
