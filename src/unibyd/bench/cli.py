@@ -48,13 +48,17 @@ class Bench:
     `dev` Inspire task; see `unibyd.bench.suite`)."""
     max_epochs: int | None = None
     """Training epochs per entry at most (default: the tier's, 500 but 1200 for the `dev` Inspire)."""
+    extend: bool = False
+    """Let finished entries that stopped at their budget's epochs or minutes train on from their last
+    checkpoint up to a larger `--max-epochs` / `--max-minutes` (the JSON keeps what each had before,
+    in `extended_from`); without it a finished entry is skipped."""
 
     def run(self) -> None:
         from tqdm import tqdm
 
         from unibyd.bench.progress import watch
         from unibyd.bench.report import write_report
-        from unibyd.bench.runner import Budget, Paths, finished_entries, run_sweep, task_budget
+        from unibyd.bench.runner import Budget, Paths, run_sweep, settled_entries, task_budget
         from unibyd.bench.suite import select, tier_tasks
 
         tasks = select(tier_tasks(self.tier), self.hands, self.groups)
@@ -71,7 +75,8 @@ class Bench:
 
         paths = Paths(self.data, self.hands_dir, self.objects)
         n = len(tasks) * len(methods) * len(seeds)
-        done_before = len(finished_entries(self.out, ((t, m, s) for s in seeds for t in tasks for m in methods)))
+        jobs = ((t, m, s, budget(t)) for s in seeds for t in tasks for m in methods)
+        done_before = len(settled_entries(self.out, jobs, self.extend))
         with tqdm(total=n, initial=done_before, desc=f"bench {self.tier}", unit="run") as bar:
             status = {"running": "", "last": ""}  # the entries in flight (their epochs), the last one done
 
@@ -86,7 +91,7 @@ class Bench:
             stop = watch(self.out, lambda text: show(running=text))
             try:
                 run_sweep(tasks, methods, seeds, self.out, budget, paths, self.workers, done,
-                          executor=self.executor, ray_address=self.ray_address)  # fmt: skip
+                          executor=self.executor, ray_address=self.ray_address, extend=self.extend)  # fmt: skip
             finally:
                 stop()
         print(f"report: {write_report(self.out)}")

@@ -3,7 +3,9 @@
 An entry trains with `unibyd train`'s trainer under a budget (`Budget`), evaluates its best
 checkpoint with `unibyd eval`'s protocol, and writes `OUT/runs/<task>/<method>/seed<k>.json`
 atomically. A sweep skips entries whose JSON exists and resumes an entry whose run folder holds a
-checkpoint (a killed sweep continues where it stopped). Entries run here (`--workers N` processes) or
+checkpoint (a killed sweep continues where it stopped). With `extend`, a finished entry that stopped
+at its budget's epochs or minutes trains on from its last checkpoint when the budget has grown
+(`extends`), and its JSON records what it had before. Entries run here (`--workers N` processes) or
 as Ray tasks on a cluster (`--executor ray`).
 """
 
@@ -77,6 +79,49 @@ def finished_entries(out: Path, entries: Iterable[tuple[TaskSpec, str, int]]) ->
     return {e: p for e, p in paths.items() if p.exists()}
 
 
+def settled_entries(out: Path, jobs: Iterable[tuple[TaskSpec, str, int, Budget]],
+                    extend: bool = False) -> dict[tuple[TaskSpec, str, int], Path]:  # fmt: skip
+    """The JSON of each of `jobs` (task, method, seed, budget) that a sweep will not run: every
+    finished one, but with `extend` not those that `extends` to their budget."""
+    jobs = list(jobs)
+    done = finished_entries(out, (j[:3] for j in jobs))
+    if not extend:
+        return done
+    budgets = {j[:3]: j[3] for j in jobs}
+    return {e: p for e, p in done.items() if not extends(json.loads(p.read_text()), budgets[e])}
+
+
+EXTENSIBLE = ("max_epochs", "max_minutes")
+"""The budget fields an extension may raise; every other must equal the entry's."""
+
+
+def _training_stage(method: str, budget: Budget) -> Budget:
+    """The budget of the run whose checkpoint an entry resumes (ManipTrans-style: its residual stage)."""
+    return _imitator_budget(budget, 2 / 3) if METHODS[method].imitator else budget
+
+
+def extends(row: dict[str, Any], budget: Budget) -> bool:
+    """Whether the finished entry `row` trains on under `budget`: it trains, it stopped at its recorded
+    budget's epochs or minutes (not by the early stop), and `budget` leaves it more of both.
+    Raises `BenchError` when `budget` differs from the recorded one in more than `EXTENSIBLE`.
+    ManipTrans-style's imitator keeps the epochs it had; its residual stage gets two thirds of `budget`."""
+    if METHODS[row["method"]].config is None:
+        return False  # the Retarget replay trains nothing
+    old = row["budget"]
+    new = json.loads(json.dumps(dataclasses.asdict(budget)))
+    differ = [k for k in new if k not in EXTENSIBLE and new[k] != old.get(k)]
+    if differ:
+        changes = ", ".join(f"{k} {old.get(k)} -> {new[k]}" for k in differ)
+        raise BenchError(f"{row['task']} {row['method']} seed {row['seed']}: --extend raises only "
+                         f"{' / '.join(EXTENSIBLE)}, but {changes}")  # fmt: skip
+    was = _training_stage(row["method"], dataclasses.replace(budget, **{k: old[k] for k in EXTENSIBLE}))
+    now = _training_stage(row["method"], budget)
+    minutes = row["train_minutes"] - row.get("imitator_minutes", 0.0)  # the stage's own, evaluations included
+    capped = row["epochs"] >= was.max_epochs or (was.max_minutes is not None and minutes >= was.max_minutes)
+    room = now.max_epochs > row["epochs"] and (now.max_minutes is None or now.max_minutes > minutes)
+    return capped and room
+
+
 def _demo_file(out: Path, task: TaskSpec, paths: Paths) -> Path:
     kind, name = task.demo.split(":", 1)
     if kind == "synth":
@@ -143,17 +188,25 @@ def time_to_goal(metrics: list[dict[str, Any]], goal: float = SR_GOAL) -> dict[s
     return {"steps_to_sr": float(m["samples"]), "minutes_to_sr": m["time/elapsed"] / 60.0}
 
 
-def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget, paths: Paths) -> dict[str, Any]:
-    """Train and evaluate one entry (or load its JSON when it exists); returns the JSON's content."""
+def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget, paths: Paths,
+              extend: bool = False) -> dict[str, Any]:  # fmt: skip
+    """Train and evaluate one entry (or load its JSON when it exists, unless `extend` and it `extends`
+    to `budget`: then it trains on from its checkpoint); returns the JSON's content."""
     from unibyd.rl.cli import Eval, Train
     from unibyd.rl.evaluate import SUMMARY_KEYS, EvalConfig
     from unibyd.rl.report import read_metrics
     from unibyd.rl.runner import BEST, CHECKPOINT
 
     path = entry_path(out, task, method, seed)
+    before: dict[str, Any] | None = None
     if path.exists():
-        return json.loads(path.read_text())
+        written: dict[str, Any] = json.loads(path.read_text())
+        if not (extend and extends(written, budget)):
+            return written
+        before = written
     run_dir = path.with_suffix("")
+    if before is not None and not (run_dir / CHECKPOINT).exists():
+        raise BenchError(f"cannot extend {path}: its run folder has no {CHECKPOINT} to train on from")
     t0 = time.perf_counter()
     first, *more = (_hand_source(task, paths, h) for h in task.hands)  # several: one policy across them
     train = Train(demo=_demo_file(out, task, paths), hand=first, also=tuple(more), objects=paths.objects,
@@ -208,6 +261,10 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
                 row["steps_to_sr"] += steps
                 row["minutes_to_sr"] += minutes
     row["seconds"] = time.perf_counter() - t0
+    if before is not None:  # what the entry had before each extension, oldest first
+        kept = ("budget", "epochs", "evaluated_epoch", "env_steps", "train_minutes", "SR", "SR_2cm", "PE", "OE")
+        row["extended_from"] = [*before.get("extended_from", []), {k: before[k] for k in kept if k in before}]
+        row["seconds"] += before["seconds"]
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"  # where it ran (a Ray node, a pool process)
     payload = json.dumps(row, indent=1)
     atomic_write(path, payload.encode())
@@ -221,7 +278,7 @@ def run_sweep(
     tasks: Sequence[TaskSpec], methods: Sequence[str], seeds: int | Sequence[int], out: Path,
     budget: Budget | Callable[[TaskSpec], Budget], paths: Paths,
     workers: int = 1, progress: Callable[[dict[str, Any]], None] | None = None, executor: Executor = "local",
-    ray_address: str | None = None,
+    ray_address: str | None = None, extend: bool = False,
 ) -> list[dict[str, Any]]:  # fmt: skip
     """Every (task, method, seed) entry, in completion order; started seed by seed (a sweep cut short
     has every task and method of its first seeds rather than all seeds of its first tasks). `seeds`:
@@ -230,14 +287,15 @@ def run_sweep(
     the cluster at `ray_address` (None: `$RAY_ADDRESS`, else a local Ray instance), each asking for
     the CPUs its budget uses. `budget`: every entry's, or a task's budget by task (`task_budget`).
     Entries whose JSON exists are read back first and not reported to `progress`, which hears of
-    each entry this call runs (so a resumed sweep's rate and ETA count only those)."""
+    each entry this call runs (so a resumed sweep's rate and ETA count only those); with `extend`,
+    those that `extends` to their budget train on instead."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise BenchError(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")
     budget_of = budget if callable(budget) else (lambda _: budget)
     seed_list = range(seeds) if isinstance(seeds, int) else seeds
     jobs = [(t, m, s, budget_of(t)) for s in seed_list for t in tasks for m in methods]
-    done = finished_entries(out, (j[:3] for j in jobs))
+    done = settled_entries(out, jobs, extend)
     rows: list[dict[str, Any]] = [json.loads(path.read_text()) for path in done.values()]
     jobs = [j for j in jobs if j[:3] not in done]
 
@@ -247,25 +305,31 @@ def run_sweep(
             progress(row)
 
     if executor == "ray":
-        for row in _run_on_ray(jobs, out, paths, ray_address):
+        for row in _run_on_ray(jobs, out, paths, ray_address, extend):
             finished(row)
         return rows
     if workers <= 1:
         for t, m, s, b in jobs:
-            finished(run_entry(t, m, s, out, b, paths))
+            finished(run_entry(t, m, s, out, b, paths, extend))
         return rows
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = [pool.submit(run_entry, t, m, s, out, b, paths) for t, m, s, b in jobs]
+        futures = [pool.submit(run_entry, t, m, s, out, b, paths, extend) for t, m, s, b in jobs]
         for f in as_completed(futures):
             finished(f.result())
     return rows
 
 
+def _run_job(job: tuple[TaskSpec, str, int, Budget], out: Path, paths: Paths, extend: bool) -> dict[str, Any]:
+    """`run_entry` of one (task, method, seed, budget) job (a Ray task's signature)."""
+    task, method, seed, budget = job
+    return run_entry(task, method, seed, out, budget, paths, extend)
+
+
 def _run_on_ray(
-    jobs: list[tuple[TaskSpec, str, int, Budget]], out: Path, paths: Paths, address: str | None
+    jobs: list[tuple[TaskSpec, str, int, Budget]], out: Path, paths: Paths, address: str | None, extend: bool
 ) -> Iterator[dict[str, Any]]:
     """Each entry as a Ray task; yields rows as they finish. The output and data folders must be on a
     file system every node sees (the tasks write their JSONs and run folders into `out`)."""
@@ -279,10 +343,12 @@ def _run_on_ray(
     if started:
         ray.init(address=address, ignore_reinit_error=True, include_dashboard=False, log_to_driver=False)
     try:
-        remote = ray.remote(max_retries=1)(run_entry)
+        remote = ray.remote(max_retries=1)(_run_job)
         pending = [
-            remote.options(num_cpus=max(b.nthread or 1, b.torch_threads or 1)).remote(t, m, s, out.resolve(), b, paths)
-            for t, m, s, b in jobs
+            remote.options(num_cpus=max(j[3].nthread or 1, j[3].torch_threads or 1)).remote(
+                j, out.resolve(), paths, extend
+            )
+            for j in jobs
         ]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
