@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from unibyd.bench.report import write_report
-from unibyd.bench.seeds import compute_summary, first_crossing, seed_table
+from unibyd.bench.seeds import compute_summary, first_crossing, seed_cell, seed_table
 
 
 def _row(method: str, seed: int, sr: float, curve: list[float] | None, minutes: float = 0.0) -> dict:
@@ -23,6 +23,12 @@ def test_first_crossing_is_the_first_periodic_evaluation_at_80_percent() -> None
     assert first_crossing(_row("gr", 0, 1.0, [0.1, 0.8, 0.5, 1.0])) == 50  # 0.8 counts, a later dip does not
     assert first_crossing(_row("gr", 0, 0.3, [0.1, 0.79])) is None
     assert first_crossing(_row("retarget", 0, 0.0, None)) is None
+
+
+def test_an_extended_seed_shows_what_it_had_before() -> None:
+    row = _row("gr", 0, 0.99, [0.1, 0.2, 0.9]) | {"epochs": 75, "extended_from": [{"SR": 0.25, "epochs": 50}]}
+    assert seed_cell(row) == "99 (50), 75; 25 at 50 -> 75 ep"
+    assert seed_cell(_row("gr", 0, 0.99, [0.1, 0.2, 0.9])) == "99 (50), 75"
 
 
 def test_seed_table_gives_every_seed_and_the_count_that_crossed(tmp_path: Path) -> None:

@@ -20,12 +20,17 @@ def first_crossing(row: dict[str, Any]) -> int | None:
 
 def seed_cell(row: dict[str, Any]) -> str:
     """`SR (SR at 2 cm), epoch` in percent, e.g. `99 (97), 300`; `never` when it did not cross,
-    nothing after the comma for an entry that did not train (no curve)."""
+    nothing after the comma for an entry that did not train (no curve). An extended entry
+    (`unibyd bench --extend`) adds its SR and epochs before, e.g. `99 (99), 575; 0 at 500 -> 750 ep`."""
     text = f"{100 * row['SR']:.0f}" + (f" ({100 * row['SR_2cm']:.0f})" if row.get("SR_2cm") is not None else "")
     if not row.get("curve"):
         return text
     epoch = first_crossing(row)
-    return f"{text}, {'never' if epoch is None else epoch}"
+    text = f"{text}, {'never' if epoch is None else epoch}"
+    if row.get("extended_from"):
+        first = row["extended_from"][0]
+        text += f"; {100 * first['SR']:.0f} at {first['epochs']} -> {row['epochs']} ep"
+    return text
 
 
 def seed_table(rows: list[dict[str, Any]], tasks: list[str], methods: list[str]) -> tuple[list[str], list[list[str]]]:
