@@ -31,7 +31,8 @@ def test_extend_trains_a_capped_entry_on_from_its_checkpoint(tmp_path: Path) -> 
     assert row["epochs"] == 4 and row["env_steps"] == 4 * TINY.num_envs * 32 and len(row["curve"]) == 4
     assert row["budget"]["max_epochs"] == 4
     (was,) = row["extended_from"]
-    assert was["epochs"] == 2 and was["budget"]["max_epochs"] == 2 and was["SR"] == first["SR"]
+    assert was["epochs"] == 2 and was["budget"]["max_epochs"] == 2
+    assert all(was[k] == first[k] for k in ("SR", "SR_2cm", "PE_cm", "OE_deg", "lasted", "evaluated_epoch"))
     after = read_metrics(path.with_suffix(""))
     assert [m["epoch"] for m in after] == [1, 2, 3, 4] and after[:2] == log
     assert row["seconds"] > first["seconds"]  # both stints

@@ -262,7 +262,7 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
                 row["minutes_to_sr"] += minutes
     row["seconds"] = time.perf_counter() - t0
     if before is not None:  # what the entry had before each extension, oldest first
-        kept = ("budget", "epochs", "evaluated_epoch", "env_steps", "train_minutes", "SR", "SR_2cm", "PE", "OE")
+        kept = ("budget", "epochs", "evaluated_epoch", "env_steps", "train_minutes", *SUMMARY_KEYS)
         row["extended_from"] = [*before.get("extended_from", []), {k: before[k] for k in kept if k in before}]
         row["seconds"] += before["seconds"]
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"  # where it ran (a Ray node, a pool process)
