@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from unibyd.bench.runner import Budget, Paths, entry_path, extends, run_sweep
+from unibyd.bench.runner import Budget, Paths, entry_path, extends, outgrown_entries, run_sweep
 from unibyd.bench.suite import TaskSpec
 from unibyd.errors import BenchError
 from unibyd.rl.report import read_metrics
@@ -27,6 +27,8 @@ def test_extend_trains_a_capped_entry_on_from_its_checkpoint(tmp_path: Path) -> 
     longer = dataclasses.replace(TINY, max_epochs=4)
     stamp = path.stat().st_mtime_ns
     assert run_sweep([LIFT], ["base"], 1, tmp_path, longer, Paths()) == [first] and path.stat().st_mtime_ns == stamp
+    assert outgrown_entries(tmp_path, [(LIFT, "base", 0, longer)]) == [path]  # what `unibyd bench` notes
+    assert outgrown_entries(tmp_path, [(LIFT, "base", 0, TINY)]) == []
     (row,) = run_sweep([LIFT], ["base"], 1, tmp_path, longer, Paths(), extend=True)
     assert row["epochs"] == 4 and row["env_steps"] == 4 * TINY.num_envs * 32 and len(row["curve"]) == 4
     assert row["budget"]["max_epochs"] == 4
@@ -39,6 +41,7 @@ def test_extend_trains_a_capped_entry_on_from_its_checkpoint(tmp_path: Path) -> 
     stamp = path.stat().st_mtime_ns
     assert run_sweep([LIFT], ["base"], 1, tmp_path, longer, Paths(), extend=True) == [row]
     assert path.stat().st_mtime_ns == stamp
+    assert outgrown_entries(tmp_path, [(LIFT, "base", 0, longer)]) == []
 
 
 def _row(method: str, epochs: int, minutes: float, budget: Budget, **more: Any) -> dict[str, Any]:

@@ -58,7 +58,7 @@ class Bench:
 
         from unibyd.bench.progress import watch
         from unibyd.bench.report import write_report
-        from unibyd.bench.runner import Budget, Paths, run_sweep, settled_entries, task_budget
+        from unibyd.bench.runner import Budget, Paths, outgrown_entries, run_sweep, settled_entries, task_budget
         from unibyd.bench.suite import select, tier_tasks
 
         tasks = select(tier_tasks(self.tier), self.hands, self.groups)
@@ -75,8 +75,12 @@ class Bench:
 
         paths = Paths(self.data, self.hands_dir, self.objects)
         n = len(tasks) * len(methods) * len(seeds)
-        jobs = ((t, m, s, budget(t)) for s in seeds for t in tasks for m in methods)
+        jobs = [(t, m, s, budget(t)) for s in seeds for t in tasks for m in methods]
         done_before = len(settled_entries(self.out, jobs, self.extend))
+        outgrown = [] if self.extend else outgrown_entries(self.out, jobs)
+        if outgrown:
+            print(f"note: {len(outgrown)} finished entries stopped at a smaller budget than this sweep's and are "
+                  f"read back as they are (--extend trains them on), e.g. {outgrown[0]}")  # fmt: skip
         with tqdm(total=n, initial=done_before, desc=f"bench {self.tier}", unit="run") as bar:
             status = {"running": "", "last": ""}  # the entries in flight (their epochs), the last one done
 

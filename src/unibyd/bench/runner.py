@@ -91,6 +91,18 @@ def settled_entries(out: Path, jobs: Iterable[tuple[TaskSpec, str, int, Budget]]
     return {e: p for e, p in done.items() if not extends(json.loads(p.read_text()), budgets[e])}
 
 
+def outgrown_entries(out: Path, jobs: Iterable[tuple[TaskSpec, str, int, Budget]]) -> list[Path]:
+    """The JSONs of `jobs` that `--extend` would train on: finished under a smaller budget than the
+    job's (none where a budget differs in more than `EXTENSIBLE`; `extends` names that)."""
+    jobs = list(jobs)
+    done = finished_entries(out, (j[:3] for j in jobs))
+    try:
+        kept = settled_entries(out, jobs, extend=True)
+    except BenchError:
+        return []
+    return [p for e, p in done.items() if e not in kept]
+
+
 EXTENSIBLE = ("max_epochs", "max_minutes")
 """The budget fields an extension may raise; every other must equal the entry's."""
 
