@@ -13,7 +13,7 @@ Tiers:
   unibyd and 3 seeds, sized from the trainer's measured time to SR on one core: 500 epochs or 30
   minutes (the two-hand lift: UniBYD's first periodic SR >= 0.8 at 10-13 min), the Panda
   `cubesmall_lift` 750 epochs or 60 minutes (its seeds' first periodic SR >= 0.8 came at epochs
-  250-500 of a 500-epoch budget, and at 550-600 for the seeds extended to 750: docs/results.md),
+  250-500 of a 500-epoch budget, and at 550-675 for four of seven seeds extended to 750: docs/results.md),
   the Inspire 1200 epochs or 50 minutes (its first 1.0 at epoch 1000, 42.6 min). Its 24 trained
   entries take about 8 hours on two workers here (docs/results.md);
 - `full`: every task x hand of the groups, for a cluster or a GPU, and the `mixed hands` tasks (one
@@ -124,7 +124,7 @@ def tier_tasks(tier: Tier) -> list[TaskSpec]:
         return [
             TaskSpec(
                 "lift", "grab:cubesmall_lift", GROUP_HANDS["2-finger"][0], "2-finger", max_minutes=60.0, max_epochs=750
-            ),  # its seeds first reach 80 % at epochs 250-600
+            ),  # its seeds first reach 80 % at epochs 250-675
             TaskSpec("lift", "grab:cubesmall_lift", GROUP_HANDS["3-finger"][0], "3-finger"),
             TaskSpec(
                 "lift", "grab:cubesmall_lift", GROUP_HANDS["5-finger"][0], "5-finger", max_minutes=50.0, max_epochs=1200
