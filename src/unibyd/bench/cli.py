@@ -44,10 +44,11 @@ class Bench:
     objects: tuple[Path, ...] = ()
     """Extra object mesh folders."""
     max_minutes: float | None = None
-    """Training budget per entry [min] (default: the tier's, 30 for `dev` and `full` but 50 for the
-    `dev` Inspire task; see `unibyd.bench.suite`)."""
+    """Training budget per entry [min] (default: the tier's, 30 for `dev` and `full` but 60 for the
+    `dev` Panda task and 50 for the `dev` Inspire; see `unibyd.bench.suite`)."""
     max_epochs: int | None = None
-    """Training epochs per entry at most (default: the tier's, 500 but 1200 for the `dev` Inspire)."""
+    """Training epochs per entry at most (default: the tier's, 500 but 750 for the `dev` Panda and 1200
+    for the `dev` Inspire)."""
     extend: bool = False
     """Let finished entries that stopped at their budget's epochs or minutes train on from their last
     checkpoint up to a larger `--max-epochs` / `--max-minutes` (the JSON keeps what each had before,
