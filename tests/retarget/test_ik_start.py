@@ -9,20 +9,21 @@ import pytest
 import torch
 
 from tests.retarget.conftest import hand, hand_sources
-from unibyd.retarget.ik import MIN_LEVER, IKConfig, _Problem
+from unibyd.retarget.ik import MIN_LEVER, IKConfig
+from unibyd.retarget.ik_problem import Problem
 from unibyd.retarget.kinematics import HandKinematics
 from unibyd.retarget.mapping import default_mapping
 from unibyd.retarget.pipeline import RetargetConfig, retarget_demo
 
 
-def _problem(h, cfg: IKConfig) -> tuple[_Problem, list[int]]:
+def _problem(h, cfg: IKConfig) -> tuple[Problem, list[int]]:
     kin = HandKinematics(h)
     mapping = default_mapping(h)
     sid = [h.model.site(lk.site).id for lk in mapping.links]
     body = torch.as_tensor(h.model.site_bodyid[sid], dtype=torch.long)
     local = torch.as_tensor(h.model.site_pos[sid])
     targets = torch.zeros((1, len(sid), 3), dtype=torch.float64)
-    return _Problem(kin, body, local, torch.as_tensor(mapping.weights()), targets, None, cfg), sid
+    return Problem(kin, body, local, torch.as_tensor(mapping.weights()), targets, None, cfg), sid
 
 
 @pytest.mark.parametrize("source", hand_sources())

@@ -1,6 +1,6 @@
 """MuJoCo's own collision detection as penetration rows of the IK (its repair stage).
 
-The IK's distance-field rows (`ik._penetration`) test points on the hand's links against the
+The IK's distance-field rows (`ik_rows.penetration`) test points on the hand's links against the
 object. A thin part of an object — a mug's handle — can cross a link between two of those points,
 and MuJoCo, colliding the convex hulls themselves, then reports a deep penetration that the points
 never see (GRAB `mug_drink_1`, Inspire: 10.7 mm by MuJoCo where the deepest point was 2 mm inside).
@@ -88,7 +88,7 @@ class MjContacts:
         return out
 
     def rows(self, pose: Pose, frames: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
-        """Rows in `ik._penetration`'s layout: configuration (A,), hand body (A,), contact point in the
+        """Rows in `ik_rows.penetration`'s layout: configuration (A,), hand body (A,), contact point in the
         body's frame (A, 3), depth below the margin (A,), world direction that separates the hand (A, 3).
         MuJoCo's contact point lies midway between the surfaces; its normal points from geom1 to
         geom2, so the hand separates along it when it is geom2 and against it when geom1."""
