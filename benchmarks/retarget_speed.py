@@ -80,7 +80,8 @@ def experts_of(args: argparse.Namespace):
 
 def solve_and_measure(demo, hand, shape, cfg, mapping):
     """Solve every frame of one-hand `demo`: (ExpertHand, fingertip error per frame [mm], seconds)."""
-    from unibyd.retarget.pipeline import hand_outputs, retarget_track
+    from unibyd.retarget.outputs import hand_outputs
+    from unibyd.retarget.pipeline import retarget_track
 
     t0 = time.perf_counter()
     p, rot, q, mapping, _, _, raw = retarget_track(demo, demo.hands[0], hand, shape, cfg, mapping)
@@ -110,12 +111,8 @@ def main(args: argparse.Namespace) -> None:
     from unibyd.human.kinematics import resample
     from unibyd.retarget.expert import ExpertTrajectory
     from unibyd.retarget.loop import rule_candidates
-    from unibyd.retarget.pipeline import (
-        RetargetConfig,
-        measure_penetration,
-        retarget_demo,
-        retarget_track,
-    )
+    from unibyd.retarget.outputs import measure_penetration
+    from unibyd.retarget.pipeline import RetargetConfig, retarget_demo, retarget_track
     from unibyd.sim.table import table_of
 
     print(

@@ -29,7 +29,7 @@ def test_the_candidate_that_holds_is_chosen(monkeypatch: pytest.MonkeyPatch) -> 
     from tests.mdp.conftest import synthetic_task
     from unibyd.human.rotations import from_matrices
     from unibyd.retarget import choose
-    from unibyd.retarget.pipeline import pose_outputs
+    from unibyd.retarget.outputs import pose_outputs
     from unibyd.retarget.refine import _apply
 
     task = synthetic_task("lift", "parallel_gripper")

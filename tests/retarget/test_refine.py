@@ -57,7 +57,7 @@ def test_a_spoiled_grasp_is_repaired_and_other_frames_are_left() -> None:
 
     from tests.mdp.conftest import synthetic_task
     from unibyd.human.rotations import from_matrices
-    from unibyd.retarget.pipeline import pose_outputs
+    from unibyd.retarget.outputs import pose_outputs
 
     task = synthetic_task("lift", "parallel_gripper")
     hand = load_hand("parallel_gripper")

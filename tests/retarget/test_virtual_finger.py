@@ -10,12 +10,10 @@ from unibyd.human.objects import ObjectGeometry, ObjectShape
 from unibyd.human.skeleton import FINGER_KEYPOINTS
 from unibyd.retarget.loop import tip_link_distance
 from unibyd.retarget.mapping import default_mapping
-from unibyd.retarget.pipeline import (
-    RetargetConfig,
+from unibyd.retarget.pipeline import RetargetConfig, object_sdf, retarget_demo
+from unibyd.retarget.targets import (
     grasp_distance,
     human_targets,
-    object_sdf,
-    retarget_demo,
     surface_targets,
     thumb_opposition,
     virtual_finger_weights,

@@ -307,7 +307,8 @@ def run_trial(
 ) -> Trial:  # fmt: skip
     """Retarget `frames` of `demo` (no smoothing across them) with `mapping` and measure them."""
     from unibyd.retarget.ik import IKConfig
-    from unibyd.retarget.pipeline import hand_outputs, object_sdf, retarget_track
+    from unibyd.retarget.outputs import hand_outputs
+    from unibyd.retarget.pipeline import object_sdf, retarget_track
     from unibyd.sim.scene import build_scene
     from unibyd.sim.table import table_of
 

@@ -4,7 +4,7 @@ Default mapping (`default_mapping`), the same rule for every hand:
 
 - Each robot finger follows the human finger of its role; a hand with a single finger opposing the
   thumb (a 2-finger gripper) follows a *virtual finger* of index and middle, weighted per frame toward
-  the one nearer the object (`pipeline.virtual_finger_weights`; their mean without an object). The
+  the one nearer the object (`targets.virtual_finger_weights`; their mean without an object). The
   thumb (the finger that opposes the others, by name or geometry) follows the human thumb.
 - Fingertip site `tip_<role>` <-> the human fingertip(s): weight 28 for thumb and index on 5-finger
   hands and 22 for the other three; 28 for the thumb and 25 for the rest on other hands (paper: 20-30,

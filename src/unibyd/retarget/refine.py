@@ -104,7 +104,7 @@ def posed(
     """A one-hand 'trajectory' whose rows are `frames` (R,) of `expert` with the wrist at `p` (R, 3),
     `rot` (R, 3, 3) and the finger variables `q` (R, V): its fingertips, actuator targets and
     fingertip-object distances recomputed."""
-    from unibyd.retarget.pipeline import pose_outputs
+    from unibyd.retarget.outputs import pose_outputs
 
     qpos = kin.qpos(p, rot, q)
     ctrl, tips = pose_outputs(hand, qpos)
