@@ -276,6 +276,11 @@ def test_the_vmorph_ablation_trains_one_policy_across_hands_without_the_descript
     info = json.loads((entry_path(tmp_path, task, "no_vmorph", 0).with_suffix("") / "config.json").read_text())
     assert info["task"] == "lift/parallel_gripper_right + lift/three_finger_right"
     assert info["resolved"]["env"]["obs"]["morph"] is False
+    for row in rows:  # each hand's figures kept; the entry's are their means
+        hands = row["per_hand"]
+        assert [h["task"] for h in hands] == ["lift/parallel_gripper_right", "lift/three_finger_right"]
+        for key in ("SR", "PE_cm", "OE_deg", "lasted"):
+            assert row[key] == pytest.approx(sum(h[key] for h in hands) / 2)
 
 
 def test_report_videos_show_the_policy_at_each_snapshot_epoch(tmp_path: Path) -> None:

@@ -5,7 +5,9 @@ metric rows per hand group, a column per method; `results_table1.csv`, `results_
 `results_appendix.csv`); then one row per method, per hand group SR [%] / PE [cm] / OE [deg], each
 the mean over the group's tasks of a seed, then mean +- std over seeds, plus env steps to 80 % SR
 (`results.csv`); per task the same over seeds (`results_tasks.csv`); every seed's SR and first
-epoch at 80 % (`results_seeds.csv`, `bench.seeds`), with the sweep's summed training time. Written
+epoch at 80 % (`results_seeds.csv`, `bench.seeds`), with the sweep's summed training time; for the
+entries that train one policy across several hands, each hand apart (`results_hands.csv`,
+`bench.per_hand`). Written
 with `results.md` and, per task, its training curves (`bench.curves`: periodic evaluation SR and
 training episode length over env steps and minutes, per method and per seed).
 AS (`unibyd score` on an entry's run folder, `OUT/runs/<task>/<method>/seed<k>/`) where it was
@@ -23,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from unibyd.bench.per_hand import fill_per_hand, hand_table
 from unibyd.errors import BenchError
 from unibyd.fileio import atomic_write
 from unibyd.score.adaptation import read_as
@@ -48,6 +51,7 @@ def load_rows(out: Path) -> list[dict[str, Any]]:
         except ValueError:
             continue
         row.setdefault("AS", read_as(path.with_suffix("")))  # `unibyd score` on the entry's run folder
+        fill_per_hand(row, path.with_suffix(""))
         rows.append(row)
     return rows
 
@@ -200,6 +204,10 @@ def write_report(out: Path, videos: bool = False) -> Path:
             f"{markdown(gh, gb)}\n## By task\n\n{markdown(th, tb)}\n"
             f"## Per seed: SR [%] (at 2 cm), first epoch whose periodic SR reached 80 %\n\n"
             f"{markdown(sh, sb)}")  # fmt: skip
+    hh, hb = hand_table(rows, methods)
+    if hb:  # one policy across several hands: each hand apart
+        atomic_write(out / "results_hands.csv", _csv(hh, hb))
+        text += f"\n## Each hand of the mixed-hand entries: SR [%] (at 2 cm) per seed, mean ± std\n\n{markdown(hh, hb)}"
     for task, overview, seeds in curves:
         text += (f"\n### Training curves: {task}\n\n"
                  f"![{task}: evaluation SR and episode length over env steps and minutes]({overview.relative_to(out)})"

@@ -24,6 +24,7 @@ from typing import Any, Literal
 
 from unibyd.bench.methods import METHODS
 from unibyd.bench.metrics import SR_GOAL, first_at_goal
+from unibyd.bench.per_hand import hand_results
 from unibyd.bench.suite import TaskSpec
 from unibyd.errors import BenchError
 from unibyd.fileio import atomic_write
@@ -231,11 +232,14 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
         from unibyd.mdp.env import TaskVecEnv
         from unibyd.rl.evaluate import evaluate
 
+        tasks = train.run_tasks()
         results = [evaluate(None, lambda n, t=t: TaskVecEnv([t], n, nthread=budget.nthread), evaluation).as_dict()
-                   for t in train.run_tasks()]  # fmt: skip
+                   for t in tasks]  # fmt: skip
         mean = {k: sum(r[k] for r in results) / len(results) for k in results[0]}
         row |= mean | {"epochs": 0, "env_steps": 0.0, "train_minutes": 0.0, "steps_to_sr": None,
                                    "minutes_to_sr": None}  # fmt: skip
+        if hands := hand_results({"tasks": [{"task": t.name, **r} for t, r in zip(tasks, results, strict=True)]}):
+            row["per_hand"] = hands
     else:
         cfg = train_config(method, seed, budget)
         if METHODS[method].imitator:  # ManipTrans: a hand-only imitator first, a third of the budget
@@ -257,6 +261,8 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
         summary = json.loads((run_dir / "eval.json").read_text())
         metrics = read_metrics(run_dir)
         row |= {k: summary[k] for k in (*SUMMARY_KEYS, "trials")}
+        if (hands := hand_results(summary)) is not None:  # one policy across several hands: each apart
+            row["per_hand"] = hands
         last = metrics[-1] if metrics else {"epoch": 0, "samples": 0.0, "time/elapsed": 0.0}
         keys = ("epoch", "samples", "time/elapsed", "eval/SR", "eval/lasted", "episode/length")
         row |= {
