@@ -7,9 +7,9 @@ the mean over the group's tasks of a seed, then mean +- std over seeds, plus env
 (`results.csv`); per task the same over seeds (`results_tasks.csv`); every seed's SR and first
 epoch at 80 % (`results_seeds.csv`, `bench.seeds`), with the sweep's summed training time; for the
 entries that train one policy across several hands, each hand apart (`results_hands.csv`,
-`bench.per_hand`). Written
-with `results.md` and, per task, its training curves (`bench.curves`: periodic evaluation SR and
-training episode length over env steps and minutes, per method and per seed).
+`bench.per_hand`). Written with `results.md` and, per task, its training curves (`bench.curves`:
+periodic evaluation SR and training episode length over env steps and minutes, per method and per
+seed).
 AS (`unibyd score` on an entry's run folder, `OUT/runs/<task>/<method>/seed<k>/`) where it was
 computed, `—` where not.
 """
