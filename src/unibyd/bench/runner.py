@@ -238,8 +238,7 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
         mean = {k: sum(r[k] for r in results) / len(results) for k in results[0]}
         row |= mean | {"epochs": 0, "env_steps": 0.0, "train_minutes": 0.0, "steps_to_sr": None,
                                    "minutes_to_sr": None}  # fmt: skip
-        if hands := hand_results({"tasks": [{"task": t.name, **r} for t, r in zip(tasks, results, strict=True)]}):
-            row["per_hand"] = hands
+        summary = {"tasks": [{"task": t.name, **r} for t, r in zip(tasks, results, strict=True)]}  # as eval.json
     else:
         cfg = train_config(method, seed, budget)
         if METHODS[method].imitator:  # ManipTrans: a hand-only imitator first, a third of the budget
@@ -261,8 +260,6 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
         summary = json.loads((run_dir / "eval.json").read_text())
         metrics = read_metrics(run_dir)
         row |= {k: summary[k] for k in (*SUMMARY_KEYS, "trials")}
-        if (hands := hand_results(summary)) is not None:  # one policy across several hands: each apart
-            row["per_hand"] = hands
         last = metrics[-1] if metrics else {"epoch": 0, "samples": 0.0, "time/elapsed": 0.0}
         keys = ("epoch", "samples", "time/elapsed", "eval/SR", "eval/lasted", "episode/length")
         row |= {
@@ -278,6 +275,8 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
             if row["steps_to_sr"] is not None:
                 row["steps_to_sr"] += steps
                 row["minutes_to_sr"] += minutes
+    if (hands := hand_results(summary)) is not None:  # one policy across several hands: each apart
+        row["per_hand"] = hands
     row["seconds"] = time.perf_counter() - t0
     if before is not None:  # what the entry had before each extension, oldest first
         kept = ("budget", "epochs", "evaluated_epoch", "env_steps", "train_minutes", *SUMMARY_KEYS)
