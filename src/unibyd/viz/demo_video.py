@@ -181,8 +181,20 @@ def sampled_frames(n: int, source_fps: float, fps: float, max_frames: int) -> tu
     return np.arange(0, n, step), source_fps / step
 
 
+MACRO_BLOCK = 8
+"""H.264 wants frame sides in multiples of this [px]; `write_media` pads an MP4's frames up to it."""
+
+
+def pad_to_block(image: npt.NDArray[np.uint8], block: int = MACRO_BLOCK) -> npt.NDArray[np.uint8]:
+    """`image` (H, W, 3) with its bottom and right edges repeated up to multiples of `block` pixels:
+    the picture is kept pixel for pixel, where ffmpeg's own fix would rescale it (and warn)."""
+    h, w = image.shape[:2]
+    return np.pad(image, ((0, -h % block), (0, -w % block), (0, 0)), mode="edge")
+
+
 def write_media(images: list[npt.NDArray[np.uint8]], path: Path | str, rate: float) -> Path:
-    """Write RGB frames as a GIF or MP4 at `rate` [frames/s], atomically. Returns the path."""
+    """Write RGB frames (each H x W x 3) as a GIF or MP4 at `rate` [frames/s], atomically; an MP4's
+    frames are padded to multiples of `MACRO_BLOCK` pixels (`pad_to_block`). Returns the path."""
     import imageio.v3 as iio
 
     path = Path(path)
@@ -198,9 +210,9 @@ def write_media(images: list[npt.NDArray[np.uint8]], path: Path | str, rate: flo
     try:
         import imageio.v2 as iio2
 
-        with iio2.get_writer(tmp, fps=rate, codec="libx264", macro_block_size=8) as writer:
+        with iio2.get_writer(tmp, fps=rate, codec="libx264", macro_block_size=MACRO_BLOCK) as writer:
             for image in images:
-                writer.append_data(image)  # type: ignore[attr-defined]
+                writer.append_data(pad_to_block(image))  # type: ignore[attr-defined]
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
