@@ -9,7 +9,7 @@ from unibyd.bench.paper_tables import paper_tables
 from unibyd.bench.report import write_report
 
 
-def _row(task: str, group: str, method: str, seed: int, sr: float, pe: float = 1.0, **more: float) -> dict:
+def _row(task: str, group: str, method: str, seed: int, sr: float, pe: float = 1.0, **more: float | None) -> dict:
     return {"task": task, "group": group, "method": method, "seed": seed, "SR": sr, "PE_cm": pe, "OE_deg": 10.0,
             "AS": None, "mechanism": "m"} | more  # fmt: skip
 
@@ -49,3 +49,27 @@ def test_the_report_writes_each_paper_table_as_markdown_and_csv(tmp_path: Path) 
     csv = (tmp_path / "results_table2.csv").read_text().splitlines()
     assert csv[0] == "hand group,metric,base,+SE,UniBYD" and len(csv) == 1 + 2 * 4
     assert not (tmp_path / "results_appendix.csv").exists()
+
+
+def test_the_sensitivity_table_sets_each_hyperparameter_low_default_high() -> None:
+    """T_decay at 0.5x (two seeds: 90 %, 100 %, one crossing 80 % at 2e5 steps) and UniBYD (100 %, at
+    4e5 and 6e5 steps); no 1.5x run; T_early has no scaled run, so no row."""
+    rows = [
+        _row("lift/two", "5-finger two hands", "t_decay_x0.5", 0, 0.9, steps_to_sr=None),
+        _row("lift/two", "5-finger two hands", "t_decay_x0.5", 1, 1.0, steps_to_sr=2e5),
+        _row("lift/two", "5-finger two hands", "unibyd", 0, 1.0, steps_to_sr=4e5),
+        _row("lift/two", "5-finger two hands", "unibyd", 1, 1.0, steps_to_sr=6e5),
+        _row("lift/two", "5-finger two hands", "no_bound", 0, 0.5),
+    ]
+    tables = {stem: (title, header, body) for stem, title, header, body in paper_tables(rows)}
+    assert list(tables) == ["appendix", "sensitivity"]
+    _, header, body = tables["sensitivity"]
+    assert header == ["hand group", "hyperparameter", "metric", "low (-50 %)", "default", "high (+50 %)"]
+    assert body == [
+        ["5-finger two hands", "SE decay horizon (T_decay)", "SR ↑ (%)", "95.00 ± 5.00", "**100.00 ± 0.00**", "—"],
+        ["5-finger two hands", "SE decay horizon (T_decay)", "env steps to 80 % SR ↓", "2e+05 (1/2 runs)",
+         "5e+05 (2/2 runs)", "—"],
+    ]  # fmt: skip
+    _, header, _ = tables["appendix"]
+    assert header == ["hand group", "metric", "UniBYD", "no_bound"]
+    assert "sensitivity" not in {stem for stem, *_ in paper_tables(ROWS)}

@@ -3,7 +3,9 @@ hand group, one column per method, the best value of each row in bold.
 
 - Table 1: the comparison (Retarget, ManipTrans-style, DexMachina-style, Only-RL, UniBYD);
 - Table 2: the ablation ladder (base, +SE, +GR, +GR+LSC, UniBYD);
-- the appendix ablations: UniBYD beside each of its one-mechanism removals and the sensitivity sweep.
+- the appendix ablations: UniBYD beside each of its one-mechanism removals;
+- the appendix's sensitivity table (`sensitivity_table`): per hand group and hyperparameter, a row of
+  SR and one of env steps to 80 % SR at -50 %, the default (UniBYD's own runs) and +50 %.
 
 Each cell is, as in `report.group_table`, the mean over the group's tasks for each seed, then mean ±
 std over seeds; `—` where the method has no run in the group (or, for AS, no `unibyd score`). A
@@ -14,16 +16,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from unibyd.bench.report import mean_std, per_seed
+from unibyd.bench.methods import SENSITIVITY
+from unibyd.bench.report import mean_std, per_seed, steps_cell
 
 TABLES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("table1", "Table 1: UniBYD against the baselines", ("retarget", "maniptrans", "dexmachina", "only_rl", "unibyd")),
     ("table2", "Table 2: ablation of the shadow engine (SE), goal reward (GR) and LSC",
      ("base", "se", "gr", "gr_lsc", "unibyd")),
-    ("appendix", "Appendix: one mechanism removed, and the sensitivity sweep",
-     ("unibyd", "no_vmorph", "no_bound", "no_entropy", "no_anneal", "linear_support",
-      "t_decay_x0.5", "t_decay_x1.5", "t_early_x0.5", "t_early_x1.5", "t_entropy_decay_x0.5",
-      "t_entropy_decay_x1.5")),
+    ("appendix", "Appendix: UniBYD with one mechanism removed",
+     ("unibyd", "no_vmorph", "no_bound", "no_entropy", "no_anneal", "linear_support")),
 )  # fmt: skip
 """(file stem, title, methods) of each table."""
 LABELS = {"retarget": "Retarget", "maniptrans": "ManipTrans-style", "dexmachina": "DexMachina-style",
@@ -64,11 +65,48 @@ def paper_table(rows: list[dict[str, Any]], methods: tuple[str, ...]) -> tuple[l
     return header, body
 
 
+SENSITIVITY_LABELS = {"t_decay": "SE decay horizon (T_decay)", "t_early": "goal reward start epoch (T_early)",
+                      "t_entropy_decay": "entropy decay (T_entropy_decay)"}  # fmt: skip
+"""Row heads of the sensitivity table, as the paper names the hyperparameters."""
+
+
+def sensitivity_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]] | None:
+    """The paper's sensitivity table: per hand group and hyperparameter of `methods.SENSITIVITY` that
+    has a scaled run, a row of SR [%] (mean ± std over seeds, the highest of the row in bold) and a
+    row of env steps to the first periodic SR >= 80 % (`report.steps_cell`), at 0.5x, UniBYD's own
+    runs (the default) and 1.5x; `—` where a setting has no run. None without any scaled run."""
+    from unibyd.bench.report import _ordered
+
+    scaled = [f for f in SENSITIVITY if any(r["method"] in (f"{f}_x0.5", f"{f}_x1.5") for r in rows)]
+    if not scaled:
+        return None
+    header = ["hand group", "hyperparameter", "metric", "low (-50 %)", "default", "high (+50 %)"]
+    body = []
+    for g in _ordered([r["group"] for r in rows if r["method"].startswith(tuple(scaled))]):
+        for f in scaled:
+            runs = [[r for r in rows if (r["method"], r["group"]) == (m, g)]
+                    for m in (f"{f}_x0.5", "unibyd", f"{f}_x1.5")]  # fmt: skip
+            srs = [per_seed(mine, "SR", 100.0) for mine in runs]
+            top = max((mean_std(v)[0] for v in srs if v), default=None)
+            cells = []
+            for v in srs:
+                text = "{:.2f} ± {:.2f}".format(*mean_std(v)) if v else "—"
+                cells.append(f"**{text}**" if v and sum(1 for w in srs if w) >= 2 and mean_std(v)[0] == top else text)
+            body.append([g, SENSITIVITY_LABELS[f], "SR ↑ (%)", *cells])
+            body.append([g, SENSITIVITY_LABELS[f], "env steps to 80 % SR ↓",
+                         *(steps_cell(mine) if mine else "—" for mine in runs)])  # fmt: skip
+    return header, body
+
+
 def paper_tables(rows: list[dict[str, Any]]) -> list[tuple[str, str, list[str], list[list[str]]]]:
-    """(file stem, title, header, body) of each of `TABLES` the sweep has runs for."""
+    """(file stem, title, header, body) of each of `TABLES` the sweep has runs for, then the
+    sensitivity table where a scaled run exists."""
     out = []
     for stem, title, methods in TABLES:
         table = paper_table(rows, methods)
         if table is not None:
             out.append((stem, title, *table))
+    table = sensitivity_table(rows)
+    if table is not None:
+        out.append(("sensitivity", "Appendix: sensitivity of UniBYD to +-50 % of its schedule", *table))
     return out

@@ -2,7 +2,8 @@
 
 The paper's Tables 1 and 2 and the appendix ablations in its own layout (`bench.paper_tables`:
 metric rows per hand group, a column per method; `results_table1.csv`, `results_table2.csv`,
-`results_appendix.csv`); then one row per method, per hand group SR [%] / PE [cm] / OE [deg], each
+`results_appendix.csv`; the sensitivity table, hyperparameters x low / default / high,
+`results_sensitivity.csv`); then one row per method, per hand group SR [%] / PE [cm] / OE [deg], each
 the mean over the group's tasks of a seed, then mean +- std over seeds, plus env steps to 80 % SR
 (`results.csv`); per task the same over seeds (`results_tasks.csv`); every seed's SR and first
 epoch at 80 % (`results_seeds.csv`, `bench.seeds`), with the sweep's summed training time; for the
@@ -89,6 +90,13 @@ def per_seed(rows: list[dict[str, Any]], key: str, scale: float = 1.0) -> list[f
     return [float(np.mean(v)) for _, v in sorted(by_seed.items())]
 
 
+def steps_cell(rows: list[dict[str, Any]]) -> str:
+    """The mean env steps to the first periodic SR >= 80 % of the runs that got there, and how many
+    did (`3.07e+05 (2/3 runs)`), or `never (0/3)`."""
+    reached = [r["steps_to_sr"] for r in rows if r.get("steps_to_sr") is not None]
+    return f"{np.mean(reached):.3g} ({len(reached)}/{len(rows)} runs)" if reached else f"never (0/{len(rows)})"
+
+
 def group_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     """Header and rows of the methods x groups table (strings, `mean ± std`)."""
     groups = _ordered([r["group"] for r in rows])
@@ -103,9 +111,7 @@ def group_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]
             for key, scale, _ in METRICS:
                 values = per_seed(mine, key, scale)  # per seed the mean over the group's tasks
                 line.append("—" if not values else "{:.1f} ± {:.1f}".format(*mean_std(values)))
-        reached = [r["steps_to_sr"] for r in rows if r["method"] == m and r.get("steps_to_sr") is not None]
-        total = sum(1 for r in rows if r["method"] == m)
-        line.append(f"{np.mean(reached):.3g} ({len(reached)}/{total} runs)" if reached else f"never (0/{total})")
+        line.append(steps_cell([r for r in rows if r["method"] == m]))
         line.append(as_cell([r for r in rows if r["method"] == m]))
         body.append(line)
     return header, body
