@@ -148,13 +148,13 @@ def test_curves_count_a_two_stage_entrys_imitator_first_and_keep_episode_length(
 
 
 def test_a_tiers_task_budget_and_the_command_lines_override(tmp_path: Path) -> None:
-    """The dev Panda and Inspire tasks have their own minutes and epochs, the others the tier's; given
+    """The dev Panda, Inspire and two-hand tasks have their own minutes (and epochs), the others the tier's; given
     ones win; a sweep trains each entry with its task's budget."""
     tier = Budget(max_minutes=30.0)
     dev = {t.group: t for t in tier_tasks("dev")}
     got = {g: (task_budget(tier, t).max_minutes, task_budget(tier, t).max_epochs) for g, t in dev.items()}
     assert got == {"2-finger": (60.0, 750), "3-finger": (30.0, 500), "5-finger": (50.0, 1200),
-                   "5-finger two hands": (30.0, 500)}  # fmt: skip
+                   "5-finger two hands": (60.0, 500)}  # fmt: skip
     over = task_budget(tier, dev["5-finger"], max_minutes=5.0, max_epochs=7)
     assert (over.max_minutes, over.max_epochs, over.num_envs) == (5.0, 7, tier.num_envs)
     longer = dataclasses.replace(LIFT, hand="three_finger", max_epochs=3)  # another entry

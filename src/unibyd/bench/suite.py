@@ -11,11 +11,13 @@ Tiers:
   its three methods; the test suite runs the same path with a budget of seconds);
 - `dev`: one GRAB lift per one-hand group, plus a two-hand synthetic task, for retarget / base /
   unibyd and 3 seeds, sized from the trainer's measured time to SR on one core: 500 epochs or 30
-  minutes (the two-hand lift: UniBYD's first periodic SR >= 0.8 at 10-13 min), the Panda
+  minutes, but 60 minutes for the two-hand lift (its first periodic SR >= 0.8 at epochs 125-175, but
+  its 500 epochs took 28-45 min with two entries side by side, and the epochs, not the clock, should
+  end an entry: then a seed trains the same on any machine), the Panda
   `cubesmall_lift` 750 epochs or 60 minutes (its seeds' first periodic SR >= 0.8 came at epochs
   250-500 of a 500-epoch budget, and at 550-675 for four of seven seeds extended to 750: docs/results.md),
   the Inspire 1200 epochs or 50 minutes (its first 1.0 at epoch 1000, 42.6 min). Its 24 trained
-  entries take about 8 hours on two workers here (docs/results.md);
+  entries take about 8-9 hours on two workers here (docs/results.md);
 - `full`: every task x hand of the groups, for a cluster or a GPU, and the `mixed hands` tasks (one
   policy across several hands: `unibyd bench --tier full --groups "mixed hands" --methods unibyd
   no_vmorph` is the `v_morph` ablation).
@@ -129,7 +131,9 @@ def tier_tasks(tier: Tier) -> list[TaskSpec]:
             TaskSpec(
                 "lift", "grab:cubesmall_lift", GROUP_HANDS["5-finger"][0], "5-finger", max_minutes=50.0, max_epochs=1200
             ),  # UniBYD's breakthrough comes later on the Inspire
-            TaskSpec("lift", "synth:lift_large", GROUP_HANDS["5-finger two hands"][0], "5-finger two hands"),
+            TaskSpec(
+                "lift", "synth:lift_large", GROUP_HANDS["5-finger two hands"][0], "5-finger two hands", max_minutes=60.0
+            ),  # 500 epochs took 28-45 min with two entries side by side
         ]
     return full_suite()
 
