@@ -108,5 +108,5 @@ def paper_tables(rows: list[dict[str, Any]]) -> list[tuple[str, str, list[str], 
             out.append((stem, title, *table))
     table = sensitivity_table(rows)
     if table is not None:
-        out.append(("sensitivity", "Appendix: sensitivity of UniBYD to +-50 % of its schedule", *table))
+        out.append(("sensitivity", "Appendix: sensitivity of UniBYD to ±50 % of its schedule", *table))
     return out
