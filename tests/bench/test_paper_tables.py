@@ -73,3 +73,6 @@ def test_the_sensitivity_table_sets_each_hyperparameter_low_default_high() -> No
     _, header, _ = tables["appendix"]
     assert header == ["hand group", "metric", "UniBYD", "no_bound"]
     assert "sensitivity" not in {stem for stem, *_ in paper_tables(ROWS)}
+    alone = {stem: body for stem, _, _, body in paper_tables([_row("lift/two", "2-finger", "t_early_x1.5", 0, 0.7)])}
+    assert alone["sensitivity"][0] == ["2-finger", "goal reward start epoch (T_early)", "SR ↑ (%)", "—", "—",
+                                       "70.00 ± 0.00"]  # fmt: skip

@@ -86,12 +86,11 @@ def sensitivity_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[
         for f in scaled:
             runs = [[r for r in rows if (r["method"], r["group"]) == (m, g)]
                     for m in (f"{f}_x0.5", "unibyd", f"{f}_x1.5")]  # fmt: skip
-            srs = [per_seed(mine, "SR", 100.0) for mine in runs]
-            top = max((mean_std(v)[0] for v in srs if v), default=None)
-            cells = []
-            for v in srs:
-                text = "{:.2f} ± {:.2f}".format(*mean_std(v)) if v else "—"
-                cells.append(f"**{text}**" if v and sum(1 for w in srs if w) >= 2 and mean_std(v)[0] == top else text)
+            stats = [mean_std(v) if v else None for v in (per_seed(mine, "SR", 100.0) for mine in runs)]
+            means = [st[0] for st in stats if st is not None]
+            top = max(means) if len(means) >= 2 else None  # one setting alone: nothing to beat
+            cells = ["—" if st is None else "{:.2f} ± {:.2f}".format(*st) for st in stats]
+            cells = [f"**{c}**" if st is not None and st[0] == top else c for c, st in zip(cells, stats, strict=True)]
             body.append([g, SENSITIVITY_LABELS[f], "SR ↑ (%)", *cells])
             body.append([g, SENSITIVITY_LABELS[f], "env steps to 80 % SR ↓",
                          *(steps_cell(mine) if mine else "—" for mine in runs)])  # fmt: skip
