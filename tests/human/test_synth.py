@@ -187,3 +187,12 @@ def test_hands_do_not_pass_through_each_other(demos, name: str) -> None:
     a, b = demo.hands
     gap = np.linalg.norm(a.joints[:, :, None] - b.joints[:, None], axis=-1).min()
     assert gap >= 0.012, f"joint centres of the two hands come {gap * 1e3:.1f} mm apart (fingers are ~16 mm thick)"
+
+
+def test_the_source_names_a_non_default_object_and_a_left_hand(demos) -> None:
+    """Demos that differ are named apart: the task's own object and the right hand add nothing."""
+    lift, _ = demos["lift"]
+    assert lift.source == "unibyd.synth:lift:seed=0" and lift.meta["object"] == "can"
+    other = synthesize("lift", seed=0, obj="box", side="left")
+    assert other.source == "unibyd.synth:lift:seed=0:object=box:side=left" and other.meta["object"] == "box"
+    assert demos["lift_large"][0].source == "unibyd.synth:lift_large:seed=0"  # two hands: no side

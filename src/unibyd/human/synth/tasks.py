@@ -370,6 +370,7 @@ def synthesize(
     ctx = _Context(tl, shape, rest, rng, GraspConfig())
     spec.build(ctx)
     hands, obj_pos, obj_quat = tl.tracks()
+    left = "left" if spec.hands == 1 and side == "left" else None
     demo = HumanDemo(
         hands=hands,
         obj_pos=obj_pos,
@@ -378,11 +379,12 @@ def synthesize(
         fps=fps,
         table_pos=np.array([0.0, 0.0, TABLE_HEIGHT]),
         table_quat=IDENTITY.copy(),
-        source=f"unibyd.synth:{task}:seed={seed}",
+        source=_source(task, seed, None if geometry.name == spec.default_object else geometry.name, left),
         meta={
             "synthetic": True,
             "task": task,
             "seed": seed,
+            "object": geometry.name,
             "grasping_fingers": ctx.grasps,
             "phases": [list(p) for p in tl.phases],
         },
@@ -394,6 +396,13 @@ def synthesize(
         phases = [[_swap_side(name), a, b] for name, a, b in tl.phases]
         demo = dataclasses.replace(demo, meta={**demo.meta, "grasping_fingers": grasps, "phases": phases})
     return demo
+
+
+def _source(task: str, seed: int, obj: str | None, side: str | None) -> str:
+    """The demo's `source`: `unibyd.synth:<task>:seed=<seed>`, then `:object=<name>` where the object
+    is not the task's own and `:side=left` for a left-hand one-hand demo, so demos that differ are
+    named apart (the expert cache's key hashes the arrays, not this name)."""
+    return f"unibyd.synth:{task}:seed={seed}" + (f":object={obj}" if obj else "") + (f":side={side}" if side else "")
 
 
 def _swap_side(phase: str) -> str:
