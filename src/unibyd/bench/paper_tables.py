@@ -14,6 +14,7 @@ table is written only where at least one of its methods other than UniBYD has a 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 from unibyd.bench.methods import SENSITIVITY
@@ -50,19 +51,19 @@ def paper_table(rows: list[dict[str, Any]], methods: tuple[str, ...]) -> tuple[l
     body = []
     for g in groups:
         for key, scale, label, best in ROWS:
-            values = {m: per_seed([r for r in rows if (r["method"], r["group"]) == (m, g)], key, scale)
-                      for m in present}  # fmt: skip
-            means = {m: mean_std(v)[0] for m, v in values.items() if v}
-            top = best(means.values()) if len(means) >= 2 else None
-            cells = []
-            for m in present:
-                if not values[m]:
-                    cells.append("—")
-                    continue
-                text = "{:.2f} ± {:.2f}".format(*mean_std(values[m]))
-                cells.append(f"**{text}**" if top is not None and means[m] == top else text)
-            body.append([g, label, *cells])
+            values = [per_seed([r for r in rows if (r["method"], r["group"]) == (m, g)], key, scale) for m in present]
+            body.append([g, label, *bold_cells(values, best)])
     return header, body
+
+
+def bold_cells(values: list[list[float]], best: Callable[[list[float]], float]) -> list[str]:
+    """One row's cells: `mean ± std` of each column's per-seed values (`—` where it has none), the
+    `best` mean in bold where two or more columns have values (one alone has nothing to beat)."""
+    stats = [mean_std(v) if v else None for v in values]
+    means = [st[0] for st in stats if st is not None]
+    top = best(means) if len(means) >= 2 else None
+    cells = ["—" if st is None else "{:.2f} ± {:.2f}".format(*st) for st in stats]
+    return [f"**{c}**" if st is not None and st[0] == top else c for c, st in zip(cells, stats, strict=True)]
 
 
 SENSITIVITY_LABELS = {"t_decay": "SE decay horizon (T_decay)", "t_early": "goal reward start epoch (T_early)",
@@ -77,21 +78,19 @@ def sensitivity_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[
     runs (the default) and 1.5x; `—` where a setting has no run. None without any scaled run."""
     from unibyd.bench.report import _ordered
 
-    scaled = [f for f in SENSITIVITY if any(r["method"] in (f"{f}_x0.5", f"{f}_x1.5") for r in rows)]
+    names = {f: (f"{f}_x0.5", "unibyd", f"{f}_x1.5") for f in SENSITIVITY}
+    methods = {r["method"] for r in rows}
+    scaled = [f for f in SENSITIVITY if {names[f][0], names[f][2]} & methods]
     if not scaled:
         return None
+    runs_scaled = {m for f in scaled for m in names[f] if m != "unibyd"}
     header = ["hand group", "hyperparameter", "metric", "low (-50 %)", "default", "high (+50 %)"]
     body = []
-    for g in _ordered([r["group"] for r in rows if r["method"].startswith(tuple(scaled))]):
+    for g in _ordered([r["group"] for r in rows if r["method"] in runs_scaled]):
         for f in scaled:
-            runs = [[r for r in rows if (r["method"], r["group"]) == (m, g)]
-                    for m in (f"{f}_x0.5", "unibyd", f"{f}_x1.5")]  # fmt: skip
-            stats = [mean_std(v) if v else None for v in (per_seed(mine, "SR", 100.0) for mine in runs)]
-            means = [st[0] for st in stats if st is not None]
-            top = max(means) if len(means) >= 2 else None  # one setting alone: nothing to beat
-            cells = ["—" if st is None else "{:.2f} ± {:.2f}".format(*st) for st in stats]
-            cells = [f"**{c}**" if st is not None and st[0] == top else c for c, st in zip(cells, stats, strict=True)]
-            body.append([g, SENSITIVITY_LABELS[f], "SR ↑ (%)", *cells])
+            runs = [[r for r in rows if (r["method"], r["group"]) == (m, g)] for m in names[f]]
+            srs = bold_cells([per_seed(mine, "SR", 100.0) for mine in runs], max)
+            body.append([g, SENSITIVITY_LABELS[f], "SR ↑ (%)", *srs])
             body.append([g, SENSITIVITY_LABELS[f], "env steps to 80 % SR ↓",
                          *(steps_cell(mine) if mine else "—" for mine in runs)])  # fmt: skip
     return header, body
