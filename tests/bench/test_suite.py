@@ -36,6 +36,10 @@ def test_full_suite_has_the_papers_groups_and_categories() -> None:
     mixed = select(tasks, groups=("mixed hands",))
     assert mixed and all(len(t.hands) >= 2 for t in mixed)
     assert mixed[0].name == "lift/parallel_gripper+three_finger"
+    pair = select(mixed, hands=("panda_gripper_glb.urdf+inspire",))
+    assert [t.name for t in pair] == ["cubesmall_lift/panda_gripper_glb+inspire_hand_right"]
+    budget = task_budget(Budget(max_minutes=30.0), pair[0])  # the full tier's default budget
+    assert (budget.max_epochs, budget.max_minutes) == (1200, 120.0)  # the Inspire's epochs, for two hands
 
 
 def test_grab_sequences_of_the_suite_exist() -> None:

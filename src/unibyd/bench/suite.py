@@ -105,12 +105,19 @@ def full_suite() -> list[TaskSpec]:
     return out + list(MIXED)
 
 
+_LEARNT = "+".join(GROUP_HANDS[g][0] for g in ("2-finger", "5-finger"))
 MIXED: tuple[TaskSpec, ...] = (
     TaskSpec("lift", "synth:lift", "parallel_gripper+three_finger", "mixed hands"),
     TaskSpec("lift", "grab:cubesmall_lift", "+".join(GROUP_HANDS[g][0] for g in ("2-finger", "3-finger", "5-finger")),
              "mixed hands"),
+    TaskSpec("lift", "grab:cubesmall_lift", _LEARNT, "mixed hands", max_minutes=120.0, max_epochs=1200),
 )  # fmt: skip
-"""One policy across several hands: where `v_morph` varies (the `no_vmorph` ablation's tasks)."""
+"""One policy across several hands: where `v_morph` varies (the `no_vmorph` ablation's tasks). The
+last pairs the Panda and the Inspire, the two hands whose GRAB lift UniBYD learns alone in the `dev`
+tier (first periodic SR >= 0.8 by epoch 250-675 and ~1000: docs/results.md), with the Inspire's
+1200 epochs: only a pair that both learn shows what `v_morph` adds. The built-in three-finger hand
+does not learn the synthetic lift (0 %, with or without `v_morph`), and of the hands tried only the
+parallel gripper's expert holds that lift (docs/results.md)."""
 
 
 SMOKE: tuple[TaskSpec, ...] = (TaskSpec("lift", "synth:lift", "parallel_gripper", "2-finger"),)
