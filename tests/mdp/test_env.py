@@ -161,3 +161,40 @@ def test_failures_name_the_criteria_that_ended_each_episode(lift_gripper: Task) 
             alive &= ~out.done
         assert not alive.any()
         assert "object" in seen  # the dropped object is what ends them
+
+
+def test_contact_count_waits_for_the_lift_when_asked(lift_gripper: Task) -> None:
+    """The goal phase's contact test from frames where the expert grips the resting box, with the
+    robot's wrist 10 cm above the expert's (zero actions keep it there: nothing touches). By default
+    the episodes end on too few contacts at `t_min`; with `contact_lifted` = 1 cm they last until the
+    expert's box is 1 cm up, and end on the same test there."""
+    e, task = lift_gripper.targets, lift_gripper
+    rise = e.obj_pos[:, 2] - e.obj_pos[0, 2]
+    holds = sum(h.contacts.sum(-1) for h in e.hands.values()) >= 2
+    starts = torch.nonzero(holds & (rise < 1e-4)).flatten()[:2]
+    first_up = int(torch.nonzero(rise > 0.01).flatten()[0])  # frame 26 of this demo
+    assert len(starts) == 2 and first_up > int(starts[-1]) + 4, "the synthetic lift grips the box before it lifts it"
+    states = e.states[starts].clone()
+    lay = TaskVecEnv([task], 1, nthread=1).groups[0].backend.state_layout
+    states[:, lay.qpos.start + int(task.scene.hand_qpos["right"][2])] += 0.10  # the wrist's tz
+    for lifted in (0.0, 0.01):
+        term = dataclasses.replace(EnvConfig().termination, t_min=2, contact_lifted=lifted)
+        env = TaskVecEnv([task], len(starts), EnvConfig(termination=term), nthread=1)
+        env.schedule = dataclasses.replace(START, beta=0.0, strict=False)
+        env.reset_at(starts, states)
+        alive, lasted, names = (
+            torch.ones(len(starts), dtype=torch.bool),
+            torch.zeros(len(starts), dtype=torch.long),
+            set(),
+        )
+        for _ in range(20):
+            out = env.step(torch.zeros(len(starts), env.action_size))
+            names |= {k for k, v in out.failures.items() if bool((v & alive).any())}
+            lasted += alive.long()
+            alive &= ~out.done
+        assert not alive.any() and names == {"too_few_contacts"}
+        end_frames = (starts + lasted).tolist()
+        if lifted == 0.0:
+            assert lasted.tolist() == [2, 2]  # at t_min, the box still resting
+        else:
+            assert all(f in (first_up, first_up + 1) for f in end_frames), (end_frames, first_up)

@@ -61,6 +61,12 @@ def test_unintended_contact_and_contact_count() -> None:
     assert T.too_few_contacts(n, n_expert, 2).tolist() == [True, False, False]
 
 
+def test_lifted_frames_are_those_above_the_first_frames_height() -> None:
+    z = torch.tensor([0.80, 0.80, 0.805, 0.811, 0.95, 0.809, 0.80])
+    obj = torch.stack([torch.zeros(7), torch.ones(7), z], dim=-1)
+    assert T.lifted_frames(obj, 0.01).tolist() == [False, False, False, True, True, False, False]
+
+
 def test_success_at_the_end_of_the_trajectory_only_if_not_failed() -> None:
     frame = torch.tensor([95, 96, 99, 96])
     failed = torch.tensor([False, False, False, True])

@@ -112,6 +112,11 @@ def _no_vmorph(cfg: TrainConfig) -> TrainConfig:
     return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, obs=obs))
 
 
+def _lifted_contacts(cfg: TrainConfig) -> TrainConfig:
+    term = dataclasses.replace(cfg.env.termination, contact_lifted=0.01)
+    return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, termination=term))
+
+
 def _no_anneal(cfg: TrainConfig) -> TrainConfig:
     c = cfg.curriculum
     return dataclasses.replace(cfg, curriculum=dataclasses.replace(c, anneal=False))
@@ -155,6 +160,8 @@ METHODS: dict[str, Method] = {
         Method("no_entropy", "UniBYD without the entropy bonus",
                lambda c: dataclasses.replace(c, curriculum=dataclasses.replace(c.curriculum, entropy_start=0.0))),
         Method("no_anneal", "UniBYD with the goal reward at fixed weights from the start (no annealing)", _no_anneal),
+        Method("lifted_contacts", "UniBYD with the goal phase's contact count only where the expert's object "
+               "is more than 1 cm up (TerminationConfig.contact_lifted)", _lifted_contacts),
         Method("no_vmorph", "UniBYD without v_morph in the observation (zeros; for tasks mixing hands)", _no_vmorph),
         *(_scaled(field, factor) for field in SENSITIVITY for factor in (0.5, 1.5)),
     ]

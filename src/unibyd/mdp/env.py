@@ -119,6 +119,10 @@ class _Group:
             for side, h in self.e.hands.items()
         }
         self.n_min = cfg.termination.n_min_one_hand if len(self.roles) == 1 else cfg.termination.n_min_two_hands
+        lift = cfg.termination.contact_lifted
+        self.grasp_needed = (
+            T.lifted_frames(self.e.obj_pos, lift) if lift > 0 else torch.ones(self.e.num_frames, dtype=torch.bool)
+        )
         self.t_max = self.e.num_frames
         self.frame = torch.zeros(n, dtype=torch.long)
         self.steps = torch.zeros(n, dtype=torch.long)
@@ -281,7 +285,7 @@ class _Group:
                 out["unintended_contact"] = unintended
         started = self.steps >= cfg.t_min
         if not schedule.strict and self.has_object:
-            few = T.too_few_contacts(n_contact, n_expert, self.n_min) & started
+            few = T.too_few_contacts(n_contact, n_expert, self.n_min) & started & self.grasp_needed[f]
             out["too_few_contacts"] = self._recount_near(sim, few, n_expert)
         return {k: v & started for k, v in out.items()} | {"runaway": self._runaway(sim)}
 

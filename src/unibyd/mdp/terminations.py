@@ -11,6 +11,7 @@ the episode:
   fingertips; a region is a finger (any of its links) or the palm, counted once however many contact
   points it has (`HandTensors.contact_regions`), and a finger whose fingertip link is within
   `contact_near` of the object counts (`mdp.proximity`: a resting finger has no MuJoCo contact);
+  with `contact_lifted` > 0, only where the expert's object is off the table by more than that;
 - always: the sanity speed limits (a run-away simulation) and a diverged simulation.
 - `C_suc = (t + 1 + T_stable >= T_max) and not failed`: the episode ends successfully `T_stable`
   frames before the trajectory's end.
@@ -96,6 +97,14 @@ class TerminationConfig:
     contact_near: float = 0.005
     """In the contact count, a finger also counts where its fingertip link is within this distance
     [m] of the object (`mdp.proximity`; ManipTrans's 5 mm for "in contact"); 0: touching only."""
+    contact_lifted: float = 0.0
+    """With > 0, the contact count applies only at frames where the expert's object is more than
+    this [m] above its height at the window's first frame (off the table: only then does it need a
+    grasp); 0: at every frame where the expert holds it with `N_min` fingertips. Measured (two-hand
+    synthetic lift, UniBYD seed 0's kept checkpoint, which succeeds in every evaluation trial): from
+    frame 0 its greedy policy touches the box at step 44 and holds it with 3 regions from step ~80,
+    where the expert has 4 fingertips on it from frame 18, so in the goal phase every one of its 64
+    training episodes from frame 0 ended on this test at step 18."""
     t_stable: int = 3
     """`T_stable` [frames]."""
     max_wrist_speed: float = 100.0
@@ -149,6 +158,11 @@ def too_few_contacts(n_contact: Tensor, n_expert: Tensor, n_min: int) -> Tensor:
     """`N_contact < N_min` at frames where the expert holds the object with `>= N_min` fingertips; (N,)
     counts (`N_contact`: the robot's contact regions, `n_expert`: the expert's fingertips in contact)."""
     return (n_expert >= n_min) & (n_contact < n_min)
+
+
+def lifted_frames(obj_pos: Tensor, above: float) -> Tensor:
+    """(T,) bool: the expert's object (T, 3) [m] is more than `above` [m] higher than at frame 0."""
+    return obj_pos[:, 2] - obj_pos[0, 2] > above
 
 
 def episode_succeeds(frame: Tensor, t_max: Tensor | int, failed: Tensor, t_stable: int) -> Tensor:
