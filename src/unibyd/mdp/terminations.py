@@ -104,7 +104,9 @@ class TerminationConfig:
     synthetic lift, UniBYD seed 0's kept checkpoint, which succeeds in every evaluation trial): from
     frame 0 its greedy policy touches the box at step 44 and holds it with 3 regions from step ~80,
     where the expert has 4 fingertips on it from frame 18, so in the goal phase every one of its 64
-    training episodes from frame 0 ended on this test at step 18."""
+    training episodes from frame 0 ended on this test at step 18. Trained with 1 cm (the
+    `lifted_contacts` bench method, seeds 0-1) the annealing engages, but the policy loses the task
+    once the support is gone (24 % on seed 1), hence off by default (docs/results.md)."""
     t_stable: int = 3
     """`T_stable` [frames]."""
     max_wrist_speed: float = 100.0
