@@ -19,27 +19,23 @@ from pathlib import Path
 import torch
 
 from unibyd.mdp.curriculum import Schedule, tighten_scale
-from unibyd.mdp.env import TaskVecEnv
+from unibyd.mdp.env import StepResult, TaskVecEnv
+from unibyd.rl.evaluate import first_episodes_of
 from unibyd.rl.load import load_run
 from unibyd.rl.networks import ActorCritic
 
 
 def episodes(model: ActorCritic, env: TaskVecEnv, frame0: bool, greedy: bool) -> tuple[float, int, dict[str, int]]:
     """(success rate, median length [steps], failure test -> episodes it ended) of each env's first episode."""
-    n = env.num_envs
-    obs = env.reset_at(torch.zeros(n, dtype=torch.long)) if frame0 else env.reset()
-    alive, ok = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
-    length, ended_on = torch.zeros(n, dtype=torch.long), collections.Counter()
-    while alive.any():
-        with torch.no_grad():
-            out = env.step(model.act(obs, deterministic=greedy)[0])
-        ended = out.done & alive
+    obs = env.reset_at(torch.zeros(env.num_envs, dtype=torch.long)) if frame0 else env.reset()
+    ended_on: collections.Counter[str] = collections.Counter()
+
+    def count(out: StepResult, alive: torch.Tensor) -> None:
         for name, hit in out.failures.items():
-            ended_on[name] += int((hit & ended).sum())
-        ok |= out.success & alive
-        length += alive.long()
-        alive &= ~out.done
-        obs = out.obs
+            ended_on[name] += int((hit & out.done & alive).sum())
+
+    with torch.no_grad():
+        ok, length = first_episodes_of(model, env, obs, count, deterministic=greedy)
     return float(ok.float().mean()), int(length.median()), {k: v for k, v in ended_on.items() if v}
 
 

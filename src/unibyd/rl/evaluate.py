@@ -102,17 +102,17 @@ def perturbed_states(env: TaskVecEnv, cfg: EvalConfig, first: int, n: int) -> to
 
 def first_episodes_of(
     model: ActorCritic | None, env: TaskVecEnv, obs: torch.Tensor,
-    on_step: Callable[[Any, torch.Tensor], None] | None = None,
+    on_step: Callable[[Any, torch.Tensor], None] | None = None, deterministic: bool = True,
 ) -> tuple[torch.Tensor, torch.Tensor]:  # fmt: skip
     """Step `env` (its schedule set, its episodes just started with observations `obs`) with `model`'s
-    deterministic actions (None: the expert's own) until every env's first episode has ended; the
-    (N,) success mask and lengths [steps]. `on_step(step_result, alive)` sees each step, `alive` the
-    envs whose first episode it still belongs to."""
+    deterministic actions (`deterministic` False: sampled; `model` None: the expert's own) until every
+    env's first episode has ended; the (N,) success mask and lengths [steps]. `on_step(step_result,
+    alive)` sees each step, `alive` the envs whose first episode it still belongs to."""
     n = env.num_envs
     alive, ok = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
     length = torch.zeros(n, dtype=torch.long)
     while alive.any():
-        action = model.act(obs, deterministic=True)[0] if model is not None else env.expert_action()
+        action = model.act(obs, deterministic=deterministic)[0] if model is not None else env.expert_action()
         out = env.step(action)
         if on_step is not None:
             on_step(out, alive)
