@@ -72,6 +72,7 @@ def test_each_method_switches_exactly_its_mechanism() -> None:
         "no_entropy": (True, True, False, True),
         "no_anneal": (True, True, True, True),
         "lifted_contacts": (True, True, True, True),
+        "lifted_fixed": (True, True, True, True),
         "dexmachina": (True, False, False, False),
         "maniptrans": (False, False, False, False),
     }
@@ -84,9 +85,12 @@ def test_each_method_switches_exactly_its_mechanism() -> None:
     # annealing: epoch 0 is pure imitation; without it both weights are on from the start
     assert reward_weights(0, 0.0, u.curriculum) == (1.0, 0.0)
     assert reward_weights(0, 0.0, cfg["no_anneal"].curriculum) == (1.0, 3.0)
-    # the contact count's gate: only `lifted_contacts` waits for the expert's object to be up
+    assert cfg["lifted_fixed"].curriculum == cfg["no_anneal"].curriculum
+    # the contact count's gate: only `lifted_contacts` (and `lifted_fixed`) waits for the object to be up
     lifted = {m for m, c in cfg.items() if c.env.termination.contact_lifted > 0}
-    assert lifted == {"lifted_contacts"} and cfg["lifted_contacts"].env.termination.contact_lifted == 0.01
+    assert lifted == {"lifted_contacts", "lifted_fixed"}
+    assert cfg["lifted_contacts"].env.termination.contact_lifted == 0.01
+    assert cfg["lifted_fixed"].env == cfg["lifted_contacts"].env
     assert dataclasses.replace(cfg["lifted_contacts"].env.termination, contact_lifted=0.0) == u.env.termination
     assert u.max_epochs == TINY.max_epochs and u.curriculum.t_decay == TINY.t_decay
     # DexMachina-style: support only, decaying exponentially after a hold, 50 N; the product task

@@ -122,6 +122,12 @@ def _no_anneal(cfg: TrainConfig) -> TrainConfig:
     return dataclasses.replace(cfg, curriculum=dataclasses.replace(c, anneal=False))
 
 
+def _lifted_fixed(cfg: TrainConfig) -> TrainConfig:
+    """`lifted_contacts` at `no_anneal`'s fixed weights: with `lifted_contacts` beside it, it tells
+    the gate's effect from that of the weights it lets the annealing move."""
+    return _no_anneal(_lifted_contacts(cfg))
+
+
 SENSITIVITY = {"t_decay": "T_decay", "t_early": "T_early", "t_entropy_decay": "T_entropy_decay"}
 """The appendix's sensitivity sweep: each of these `CurriculumConfig` fields at 0.5x and 1.5x."""
 
@@ -162,6 +168,8 @@ METHODS: dict[str, Method] = {
         Method("no_anneal", "UniBYD with the goal reward at fixed weights from the start (no annealing)", _no_anneal),
         Method("lifted_contacts", "UniBYD with the goal phase's contact count only where the expert's object "
                "is more than 1 cm up (TerminationConfig.contact_lifted)", _lifted_contacts),
+        Method("lifted_fixed", "lifted_contacts with the goal reward at fixed weights from the start (no annealing)",
+               _lifted_fixed),
         Method("no_vmorph", "UniBYD without v_morph in the observation (zeros; for tasks mixing hands)", _no_vmorph),
         *(_scaled(field, factor) for field in SENSITIVITY for factor in (0.5, 1.5)),
     ]
