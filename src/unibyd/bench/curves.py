@@ -82,7 +82,8 @@ def _overview(rows: list[dict[str, Any]], methods: list[str], task: str, path: P
                 grid, mean = mean_curve([(s[x], s[key]) for s in mine])
                 label = f"{m} ({len(mine)} seed{'s' * (len(mine) > 1)})" if (row, col) == (0, 0) else None
                 ax.plot(grid, mean, color=c, lw=2.2, label=label)
-    axes[0, 0].set(ylabel="evaluation SR [%]", ylim=(-3, 103), title=f"{task}: mean over seeds (faint: each seed)")
+    axes[0, 0].set(ylabel="evaluation SR [%]", ylim=(-3, 103))
+    fig.suptitle(f"{task}: mean over seeds (faint: each seed)", fontsize=10)  # the figure's: a long name fits
     axes[0, 1].set(ylim=(-3, 103))
     axes[1, 0].set(xlabel="env steps", ylabel="training episode length [steps]")
     axes[1, 1].set(xlabel="training minutes")
