@@ -117,9 +117,9 @@ last pairs the Panda and the Inspire, the two hands whose GRAB lift UniBYD learn
 tier (first periodic SR >= 0.8 by epoch 250-675 and 575-775: docs/results.md), with the Inspire's
 1200 epochs: only a pair that both learn shows what `v_morph` adds (seed 0, 1200 epochs in 105-108
 min with two entries side by side here: 100 % on both hands with it, 100 / 83 % without, crossing at
-epoch 750 against 1000). The built-in three-finger hand
-does not learn the synthetic lift (0 %, with or without `v_morph`), and of the hands tried only the
-parallel gripper's expert holds that lift (docs/results.md)."""
+epoch 750 against 1000). The built-in three-finger hand does not learn the synthetic lift (0 %, with
+or without `v_morph`), and of the hands tried only the parallel gripper's expert holds that lift
+(docs/results.md)."""
 
 
 SMOKE: tuple[TaskSpec, ...] = (TaskSpec("lift", "synth:lift", "parallel_gripper", "2-finger"),)
