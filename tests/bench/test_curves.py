@@ -36,6 +36,26 @@ def test_plot_curves_draws_a_figure_pair_per_task_with_trained_entries(tmp_path)
     assert plot_curves(rows[-1:], tmp_path, ["retarget"]) == []
 
 
+@pytest.mark.parametrize("methods", [["unibyd"], ["unibyd", "no_vmorph"], ["base", "se", "gr", "gr_lsc", "unibyd"]])
+def test_figure_titles_stay_inside_the_figure_for_a_long_task_name(tmp_path, monkeypatch, methods: list[str]) -> None:
+    """A mixed-hands task name has no space to break at; a title wider than its figure is cut at both edges."""
+    from unibyd.bench import curves
+
+    figures = []
+    monkeypatch.setattr(curves, "_save", lambda fig, path: figures.append(fig) or path)
+    task = "cubesmall_lift/panda_gripper_glb+inspire_hand_right+allegro_hand_right"
+    curve = [
+        {"samples": 2048.0 * k, "time/elapsed": 60.0 * k, "eval/SR": 0.2 * k, "episode/length": 10.0} for k in (1, 2)
+    ]
+    plot_curves([{"task": task, "method": m, "seed": 0, "SR": 1.0, "curve": curve} for m in methods], tmp_path, methods)
+    assert len(figures) == 2
+    for fig in figures:
+        fig.canvas.draw()
+        box, page = fig._suptitle.get_window_extent(fig.canvas.get_renderer()), fig.bbox
+        assert page.x0 <= box.x0 and box.x1 <= page.x1 and box.y1 <= page.y1, (box, page)
+        assert task.replace("\n", "") in fig._suptitle.get_text().replace("\n", "")  # wrapped, not shortened
+
+
 @pytest.mark.parametrize("points", [1, 5])
 def test_mean_curve_of_one_seed_is_that_seed(points: int) -> None:
     grid, mean = mean_curve([([0.0, 4.0], [0.0, 8.0])], points=points)

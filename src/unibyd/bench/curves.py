@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 import math
+import textwrap
 import warnings
 from collections import defaultdict
 from pathlib import Path
@@ -67,6 +68,17 @@ def _save(fig: Any, path: Path) -> Path:
     return atomic_write(path, buf.getvalue())
 
 
+def _title(fig: Any, text: str, fontsize: float = 10.0) -> None:
+    """Sets `text` as the figure's title, each of its lines wrapped to the figure's width.
+
+    A task name such as `cubesmall_lift/panda_gripper_glb+inspire_hand_right` has no space to break
+    at, so matplotlib's own `wrap=True` would leave it cut at both edges of a narrow figure; the
+    budget assumes a mean glyph width of 0.62 em (DejaVu Sans is about 0.55).
+    """
+    chars = max(16, int(fig.get_figwidth() * 72.0 / (0.62 * fontsize)))
+    fig.suptitle("\n".join(textwrap.fill(line, chars) for line in text.split("\n")), fontsize=fontsize)
+
+
 def _overview(rows: list[dict[str, Any]], methods: list[str], task: str, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
@@ -83,7 +95,7 @@ def _overview(rows: list[dict[str, Any]], methods: list[str], task: str, path: P
                 label = f"{m} ({len(mine)} seed{'s' * (len(mine) > 1)})" if (row, col) == (0, 0) else None
                 ax.plot(grid, mean, color=c, lw=2.2, label=label)
     axes[0, 0].set(ylabel="evaluation SR [%]", ylim=(-3, 103))
-    fig.suptitle(f"{task}: mean over seeds (faint: each seed)", fontsize=10)  # the figure's: a long name fits
+    _title(fig, f"{task}: mean over seeds (faint: each seed)")
     axes[0, 1].set(ylim=(-3, 103))
     axes[1, 0].set(xlabel="env steps", ylabel="training episode length [steps]")
     axes[1, 1].set(xlabel="training minutes")
@@ -113,7 +125,7 @@ def _per_seed(rows: list[dict[str, Any]], methods: list[str], task: str, path: P
         ax.set_ylabel("evaluation SR [%]")
     for ax in axes[-1, :]:
         ax.set_xlabel("env steps")
-    fig.suptitle(f"{task}: each seed (legend: SR of its kept checkpoint on 100 trials; dotted: 80 %)", fontsize=10)
+    _title(fig, f"{task}\neach seed (legend: SR of its kept checkpoint on 100 trials; dotted: 80 %)")
     return _save(fig, path)
 
 
