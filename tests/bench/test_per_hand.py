@@ -28,10 +28,10 @@ def test_hand_table_gives_each_hand_per_seed_and_its_mean_and_std() -> None:
     header, body = hand_table(rows, ["unibyd", "no_vmorph"])
     assert header == ["task", "method", "hand", "seed 0", "seed 1", "SR [%]", "PE [cm]", "OE [deg]"]
     assert body == [
-        [TASK, "unibyd", "parallel_gripper_right", "100 (50)", "90 (45)", "95.0 ± 5.0", "1.0 ± 0.0", "10.0 ± 0.0"],
-        [TASK, "unibyd", "three_finger_right", "50 (25)", "0 (0)", "25.0 ± 25.0", "2.5 ± 0.5", "10.0 ± 0.0"],
-        [TASK, "no_vmorph", "parallel_gripper_right", "80 (40)", "—", "80.0 ± 0.0", "1.0 ± 0.0", "10.0 ± 0.0"],
-        [TASK, "no_vmorph", "three_finger_right", "20 (10)", "—", "20.0 ± 0.0", "2.0 ± 0.0", "10.0 ± 0.0"],
+        [TASK, "unibyd", "parallel_gripper_right", "100 (50)", "90 (45)", "95.0 ± 5.0", "1.00 ± 0.00", "10.0 ± 0.0"],
+        [TASK, "unibyd", "three_finger_right", "50 (25)", "0 (0)", "25.0 ± 25.0", "2.50 ± 0.50", "10.0 ± 0.0"],
+        [TASK, "no_vmorph", "parallel_gripper_right", "80 (40)", "—", "80.0 ± 0.0", "1.00 ± 0.00", "10.0 ± 0.0"],
+        [TASK, "no_vmorph", "three_finger_right", "20 (10)", "—", "20.0 ± 0.0", "2.00 ± 0.00", "10.0 ± 0.0"],
     ]
     one_hand = {k: v for k, v in rows[0].items() if k != "per_hand"}
     assert hand_table([one_hand], ["unibyd"])[1] == []
@@ -58,7 +58,7 @@ def test_older_entries_read_their_hands_from_the_run_folder_and_the_report_shows
     assert {r["method"]: r["per_hand"] for r in load_rows(tmp_path)} == {"unibyd": new["per_hand"], "no_vmorph": hands}
     text = write_report(tmp_path).read_text()
     assert "## Each hand of the mixed-hand entries" in text
-    assert f"| {TASK} | no_vmorph | three_finger_right | 20 (10) | 20.0 ± 0.0 | 2.0 ± 0.0 | 10.0 ± 0.0 |" in text
+    assert f"| {TASK} | no_vmorph | three_finger_right | 20 (10) | 20.0 ± 0.0 | 2.00 ± 0.00 | 10.0 ± 0.0 |" in text
     assert (tmp_path / "results_hands.csv").read_text().splitlines()[0].startswith("task,method,hand,seed 0")
 
 

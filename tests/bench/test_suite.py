@@ -188,7 +188,7 @@ def test_group_table_is_the_mean_over_tasks_then_over_seeds(tmp_path: Path) -> N
     assert header[1:4] == ["g SR [%]", "g PE [cm]", "g OE [deg]"]
     per_seed = [75.0, 25.0]  # seed 0: (100 + 50) / 2, seed 1: (0 + 50) / 2
     assert body[0][1] == f"{np.mean(per_seed):.1f} ± {np.std(per_seed):.1f}" == "50.0 ± 25.0"
-    assert body[0][2] == "1.5 ± 0.5"
+    assert body[0][2] == "1.50 ± 0.50"  # PE at 0.01 cm
     assert body[0][4] == "1e+03 (1/4 runs)"
     # per task: SR at 2 cm beside SR, `—` where an entry has none (these rows have none)
     header, body = task_table(load_rows(tmp_path))

@@ -67,3 +67,15 @@ def summarise(errors: Sequence[tuple[np.ndarray, np.ndarray]]) -> Metrics:
     pe = np.concatenate([p for p, _ in ok])
     oe = np.concatenate([o for _, o in ok])
     return Metrics(len(ok) / len(errors), float(pe.mean() * 100), float(np.rad2deg(oe.mean())), len(errors))
+
+
+def mean_std(values: list[float]) -> tuple[float, float]:
+    """Mean and population standard deviation (0 for one value)."""
+    a = np.asarray(values, dtype=float)
+    return float(a.mean()), float(a.std())
+
+
+def stat_cell(values: list[float], key: str) -> str:
+    """`mean ± std` of `values` (already scaled: % or cm or degrees): PE at 0.01 cm, whose values here
+    are fractions of a centimetre (0.37 against 0.43 would both read 0.4), the rest at 0.1."""
+    return ("{:.2f} ± {:.2f}" if key == "PE_cm" else "{:.1f} ± {:.1f}").format(*mean_std(values))

@@ -18,7 +18,8 @@ from collections.abc import Callable
 from typing import Any
 
 from unibyd.bench.methods import SENSITIVITY
-from unibyd.bench.report import mean_std, per_seed, steps_cell
+from unibyd.bench.metrics import mean_std
+from unibyd.bench.report import per_seed, steps_cell
 
 TABLES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("table1", "Table 1: UniBYD against the baselines", ("retarget", "maniptrans", "dexmachina", "only_rl", "unibyd")),

@@ -13,8 +13,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from unibyd.bench.metrics import stat_cell
 from unibyd.rl.evaluate import SUMMARY_KEYS
 
 
@@ -58,7 +57,7 @@ def hand_table(rows: list[dict[str, Any]], methods: list[str]) -> tuple[list[str
             cells.append("—" if h is None else f"{100 * h['SR']:.0f}{two}")
         stats = []
         for key, scale in (("SR", 100.0), ("PE_cm", 1.0), ("OE_deg", 1.0)):
-            a = np.array([scale * float(h[key]) for h in mine.values() if h.get(key) is not None])
-            stats.append(f"{a.mean():.1f} ± {a.std():.1f}" if len(a) else "—")
+            values = [scale * float(h[key]) for h in mine.values() if h.get(key) is not None]
+            stats.append(stat_cell(values, key) if values else "—")
         body.append([task, method, hand.rsplit("/", 1)[-1], *cells, *stats])
     return header, body

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from unibyd.bench.metrics import stat_cell
 from unibyd.bench.per_hand import fill_per_hand, hand_table
 from unibyd.errors import BenchError
 from unibyd.fileio import atomic_write
@@ -74,12 +75,6 @@ def _ordered(values: list[str]) -> list[str]:
     return sorted(seen, key=lambda v: (order.index(v) if v in order else len(order), seen.index(v)))
 
 
-def mean_std(values: list[float]) -> tuple[float, float]:
-    """Mean and population standard deviation (0 for one value)."""
-    a = np.asarray(values, dtype=float)
-    return float(a.mean()), float(a.std())
-
-
 def per_seed(rows: list[dict[str, Any]], key: str, scale: float = 1.0) -> list[float]:
     """One method's runs in one group: for each seed the mean of `scale * row[key]` over its tasks
     (runs without the value left out; a seed with none gives nothing), in seed order."""
@@ -110,7 +105,7 @@ def group_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]
             mine = [r for r in rows if (r["method"], r["group"]) == (m, g)]
             for key, scale, _ in METRICS:
                 values = per_seed(mine, key, scale)  # per seed the mean over the group's tasks
-                line.append("—" if not values else "{:.1f} ± {:.1f}".format(*mean_std(values)))
+                line.append(stat_cell(values, key) if values else "—")
         line.append(steps_cell([r for r in rows if r["method"] == m]))
         line.append(as_cell([r for r in rows if r["method"] == m]))
         body.append(line)
@@ -137,7 +132,7 @@ def task_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
         line = [task, method, str(len(rs))]
         for key, scale, _ in TASK_METRICS:
             if all(key in r for r in rs):
-                line.append("{:.1f} ± {:.1f}".format(*mean_std([scale * r[key] for r in rs])))
+                line.append(stat_cell([scale * r[key] for r in rs], key))
             else:
                 line.append("—")
         line.append(as_cell(rs))

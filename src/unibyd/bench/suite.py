@@ -112,14 +112,14 @@ MIXED: tuple[TaskSpec, ...] = (
              "mixed hands"),
     TaskSpec("lift", "grab:cubesmall_lift", _LEARNT, "mixed hands", max_minutes=120.0, max_epochs=1200),
 )  # fmt: skip
-"""One policy across several hands: where `v_morph` varies (the `no_vmorph` ablation's tasks). The
-last pairs the Panda and the Inspire, the two hands whose GRAB lift UniBYD learns alone in the `dev`
-tier (first periodic SR >= 0.8 by epoch 250-675 and 575-775: docs/results.md), with the Inspire's
-1200 epochs: only a pair that both learn shows what `v_morph` adds (seeds 0-1, 1200 epochs in about
-100 min with two entries side by side here: 100 % on both hands with it on both seeds, 92 and 100 %
-without; periodic SR first >= 0.8 at epochs 750 / 700 with it, 1000 / 900 without). The built-in three-finger hand does not learn the synthetic lift (0 %, with
-or without `v_morph`), and of the hands tried only the parallel gripper's expert holds that lift
-(docs/results.md)."""
+"""One policy across several hands: where `v_morph` varies (the `no_vmorph` ablation's tasks). The last
+pairs the Panda and the Inspire, the two hands whose GRAB lift UniBYD learns alone in the `dev` tier
+(first periodic SR >= 0.8 by epoch 250-675 and 575-775: docs/results.md), with the Inspire's 1200
+epochs: only a pair that both learn shows what `v_morph` adds (seeds 0-1, 1200 epochs in about 100
+min with two entries side by side here: 100 % on both hands with it on both seeds, 92 and 100 %
+without; periodic SR first >= 0.8 at epochs 750 / 700 with it, 1000 / 900 without). The built-in
+three-finger hand does not learn the synthetic lift (0 %, with or without `v_morph`), and of the
+hands tried only the parallel gripper's expert holds that lift (docs/results.md)."""
 
 
 SMOKE: tuple[TaskSpec, ...] = (TaskSpec("lift", "synth:lift", "parallel_gripper", "2-finger"),)
