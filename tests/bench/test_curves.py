@@ -39,6 +39,8 @@ def test_plot_curves_draws_a_figure_pair_per_task_with_trained_entries(tmp_path)
 @pytest.mark.parametrize("methods", [["unibyd"], ["unibyd", "no_vmorph"], ["base", "se", "gr", "gr_lsc", "unibyd"]])
 def test_figure_titles_stay_inside_the_figure_for_a_long_task_name(tmp_path, monkeypatch, methods: list[str]) -> None:
     """A mixed-hands task name has no space to break at; a title wider than its figure is cut at both edges."""
+    import matplotlib.pyplot as plt
+
     from unibyd.bench import curves
 
     figures = []
@@ -54,6 +56,7 @@ def test_figure_titles_stay_inside_the_figure_for_a_long_task_name(tmp_path, mon
         box, page = fig._suptitle.get_window_extent(fig.canvas.get_renderer()), fig.bbox
         assert page.x0 <= box.x0 and box.x1 <= page.x1 and box.y1 <= page.y1, (box, page)
         assert task.replace("\n", "") in fig._suptitle.get_text().replace("\n", "")  # wrapped, not shortened
+        plt.close(fig)  # `_save` was replaced, so nothing else closes it
 
 
 @pytest.mark.parametrize("points", [1, 5])
