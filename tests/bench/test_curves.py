@@ -55,7 +55,7 @@ def test_figure_titles_stay_inside_the_figure_for_a_long_task_name(tmp_path, mon
         fig.canvas.draw()
         box, page = fig._suptitle.get_window_extent(fig.canvas.get_renderer()), fig.bbox
         assert page.x0 <= box.x0 and box.x1 <= page.x1 and box.y1 <= page.y1, (box, page)
-        assert task.replace("\n", "") in fig._suptitle.get_text().replace("\n", "")  # wrapped, not shortened
+        assert task in fig._suptitle.get_text().replace("\n", "")  # wrapped, not shortened
         plt.close(fig)  # `_save` was replaced, so nothing else closes it
 
 
