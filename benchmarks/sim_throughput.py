@@ -13,7 +13,8 @@ Ratios are taken within one run. Prints env steps/s (control steps x envs per se
 `--sim warp` instead times the MuJoCo Warp backend (`WarpBackend.step()` with the task tensors
 gathered, with and without support) for each `--envs` count, beside the CPU backend on all cores at
 the same count, on Warp's preferred device (a GPU when there is one; Warp's CPU device otherwise,
-slowly). Its first step compiles the kernels and is not timed.
+slowly). Its first step compiles the kernels and is not timed. The last columns are the contact and
+constraint-row buffers per world the Warp backend ended with (they grow where a grasp overflows them).
 
 usage: python benchmarks/sim_throughput.py [--hand shadow] [--envs 256] [--steps 50] [--threads 1 2]
        python benchmarks/sim_throughput.py --sim warp --hand shadow --envs 1024 4096 8192 [--device cuda:0]
@@ -190,7 +191,8 @@ def _warp(scene, expert, shape, source: str, args) -> None:
 
     model = scene.model
     print(f"{args.hand} on {source}: nq {model.nq}, nv {model.nv}, ngeom {model.ngeom}; MuJoCo Warp vs CPU backend")
-    print(f"{'envs':>6s} {'device':>8s} {'warp':>10s} {'+support':>10s} {'cpu (all cores)':>16s} {'warp/cpu':>9s}")
+    print(f"{'envs':>6s} {'device':>8s} {'warp':>10s} {'+support':>10s} {'cpu (all cores)':>16s} {'warp/cpu':>9s}"
+          f" {'nconmax':>8s} {'njmax':>6s}")  # fmt: skip
     for n in args.envs:
         states, ctrl, target = _starts(scene, expert, shape, n)
         warp = WarpBackend(scene, n, device=args.device)
@@ -200,7 +202,8 @@ def _warp(scene, expert, shape, source: str, args) -> None:
         cpu.set_ctrl(ctrl)
         r_cpu = _rate(cpu.step, max(2, args.steps // 5), n)
         cpu.close()
-        print(f"{n:6d} {warp.device!s:>8s} {r_warp:10.0f} {r_support:10.0f} {r_cpu:16.0f} {r_warp / r_cpu:9.2f}")
+        print(f"{n:6d} {warp.device!s:>8s} {r_warp:10.0f} {r_support:10.0f} {r_cpu:16.0f} {r_warp / r_cpu:9.2f}"
+              f" {warp.nconmax:8d} {warp.njmax:6d}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -69,23 +69,50 @@ def test_a_hand_alone_follows_the_cpu_trajectory(gripper: HandModel) -> None:
     np.testing.assert_allclose(warp.get_state()[:, 0], cpu.get_state()[:, 0], rtol=1e-6)  # the clock
 
 
-def test_the_gripper_squeezing_and_lifting_a_box(scene: Scene) -> None:
-    state, q = grip_state(scene, 0.015)
-    cpu, warp = pair(scene, torch.as_tensor(np.stack([state] * 2)))
+def squeeze_and_lift(scene: Scene, q: np.ndarray, n: int = 2, steps: int = 30) -> list[torch.Tensor]:
+    """(n, nu) targets per control step: the gripper at its grasp pose `q` closes its jaws and rises
+    3 mm a step."""
     hand, ids = scene.hands["right"], hand_actuators(scene)["right"]
     base = torch.as_tensor(hand.ctrl_for(q), dtype=torch.float32)
     controls = []
-    for k in range(30):
-        u = torch.zeros((2, scene.model.nu))
+    for k in range(steps):
+        u = torch.zeros((n, scene.model.nu))
         target = base.clone()
         target[hand.finger_actuators] = 0.0  # close the jaws on the box
         target[2] += 0.003 * k  # and lift
         u[:, ids] = target
         controls.append(u)
-    worst = run(cpu, warp, controls)
+    return controls
+
+
+def test_the_gripper_squeezing_and_lifting_a_box(scene: Scene) -> None:
+    state, q = grip_state(scene, 0.015)
+    cpu, warp = pair(scene, torch.as_tensor(np.stack([state] * 2)))
+    worst = run(cpu, warp, squeeze_and_lift(scene, q))
     assert float(cpu.tensors.hands["right"].fingertip_contacts.min()) > 0  # both jaws on the box
     assert float(cpu.tensors.obj_pos[0, 2]) > 0.02 + 0.03  # lifted
     assert worst["qpos"] < 2e-4 and worst["obj"] < 2e-5  # measured: 3.9e-5, 1.1e-6
+
+
+def test_buffers_too_small_for_the_grasp_grow_and_the_step_is_rerun(scene: Scene) -> None:
+    """Room for 2 contacts and 4 constraint rows per world: the squeeze overflows both. The backend
+    warns, doubles what overflowed and reruns the step, so the trajectory is the one the default
+    buffers give. (With the overflow flags ignored, MuJoCo Warp drops the jaws' contacts and the box
+    falls through them: 1.3 m below the CPU run's after 30 steps, measured.)"""
+    from unibyd.sim.warp import WarpBackend
+
+    state, q = grip_state(scene, 0.015)
+    states = torch.as_tensor(np.stack([state] * 2))
+    cpu = CpuBackend(scene, 2, nthread=1)
+    cpu.reset(torch.arange(2), states)
+    with pytest.warns(UserWarning, match=r"overflowed in 2 of 2 worlds .* rerunning with"):
+        warp = WarpBackend(scene, 2, nconmax=2, njmax=4)
+        warp.reset(torch.arange(2), states)
+        worst = run(cpu, warp, squeeze_and_lift(scene, q))
+    assert warp.nconmax > 2 and warp.njmax > 4
+    assert float(cpu.tensors.obj_pos[0, 2]) > 0.02 + 0.03  # lifted
+    assert worst["qpos"] < 2e-4 and worst["obj"] < 2e-5  # as with the default buffers
+    assert warp.diverged_count == 0
 
 
 def test_the_shadow_hand_holding_a_grab_cube(grab_shadow_lift: Task) -> None:  # noqa: F811  (fixture)
@@ -103,7 +130,9 @@ def test_the_shadow_hand_holding_a_grab_cube(grab_shadow_lift: Task) -> None:  #
         controls.append(actions.decode(a, wq))
     worst = run(cpu, warp, controls)
     assert float(cpu.tensors.hands["right"].object_contacts.min()) > 0  # in contact throughout
-    assert worst["obj"] < 3e-3 and worst["tips"] < 1e-2  # measured: 1.4 mm, 5.2 mm
+    # measured: 0.40 mm, 0.84 mm (MuJoCo Warp 4.2); 0.65 mm, 3.0 mm before the backend gave the rows
+    # that MuJoCo Warp's default njmax (64) could not hold a larger buffer
+    assert worst["obj"] < 1e-3 and worst["tips"] < 2e-3
 
 
 def test_backend_contract(scene: Scene) -> None:

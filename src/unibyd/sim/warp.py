@@ -15,9 +15,19 @@ on a GPU those gathered columns (N x ~200 floats) are copied to the host once pe
 Warp computes in float32: states come back as float64 tensors holding float32 values, so a Warp
 trajectory matches a CPU one to float32 rounding and solver differences (`tests/sim/test_warp.py`
 states the tolerances), not bit for bit.
+
+MuJoCo Warp holds contacts and constraint rows in buffers sized when the worlds are made (`nconmax`,
+`njmax` per world; by default its guess from the model) and drops what does not fit, flagging the world
+in `Data.overflow`. The backend reads those flags after every call: where contacts or rows were
+dropped it doubles the buffers that overflowed, warns, and reruns the control step from the state it
+started in, so a grasp tighter than the guess gives the same physics, not a silently wrong one. A world
+whose accelerations MuJoCo Warp flags as bad (NaN, Inf, > 1e10) is reset like a diverged one.
 """
 
 from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -36,6 +46,8 @@ _FIELDS = {  # full-physics state components -> Warp `Data` fields
     int(mujoco.mjtState.mjSTATE_ACT): "act",
     int(mujoco.mjtState.mjSTATE_HISTORY): "history",
 }
+GROWTH_LIMIT = 6
+"""Doublings of the contact / constraint buffers one call may make before the backend gives up."""
 
 
 def _modules():
@@ -86,16 +98,15 @@ class WarpBackend(Backend):
         self.device = wp.get_device(device) if device else wp.get_preferred_device()
         model = scene.model
         self.components = state_components(model)
-        data = mujoco.MjData(model)
-        mujoco.mj_forward(model, data)
+        self._host = mujoco.MjData(model)  # no contacts yet: they need no room before the first reset
         with wp.ScopedDevice(self.device):
             self.m = mjw.put_model(model)
-            self.d = mjw.put_data(model, data, nworld=num_envs, nconmax=nconmax, njmax=njmax)
         self.torch_device = wp.device_to_torch(self.device)
-        t = lambda name: wp.to_torch(getattr(self.d, name))
-        self._views = {name: t(name) for name, _ in self.components}
-        self._ctrl, self._warm, self._sens = t("ctrl"), t("qacc_warmstart"), t("sensordata")
-        self._xfrc = t("xfrc_applied")  # (N, nbody, 6): force, torque
+        flag = mjw.OverflowType
+        self._lost_contacts = int(flag.BROADPHASE | flag.NARROWPHASE | flag.CCD)
+        self._lost_rows = int(flag.NEFC | flag.NJMAX_NNZ)
+        self._bad_qacc = int(flag.BADQACC)
+        self._allocate(nconmax, njmax)
         self._body = scene.object_body
         self._external = torch.zeros((num_envs, 6), dtype=torch.float32, device=self.torch_device)
         lay = self.tensor_layout
@@ -109,6 +120,56 @@ class WarpBackend(Backend):
         self._tensors = lay.views(self._buffer, scene)
         self._reset_state = torch.as_tensor(np.tile(default_state(model), (num_envs, 1)), device=self.torch_device)
         self.reset(torch.arange(num_envs), self._reset_state.clone())
+
+    def _allocate(self, nconmax: int | None, njmax: int | None, state: torch.Tensor | None = None) -> None:
+        """(Re)build the Warp `Data` of all worlds with room for `nconmax` contacts and `njmax`
+        constraint rows per world (None: MuJoCo Warp's guess from the model), and the torch views of
+        it; a rebuild takes `state` (N, nstate), the controls and the object wrench of the one it
+        replaces."""
+        wp = self.wp
+        ctrl = self._ctrl.clone() if state is not None else None
+        with wp.ScopedDevice(self.device):
+            self.d = self.mjw.put_data(self.scene.model, self._host, nworld=self.num_envs, nconmax=nconmax, njmax=njmax)
+        self.nconmax, self.njmax = int(self.d.naconmax) // self.num_envs, int(self.d.njmax)
+        t = lambda name: wp.to_torch(getattr(self.d, name))
+        self._views = {name: t(name) for name, _ in self.components}
+        self._ctrl, self._warm, self._sens = t("ctrl"), t("qacc_warmstart"), t("sensordata")
+        self._xfrc = t("xfrc_applied")  # (N, nbody, 6): force, torque
+        self._overflow = t("overflow")  # (N,) OverflowType bits, sticky until zeroed
+        if state is not None and ctrl is not None:
+            self._write_state(torch.arange(self.num_envs, device=self.torch_device), state)
+            self._ctrl.copy_(ctrl)
+            if self._body >= 0:
+                self._xfrc[:, self._body] = self._external
+
+    def _with_room(self, advance: Callable[[], None]) -> torch.Tensor:
+        """Run `advance` (MuJoCo Warp calls on every world). Where a world's contacts or constraint rows
+        overflowed their buffers, MuJoCo Warp has dropped some and its result is wrong: double the
+        buffers that overflowed and run `advance` again from the same state, up to `GROWTH_LIMIT` times.
+        Returns the (N,) overflow bits of the run that fitted."""
+        start = self._full_state()
+        for _ in range(GROWTH_LIMIT + 1):
+            self._overflow.zero_()
+            advance()
+            flags = self._overflow.clone()
+            lost = flags & (self._lost_contacts | self._lost_rows)
+            if not bool(lost.any()):  # the one host sync of the common case
+                return flags
+            contacts, rows = bool((lost & self._lost_contacts).any()), bool((lost & self._lost_rows).any())
+            worlds = int((lost != 0).sum())
+            nconmax, njmax = self.nconmax * (2 if contacts else 1), self.njmax * (2 if rows else 1)
+            what = " and ".join(name for name, hit in (("contacts", contacts), ("constraint rows", rows)) if hit)
+            warnings.warn(
+                f"warp backend: {what} overflowed in {worlds} of {self.num_envs} worlds "
+                f"(nconmax {self.nconmax}, njmax {self.njmax} per world); rerunning with nconmax {nconmax}, "
+                f"njmax {njmax} (WarpBackend(..., nconmax=, njmax=) starts there)",
+                stacklevel=3,
+            )
+            self._allocate(nconmax, njmax, start)
+        raise SimError(
+            f"warp backend: contacts or constraint rows still overflow at nconmax {self.nconmax}, njmax "
+            f"{self.njmax} per world after {GROWTH_LIMIT} doublings; the scene is probably diverging"
+        )
 
     @property
     def tensors(self) -> SimTensors:
@@ -135,15 +196,16 @@ class WarpBackend(Backend):
             self._buffer[cpu_rows] = self._gathered[rows].cpu()
 
     def reset(self, env_ids: torch.Tensor | np.ndarray, states: torch.Tensor | np.ndarray) -> None:
-        env = torch.as_tensor(np.asarray(env_ids), dtype=torch.long, device=self.torch_device).ravel()
-        st = torch.as_tensor(np.asarray(states), dtype=torch.float64, device=self.torch_device).reshape(len(env), -1)
+        # torch.as_tensor, not np.asarray: `step` resets diverged envs with tensors on the Warp device
+        env = torch.as_tensor(env_ids, dtype=torch.long, device=self.torch_device).ravel()
+        st = torch.as_tensor(states, dtype=torch.float64, device=self.torch_device).reshape(len(env), -1)
         if st.shape[1] != self.state_layout.nstate:
             raise ValueError(f"states must be (K, {self.state_layout.nstate}), got {tuple(st.shape)}")
         self._reset_state[env] = st
         self._write_state(env, st)
         # the reset envs' sensors at their reset state: one forward pass (it changes no state)
         with self.wp.ScopedDevice(self.device):
-            self.mjw.forward(self.m, self.d)
+            self._with_room(lambda: self.mjw.forward(self.m, self.d))
         self._gather_state(env, st)
         self._gather_sensors(env)
 
@@ -161,11 +223,11 @@ class WarpBackend(Backend):
         self._xfrc[:, self._body] = self._external
 
     def step(self) -> torch.Tensor:
-        wp, mjw = self.wp, self.mjw
         t0 = self._views["time"].clone()
         self._warm.zero_()
         supported = self._support_active()
-        with wp.ScopedDevice(self.device):
+
+        def advance() -> None:
             for k in range(self.substeps):
                 if supported:
                     state = self._full_state().cpu()
@@ -173,13 +235,16 @@ class WarpBackend(Backend):
                     self._xfrc[:, self._body] = self._external + wrench
                 if k == self.substeps - 1:
                     self._gather_state(slice(None), self._full_state())
-                mjw.step(self.m, self.d)
+                self.mjw.step(self.m, self.d)
+
+        with self.wp.ScopedDevice(self.device):
+            flags = self._with_room(advance)
         if supported:
             self._xfrc[:, self._body] = self._external
         self._gather_sensors(slice(None))
         last = self._full_state()
         qvel = last[:, self.state_layout.qvel]
-        bad = ~torch.isfinite(last).all(1)
+        bad = ~torch.isfinite(last).all(1) | ((flags & self._bad_qacc) != 0)
         bad |= torch.nan_to_num(qvel, nan=float("inf")).abs().amax(1) > self.max_qvel
         bad |= last[:, 0] < t0.double() + 0.5 * self.dt
         if bool(bad.any()):
