@@ -51,7 +51,7 @@ class Local:
 
 
 class Collective(Local):
-    """The default `torch.distributed` process group (gloo on CPU, NCCL with CUDA)."""
+    """The default `torch.distributed` process group (gloo: see `from_environment`)."""
 
     def __init__(self) -> None:
         import torch.distributed as dist
@@ -107,22 +107,27 @@ class Collective(Local):
 
 
 def from_environment() -> Local:
-    """`Collective` when started by `torchrun` with more than one process (it initialises the process
-    group: NCCL when CUDA is available, else gloo), else `Local`."""
+    """`Collective` when started by `torchrun` with more than one process, else `Local`.
+
+    The process group is gloo, also on GPUs: what the processes exchange (gradients, statistics,
+    outcomes) lives on the CPU, where the policy and the task code run; the Warp backend hands the
+    task tensors to the host each control step (`sim.warp`). NCCL takes only CUDA tensors, so it
+    would refuse them. With CUDA, each process takes GPU `LOCAL_RANK` modulo the GPUs present (torch's
+    and Warp's default device), so more processes than GPUs share them."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
     if world <= 1:
         return Local()
     import torch.distributed as dist
 
     if not dist.is_initialized():
-        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
-    local = int(os.environ.get("LOCAL_RANK", "0"))
+        dist.init_process_group("gloo")
     if torch.cuda.is_available():
-        torch.cuda.set_device(local)
-        try:  # the warp backend's default device: this rank's GPU
+        gpu = int(os.environ.get("LOCAL_RANK", "0")) % torch.cuda.device_count()
+        torch.cuda.set_device(gpu)
+        try:  # the warp backend's default device: this process's GPU
             import warp
 
-            warp.set_device(f"cuda:{local}")
+            warp.set_device(f"cuda:{gpu}")
         except ImportError:
             pass
     return Collective()
