@@ -10,7 +10,7 @@ py() { python3 -m pip download -q --no-deps --only-binary=:all: --python-version
   --platform manylinux_2_28_x86_64 --platform manylinux_2_27_x86_64 --platform manylinux_2_17_x86_64 \
   --platform manylinux2014_x86_64 --platform manylinux1_x86_64 -d .dev/all "$@"; }
 # the device image has torch, numpy, scipy, matplotlib, imageio, tqdm, absl-py, etils, cloudpickle
-py mujoco==4.0.1 mujoco-core==4.0.1 mujoco-studio==4.0.1 mujoco-warp==4.0.0 warp-lang==1.19.0 glfw pyopengl \
+py mujoco==4.2.0 mujoco-core==4.2.0 mujoco-studio==4.2.0 mujoco-warp==4.2.0 warp-lang==1.20.1 glfw pyopengl \
   tyro==1.0.17 docstring_parser==0.18.0 typeguard==4.7.0 shtab gymnasium farama-notifications mujoco-menagerie
 warp=$(ls .dev/all/warp_lang-*.whl)
 (cd .dev/all && sha256sum "$(basename "$warp")" > warp.sha256)

@@ -19,6 +19,8 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$OUT
 python3 -c "import warp as wp; wp.init(); print(wp.get_preferred_device())" | tee -a "$OUT/gpu.txt"
 # throughput (5-finger built-in hand, synthetic lift: nothing from ../shared travels), then the parity
 # tests, which run on Warp's preferred device, the GPU here (the GRAB one skips without ../shared)
-timeout 300 python3 benchmarks/sim_throughput.py --sim warp --hand five_finger_dexterous --envs 1024 4096 8192 \
-  --steps 50 2>&1 | tee "$OUT/warp_throughput.txt"
-timeout 150 python3 -m pytest -q -s tests/sim/test_warp.py 2>&1 | tail -15 | tee "$OUT/parity.txt" || true
+timeout 270 python3 benchmarks/sim_throughput.py --sim warp --hand five_finger_dexterous --envs 1024 4096 8192 \
+  --steps 50 2>&1 | tee "$OUT/warp_throughput.txt" || true
+timeout 150 python3 -m pytest -q -s -W always tests/sim/test_warp.py 2>&1 | tail -25 | tee "$OUT/parity.txt" || true
+# torchrun with CUDA present: gloo, each process on GPU LOCAL_RANK modulo the GPUs (two share this one)
+timeout 90 python3 -m pytest -q tests/rl/test_distributed.py 2>&1 | tail -5 | tee "$OUT/distributed.txt" || true
