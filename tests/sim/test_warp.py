@@ -115,6 +115,27 @@ def test_buffers_too_small_for_the_grasp_grow_and_the_step_is_rerun(scene: Scene
     assert warp.diverged_count == 0
 
 
+def test_a_friction_change_reaches_every_warp_world(scene: Scene) -> None:
+    """`set_geom_friction` on every geom at 1 % of its friction (a contact takes the larger of its two
+    geoms' frictions, so the box's alone would not do): the squeezed box slips out of the rising jaws,
+    in both backends alike. Warp changes its own copy of the model; the scene's keeps its values."""
+    state, q = grip_state(scene, 0.015)
+    cpu, warp = pair(scene, torch.as_tensor(np.stack([state] * 2)))
+    geoms = np.arange(scene.model.ngeom)
+    built = scene.model.geom_friction.copy()
+    warp.set_geom_friction(geoms, 0.01 * built)
+    np.testing.assert_array_equal(scene.model.geom_friction[geoms], built)
+    np.testing.assert_array_equal(warp.geom_friction(geoms), 0.01 * built)
+    cpu.set_geom_friction(geoms, 0.01 * built)
+    try:
+        run(cpu, warp, squeeze_and_lift(scene, q))
+    finally:
+        cpu.set_geom_friction(geoms, built)  # the scene is shared with the other tests
+    for b in (cpu, warp):  # left on the table (at full friction both lift it to 10 cm)
+        assert float(b.tensors.obj_pos[:, 2].max()) < 0.02 + 0.01
+    # where it slides to is chaotic (the jaws squeeze a frictionless box out): no trajectory tolerance
+
+
 def test_the_shadow_hand_holding_a_grab_cube(grab_shadow_lift: Task) -> None:  # noqa: F811  (fixture)
     task = grab_shadow_lift
     e = task.targets
@@ -180,3 +201,30 @@ def test_the_task_env_runs_on_warp_unchanged(lift_gripper: Task) -> None:  # noq
         assert torch.equal(outs[0].done, outs[1].done)
         assert (outs[0].obs - outs[1].obs).abs().max() < 5e-2
         assert (outs[0].reward - outs[1].reward).abs().max() < 5e-2 * outs[0].reward.abs().max()
+
+
+def test_the_friction_curriculum_runs_on_warp(lift_gripper: Task) -> None:  # noqa: F811  (fixture)
+    """ManipTrans's friction curriculum with `sim="warp"`: each env's backend simulates the friction
+    its own schedule asks for (a training env at 3x, an evaluation env on the same task at 1x), and the
+    scene's model keeps its built values."""
+    import dataclasses
+
+    from unibyd.mdp.curriculum import Curriculum, Schedule
+    from unibyd.mdp.env import TaskVecEnv
+
+    model, geoms = lift_gripper.scene.model, lift_gripper.scene.object_geoms
+    built = model.geom_friction[geoms].copy()
+    train, evaluate = (TaskVecEnv([lift_gripper], 1, sim="warp", nthread=1) for _ in range(2))
+    friction = lambda env: env.groups[0].backend.geom_friction(geoms)
+    for env in (train, evaluate):
+        env.reset()
+    train.schedule = dataclasses.replace(Curriculum().schedule(), friction=3.0)
+    evaluate.schedule = Schedule.evaluation()
+    for env in (train, evaluate):
+        env.step(env.expert_action())
+    np.testing.assert_allclose(friction(train), 3.0 * built)
+    np.testing.assert_allclose(friction(evaluate), built)
+    np.testing.assert_array_equal(model.geom_friction[geoms], built)
+    train.schedule = dataclasses.replace(train.schedule, friction=1.0)
+    train.step(train.expert_action())
+    np.testing.assert_allclose(friction(train), built)

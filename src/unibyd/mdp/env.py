@@ -38,7 +38,7 @@ from unibyd.mdp.proximity import TipProximity
 from unibyd.mdp.shadow import ShadowConfig, support_share
 from unibyd.mdp.targets import HandTargets
 from unibyd.mdp.task import Task
-from unibyd.sim.backend import SimError, SimName, make_backend
+from unibyd.sim.backend import SimName, make_backend
 from unibyd.sim.quat import quat_angle
 from unibyd.sim.support import ObjectTarget
 from unibyd.sim.tensors import SimTensors
@@ -241,8 +241,8 @@ class _Group:
     def _physics_curricula(self, schedule: Schedule) -> None:
         """ManipTrans's curricula on the object: gravity scaled by `schedule.gravity` (the rest of its
         weight carried by an upward force at its centre of mass) and friction by `schedule.friction`
-        (the scene's model is changed in place: every env of the task, and an evaluation env sets it
-        back to 1 on its next step)."""
+        (`Backend.set_geom_friction`: every env of the task; the CPU backend changes the scene's model
+        in place, so an evaluation env on the same scene sets it back to 1 on its next step)."""
         if not self.has_object:
             return
         lift = (1.0 - schedule.gravity) * self.object_weight
@@ -252,12 +252,9 @@ class _Group:
             self.backend.set_object_wrench(wrench)
             self.lift_now = lift
         if self.friction0 is not None:
-            model = self.task.scene.model
             want = self.friction0 * schedule.friction
-            if not np.array_equal(model.geom_friction[self.object_geoms], want):
-                if not self.backend.shares_model:
-                    raise SimError("the friction curriculum needs the cpu backend (it changes the model in place)")
-                model.geom_friction[self.object_geoms] = want
+            if not np.array_equal(self.backend.geom_friction(self.object_geoms), want):
+                self.backend.set_geom_friction(self.object_geoms, want)
 
     def _failures(self, pe: Tensor, oe: Tensor, schedule: Schedule) -> dict[str, Tensor]:
         """Each failure criterion (N,) bool at this step; the episode fails where any holds."""

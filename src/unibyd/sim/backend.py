@@ -42,10 +42,6 @@ class SimError(UniBYDError, RuntimeError):
 class Backend(abc.ABC):
     """N envs of one scene. Arrays are (N, ...) torch tensors; states are float64, the rest float32."""
 
-    shares_model: bool = False
-    """Steps `scene.model` itself, so changing the model's parameters (a friction curriculum) takes
-    effect at the next step (the CPU backend); False: it holds a copy (Warp)."""
-
     def __init__(
         self, scene: Scene, num_envs: int, max_qvel: float = MAX_QVEL, support: SupportConfig = SupportConfig()
     ) -> None:
@@ -80,6 +76,15 @@ class Backend(abc.ABC):
         """(N, 6) support wrench from full-physics states (N, nstate) float64."""
         assert self.support is not None and self._target is not None
         return self.support.wrench(state, self._target, self._beta)
+
+    @abc.abstractmethod
+    def geom_friction(self, geoms: np.ndarray) -> np.ndarray:
+        """(K, 3) sliding, torsional and rolling friction of geoms `geoms` (K,) as simulated now."""
+
+    @abc.abstractmethod
+    def set_geom_friction(self, geoms: np.ndarray, friction: np.ndarray) -> None:
+        """Simulate geoms `geoms` (K,) with `friction` (K, 3) in every env from the next step on (a
+        friction curriculum)."""
 
     @property
     def nu(self) -> int:

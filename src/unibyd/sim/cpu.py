@@ -33,8 +33,6 @@ def _numpy(x: torch.Tensor | np.ndarray) -> np.ndarray:
 class CpuBackend(Backend):
     """`num_envs` envs of `scene` on `nthread` threads (default: the CPU cores this process may use)."""
 
-    shares_model = True
-
     def __init__(
         self,
         scene: Scene,
@@ -113,6 +111,12 @@ class CpuBackend(Backend):
         # discarded; actuator forces read the envs' current targets)
         self._run(env, 1)
         self._gather(env, st, self._out_sens[env, 0])
+
+    def geom_friction(self, geoms: np.ndarray) -> np.ndarray:
+        return self.scene.model.geom_friction[geoms].copy()
+
+    def set_geom_friction(self, geoms: np.ndarray, friction: np.ndarray) -> None:
+        self.scene.model.geom_friction[geoms] = friction  # every env steps this model
 
     def get_state(self) -> torch.Tensor:
         return torch.from_numpy(self._state.copy())

@@ -101,6 +101,7 @@ class WarpBackend(Backend):
         self._host = mujoco.MjData(model)  # no contacts yet: they need no room before the first reset
         with wp.ScopedDevice(self.device):
             self.m = mjw.put_model(model)
+        self._friction = model.geom_friction.copy()  # (ngeom, 3) as this copy simulates it
         self.torch_device = wp.device_to_torch(self.device)
         flag = mjw.OverflowType
         self._lost_contacts = int(flag.BROADPHASE | flag.NARROWPHASE | flag.CCD)
@@ -208,6 +209,16 @@ class WarpBackend(Backend):
             self._with_room(lambda: self.mjw.forward(self.m, self.d))
         self._gather_state(env, st)
         self._gather_sensors(env)
+
+    def geom_friction(self, geoms: np.ndarray) -> np.ndarray:
+        return self._friction[geoms].copy()
+
+    def set_geom_friction(self, geoms: np.ndarray, friction: np.ndarray) -> None:
+        """In this backend's copy of the model (`scene.model` keeps its values); every world shares it."""
+        self._friction[geoms] = friction
+        view = self.wp.to_torch(self.m.geom_friction)  # (1, ngeom, 3): one row for every world
+        ids = torch.as_tensor(np.asarray(geoms), dtype=torch.long, device=view.device)
+        view[:, ids] = torch.as_tensor(np.asarray(friction), dtype=view.dtype, device=view.device)
 
     def get_state(self) -> torch.Tensor:
         return self._full_state().cpu()
