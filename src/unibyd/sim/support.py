@@ -106,8 +106,10 @@ def support_wrench(
 ) -> Tensor:  # fmt: skip
     """World wrench (N, 6): force [N], torque [N m] on the object's centre of mass. Object and target
     poses (N, 3) [m], (N, 4), velocities (N, 3) [m/s], [rad/s] world frame; `beta` scalar or (N,);
-    `dt` [s] > 0: the stable (implicit) form for a PD applied over physics steps of `dt`."""
-    beta_t = torch.as_tensor(beta, dtype=pos.dtype).reshape(-1, 1)
+    `dt` [s] > 0: the stable (implicit) form for a PD applied over physics steps of `dt`. Computed on
+    the device of `pos`, where every tensor argument must be."""
+    on = {"dtype": pos.dtype, "device": pos.device}  # the states' device: a GPU's under the Warp backend
+    beta_t = torch.as_tensor(beta, **on).reshape(-1, 1)
     kp, kd = beta_t * (cfg.kp_cfg / cfg.m_ref), beta_t * (cfg.kd_cfg / cfg.m_ref)
     force = inertia.mass * _spd(target_pos - pos, target_linvel - linvel, kp, kd, dt)
     if cfg.max_force is not None:  # the limit applies to the full-gain force, then beta scales it
@@ -115,12 +117,12 @@ def support_wrench(
         scale = (cfg.max_force / full.norm(dim=-1, keepdim=True).clamp(min=1e-12)).clamp(max=1.0)
         force = force * scale
     if cfg.gravity_compensation:
-        force = force + beta_t * torch.tensor([0.0, 0.0, inertia.mass * gravity], dtype=pos.dtype)
+        force = force + beta_t * torch.tensor([0.0, 0.0, inertia.mass * gravity], **on)
     e_rot = quat_to_rotvec(quat_mul(target_quat, quat_conj(quat)))
     acc = _spd(e_rot, target_angvel - angvel, cfg.rot_scale * kp, cfg.rot_scale * kd, dt)
-    iq = torch.as_tensor(inertia.iquat, dtype=pos.dtype).expand_as(quat)
+    iq = torch.as_tensor(inertia.iquat, **on).expand_as(quat)
     rot = quat_to_matrix(quat_mul(quat, iq))  # principal frame -> world
-    diag = torch.as_tensor(inertia.inertia, dtype=pos.dtype)
+    diag = torch.as_tensor(inertia.inertia, **on)
     torque = rot @ (diag * (rot.transpose(-1, -2) @ acc.unsqueeze(-1)).squeeze(-1)).unsqueeze(-1)
     return torch.cat([force, torque.squeeze(-1)], dim=-1)
 

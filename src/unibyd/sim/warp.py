@@ -6,7 +6,7 @@ Same contract as the CPU backend (`sim.backend`): full-physics states (N, nstate
 targets and an object wrench held for a control step of `substeps` physics steps, the task tensors as
 one snapshot taken at the start of the last substep (the state before it, the sensors MuJoCo computes
 in it), every control step started from a zero solver warm-start, diverged envs reset to their last
-reset state, the shadow engine's object support recomputed before every substep.
+reset state, the shadow engine's object support recomputed before every substep (on the Warp device).
 
 Torch and Warp share memory: `ctrl`, `xfrc_applied`, the state arrays and `sensordata` are Warp
 arrays seen as torch tensors (`wp.to_torch`, no copies), on the Warp device. The task tensors are
@@ -26,6 +26,7 @@ whose accelerations MuJoCo Warp flags as bad (NaN, Inf, > 1e10) is reset like a 
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Callable
 
@@ -36,7 +37,7 @@ import torch
 from unibyd.sim.backend import MAX_QVEL, Backend, SimError
 from unibyd.sim.scene import Scene
 from unibyd.sim.state import FULLPHYSICS, default_state
-from unibyd.sim.support import SupportConfig
+from unibyd.sim.support import ObjectTarget, SupportConfig
 from unibyd.sim.tensors import SimTensors
 
 _FIELDS = {  # full-physics state components -> Warp `Data` fields
@@ -108,6 +109,7 @@ class WarpBackend(Backend):
         self._lost_rows = int(flag.NEFC | flag.NJMAX_NNZ)
         self._bad_qacc = int(flag.BADQACC)
         self._allocate(nconmax, njmax)
+        self._on_device: tuple[ObjectTarget, torch.Tensor] | None = None  # the support's target and beta
         self._body = scene.object_body
         self._external = torch.zeros((num_envs, 6), dtype=torch.float32, device=self.torch_device)
         lay = self.tensor_layout
@@ -210,6 +212,12 @@ class WarpBackend(Backend):
         self._gather_state(env, st)
         self._gather_sensors(env)
 
+    def set_object_support(self, target: ObjectTarget, beta: torch.Tensor | float) -> None:
+        super().set_object_support(target, beta)
+        assert self._target is not None
+        moved = ObjectTarget(*(x.to(self.torch_device) for x in dataclasses.astuple(self._target)))
+        self._on_device = (moved, self._beta.to(self.torch_device))
+
     def geom_friction(self, geoms: np.ndarray) -> np.ndarray:
         return self._friction[geoms].copy()
 
@@ -240,10 +248,10 @@ class WarpBackend(Backend):
 
         def advance() -> None:
             for k in range(self.substeps):
-                if supported:
-                    state = self._full_state().cpu()
-                    wrench = self._support_wrench(state).to(self.torch_device, torch.float32)
-                    self._xfrc[:, self._body] = self._external + wrench
+                if supported:  # on the Warp device: no host round trip per substep
+                    assert self.support is not None and self._on_device is not None
+                    wrench = self.support.wrench(self._full_state(), *self._on_device)
+                    self._xfrc[:, self._body] = self._external + wrench.float()
                 if k == self.substeps - 1:
                     self._gather_state(slice(None), self._full_state())
                 self.mjw.step(self.m, self.d)
