@@ -14,6 +14,7 @@ pytest.importorskip("warp")
 
 
 from tests.mdp.conftest import grab_shadow_lift, lift_gripper  # noqa: F401  (fixtures)
+from tests.rl.conftest import TINY_ARGS, lift_file  # noqa: F401  (lift_file: a fixture)
 from tests.sim.conftest import grip_state
 from unibyd.hands.spec import HandModel
 from unibyd.mdp.actions import ActionConfig, ActionSpace
@@ -228,3 +229,26 @@ def test_the_friction_curriculum_runs_on_warp(lift_gripper: Task) -> None:  # no
     train.schedule = dataclasses.replace(train.schedule, friction=1.0)
     train.step(train.expert_action())
     np.testing.assert_allclose(friction(train), built)
+
+
+def test_eval_on_the_other_backend(lift_file, tmp_path) -> None:  # noqa: F811  (fixture)
+    """`unibyd eval --sim warp` on a run trained on the CPU backend (a sim-to-sim check): the same
+    perturbed trials in MuJoCo Warp, recorded as such, end at the same steps as the CPU's (this tiny
+    policy fails them all, at 17.5 % of the window) with the same errors."""
+    import json
+
+    from unibyd.cli import main
+
+    run = tmp_path / "run"
+    main(["train", "--demo", str(lift_file), "--hand", "parallel_gripper", "--fps", "30", "--run", str(run),
+          "--quiet", *TINY_ARGS, "--train.max-epochs", "2", "--train.eval-every", "0"])  # fmt: skip
+    results = {}
+    for sim in ("cpu", "warp"):
+        main(["eval", "--run", str(run), "--trials", "3", "--sim", sim])
+        results[sim] = json.loads((run / "eval.json").read_text())
+    cpu, warp = results["cpu"], results["warp"]
+    print({k: (cpu[k], warp[k]) for k in ("SR", "PE_cm", "OE_deg", "lasted")})
+    assert (cpu["sim"], warp["sim"]) == ("cpu", "warp")
+    assert warp["SR"] == cpu["SR"] and warp["lasted"] == pytest.approx(cpu["lasted"])
+    assert warp["PE_cm"] == pytest.approx(cpu["PE_cm"], rel=0.05)
+    assert warp["OE_deg"] == pytest.approx(cpu["OE_deg"], rel=0.05)

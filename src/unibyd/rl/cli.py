@@ -24,10 +24,12 @@ from unibyd.rl.evaluate import EvalConfig
 from unibyd.rl.report import eval_table, from_frames_lines, write_report
 from unibyd.rl.runner import CHECKPOINT, TrainConfig
 from unibyd.rl.select_best import SELECTION
+from unibyd.sim.backend import SimName
 from unibyd.sim.grip import GripConfig
 from unibyd.sim.physics import PhysicsConfig
 
 if TYPE_CHECKING:
+    from unibyd.mdp.env import TaskVecEnv
     from unibyd.mdp.task import Task
 
 Method = Literal["unibyd", "base"]
@@ -163,10 +165,19 @@ class Eval:
     """Also start the policy, and the expert's own actions, at every this-many-th frame (in the
     expert's state there, unperturbed): where along the demonstration each loses the object
     (`rl.evaluate.from_frames`; `RUN/from_frames.png`, and in eval.json). 0: off."""
+    sim: SimName | None = None
+    """The simulation backend of the trials, the video and `--from-frames`: `cpu` or `warp` (default:
+    the one the run trained on, `--train.sim`). A policy trained on one and evaluated on the other is a
+    sim-to-sim check."""
+
+    def _envs(self, task: Task, cfg: TrainConfig, n: int, nthread: int | None) -> TaskVecEnv:
+        """`n` envs of `task` on this evaluation's backend."""
+        from unibyd.mdp.env import TaskVecEnv
+
+        return TaskVecEnv([task], n, cfg.env, sim=self.sim or cfg.sim, nthread=nthread)
 
     def run(self) -> None:
         from unibyd.fileio import atomic_write
-        from unibyd.mdp.env import TaskVecEnv
         from unibyd.rl.evaluate import evaluate, mean_over_tasks
         from unibyd.rl.load import load_run
 
@@ -174,14 +185,14 @@ class Eval:
         model, tasks, cfg = run.model, run.tasks, run.cfg
         rows, videos = [], []
         for k, task in enumerate(tasks):
-            result = evaluate(model, lambda n, t=task: TaskVecEnv([t], n, cfg.env, nthread=cfg.nthread), self.eval)
+            result = evaluate(model, lambda n, t=task: self._envs(t, cfg, n, cfg.nthread), self.eval)
             row = {"task": task.name, **result.as_dict()}
             if self.video is not None:
                 from unibyd.rl.evaluate import rollout_qpos
                 from unibyd.viz.replay_video import save_replay_media
 
                 out = self.video if len(tasks) == 1 else self.video.with_stem(f"{self.video.stem}_{k}")
-                qpos, ok = rollout_qpos(model, TaskVecEnv([task], 1, cfg.env, nthread=1))
+                qpos, ok = rollout_qpos(model, self._envs(task, cfg, 1, 1))
                 sc = task.scene
                 videos.append(save_replay_media(sc, qpos, task.expert, sc.hands, task.shape, task.table, out))
                 row |= {"video": str(videos[-1]), "video_success": ok}
@@ -190,7 +201,7 @@ class Eval:
             rows.append(row)
         mean = mean_over_tasks(rows)
         summary = {"run": str(self.run_dir), "task": " + ".join(t.name for t in tasks), "epoch": run.epoch,
-                   **mean, "trials": self.eval.trials, "tasks": rows}  # fmt: skip
+                   **mean, "trials": self.eval.trials, "sim": self.sim or cfg.sim, "tasks": rows}  # fmt: skip
         md = f"# Evaluation of {summary['task']} (epoch {run.epoch})\n\n{eval_table(summary)}{from_frames_lines(rows)}"
         atomic_write(self.run_dir / "eval.md", md.encode())
         atomic_write(self.run_dir / "eval.json", json.dumps(summary, indent=1).encode())
@@ -202,11 +213,10 @@ class Eval:
 
     def _from_frames(self, model, task, cfg, k: int | None) -> dict[str, Any]:
         """The policy's and the expert's `from_frames` on `task`, plotted into the run folder."""
-        from unibyd.mdp.env import TaskVecEnv
         from unibyd.rl.evaluate import from_frames
         from unibyd.viz.from_frames_plot import plot_from_frames
 
-        factory = lambda n: TaskVecEnv([task], n, cfg.env, nthread=cfg.nthread)
+        factory = lambda n: self._envs(task, cfg, n, cfg.nthread)
         policy, expert = from_frames(model, factory, self.from_frames), from_frames(None, factory, self.from_frames)
         plot = self.run_dir / ("from_frames.png" if k is None else f"from_frames_{k}.png")
         plot_from_frames(policy, expert, plot, task.name)
