@@ -106,7 +106,8 @@ class TerminationConfig:
     where the expert has 4 fingertips on it from frame 18, so in the goal phase every one of its 64
     training episodes from frame 0 ended on this test at step 18. Trained with 1 cm (the
     `lifted_contacts` bench method, seeds 0-1) the annealing engages, but the policy loses the task
-    once the support is gone (24 % on seed 1), hence off by default (docs/results.md)."""
+    once the support is gone (24 % on seed 1), hence off by default (docs/results.md). At fixed
+    weights (`lifted_fixed`) it collapses the same way: the test does it, not the annealing."""
     t_stable: int = 3
     """`T_stable` [frames]."""
     max_wrist_speed: float = 100.0
