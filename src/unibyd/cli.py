@@ -127,6 +127,11 @@ def main(argv: list[str] | None = None) -> None:
 
         _run(tyro.cli(RetargetShow, args=args[2:], prog="unibyd retarget show"))
         return
+    if args[:2] == ["bench", "methods"]:
+        from unibyd.bench.cli import BenchMethods
+
+        _run(tyro.cli(BenchMethods, args=args[2:], prog="unibyd bench methods"))
+        return
     if args[:2] == ["bench", "report"]:
         from unibyd.bench.cli import BenchReport
 

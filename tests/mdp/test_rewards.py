@@ -68,8 +68,16 @@ def _targets(h: HandTensors) -> HandTargets:
 def test_perfect_tracking_earns_every_weight() -> None:
     h = _hand()
     terms = R.hand_rewards(h, _targets(h), ["thumb", "index"], CFG)
-    for name in ("wrist_pos", "wrist_rot", "wrist_vel", "wrist_angvel", "joint_pos", "joint_vel"):
-        assert float(terms[name][0]) == pytest.approx(getattr(CFG, name).weight)
+    weights = {
+        "wrist_pos": 0.1,
+        "wrist_rot": 0.6,
+        "wrist_vel": 0.1,
+        "wrist_angvel": 0.05,
+        "joint_pos": 0.5,
+        "joint_vel": 0.1,
+    }  # the appendix's (joint_pos: ours, docs/deviations.md)
+    for name, w in weights.items():
+        assert float(terms[name][0]) == pytest.approx(w)
     assert float(terms["tip_thumb"][0]) == pytest.approx(0.9) and float(terms["tip_index"][0]) == pytest.approx(0.8)
     assert float(terms["power"][0]) == 0.0
 

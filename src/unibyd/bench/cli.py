@@ -112,7 +112,38 @@ class BenchReport:
     """Also render each trained entry's rollouts at its snapshot epochs (`OUT/figures/`: a grid PNG and
     a GIF per entry, like the paper's epoch 100 / 200 / 400 figure)."""
 
-    def run(self) -> None:
-        from unibyd.bench.report import write_report
+    publish: Path | None = None
+    """Also copy the report's CSVs and its tables (`tables.md`: `results.md` without the figures) into
+    this folder, e.g. `docs/results/<sweep>` (what docs/results.md quotes)."""
 
-        print(write_report(self.out, videos=self.videos).read_text())
+    def run(self) -> None:
+        from unibyd.bench.report import publish, write_report
+
+        report = write_report(self.out, videos=self.videos)
+        if self.publish is not None:
+            print(f"published: {publish(report, self.publish)}")
+        print(report.read_text())
+
+
+@dataclasses.dataclass
+class BenchMethods:
+    """Every benchmark method's effective switches: mechanisms, learning signals, extensions on, and
+    each field in which it differs from `unibyd-paper` (the paper's method exactly)."""
+
+    methods: Annotated[tuple[str, ...], tyro.conf.Positional] = ()
+    """Methods to show (default: all)."""
+    json: bool = False
+    """Print JSON (one object a method) instead of text."""
+
+    def run(self) -> None:
+        import json
+
+        from unibyd.bench.method_table import method_rows, text_table
+        from unibyd.bench.methods import METHODS
+        from unibyd.errors import BenchError
+
+        unknown = [m for m in self.methods if m not in METHODS]
+        if unknown:
+            raise BenchError(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")
+        rows = method_rows(list(self.methods) or None)
+        print(json.dumps(rows, indent=1) if self.json else text_table(rows))

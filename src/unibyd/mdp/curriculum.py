@@ -65,6 +65,12 @@ class CurriculumConfig:
     anneal: bool = True
     """Reward annealing: the piecewise `w_imi`, `w_goal` (the paper). False (an ablation): fixed
     `w_imi_max`, `w_goal_max` from epoch 0 (the failure phases still follow the schedule)."""
+    failure_phase: Literal["schedule", "imitation", "goal"] = "schedule"
+    """Which training failure criteria apply (appendix "Success and Failure Criteria"): `schedule`
+    (the paper's, tied to the annealing's phases: the imitation phase's fingertip and unintended-contact
+    tests while `in_imitation_phase`, the contact count after it), `imitation` (the imitation phase's
+    throughout: the paper's `base`, which has no goal phase) or `goal` (the goal phase's throughout:
+    Only-RL and DexMachina-style, which imitate no hand)."""
     w_imi_max: float = 1.0
     w_imi_min: float = 0.2
     w_goal_max: float = 3.0
@@ -196,7 +202,7 @@ class Curriculum:
             w_imi=w_imi,
             w_goal=w_goal,
             scale=tighten_scale(self.env_steps, c.t_tighten, c.s_final),
-            strict=in_imitation_phase(e, sr, c),
+            strict=in_imitation_phase(e, sr, c) if c.failure_phase == "schedule" else c.failure_phase == "imitation",
             entropy=entropy_coef(e, c.entropy_start, c.t_entropy_decay),
             gravity=min(1.0, e / c.t_gravity) if c.t_gravity > 0 else 1.0,
             friction=c.friction_start + (1.0 - c.friction_start) * min(1.0, e / c.t_friction)

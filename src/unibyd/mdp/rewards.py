@@ -70,6 +70,10 @@ class RewardConfig:
     force_far: float = 0.03
     """... and from which it no longer counts."""
     force_eps: float = 1e-5
+    force_resultant: bool = False
+    """`F` as the magnitude of the resultant `||sum_f w_f F_f||` (the appendix's "resultant vector");
+    False (default, the `force_norms` extension): `sum_f w_f ||F_f||`, which an opposing pinch does
+    not cancel."""
     obj_pos: Term = Term(5.0, 80.0)
     obj_rot: Term = Term(1.0, 3.0)
     obj_vel: Term = Term(0.1, 1.0)
@@ -110,9 +114,10 @@ def force_weights(tip_distance: Tensor, near: float, far: float) -> Tensor:
 
 
 def contact_force_reward(force: Tensor, tip_distance: Tensor, cfg: RewardConfig) -> Tensor:
-    """`w exp(-1 / (sum_f w_f ||F_f|| + eps))` from fingertip forces (N, F, 3) [N] and the expert's
-    fingertip-object distances (N, F) [m]."""
-    total = (force.norm(dim=-1) * force_weights(tip_distance, cfg.force_near, cfg.force_far)).sum(-1)
+    """`w exp(-1 / (sum_f w_f ||F_f|| + eps))` (or with `force_resultant` `||sum_f w_f F_f||`) from
+    fingertip forces (N, F, 3) [N] and the expert's fingertip-object distances (N, F) [m]."""
+    w = force_weights(tip_distance, cfg.force_near, cfg.force_far)
+    total = (force * w[..., None]).sum(-2).norm(dim=-1) if cfg.force_resultant else (force.norm(dim=-1) * w).sum(-1)
     return cfg.contact_force * torch.exp(-1.0 / (total + cfg.force_eps))
 
 

@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Literal
 
 import torch
 from torch import Tensor
@@ -94,6 +95,10 @@ class TerminationConfig:
     is (the controller's lag when a finger lets go); 0: that frame only."""
     n_min_one_hand: int = 2
     n_min_two_hands: int = 3
+    contact_count: Literal["regions", "points"] = "regions"
+    """What `N_contact` counts: `regions` (default, the `contact_regions` extension: each finger and
+    the palm once, see the module docstring) or `points` (the appendix's "effective contact points":
+    MuJoCo's hand-object contacts)."""
     contact_near: float = 0.005
     """In the contact count, a finger also counts where its fingertip link is within this distance
     [m] of the object (`mdp.proximity`; ManipTrans's 5 mm for "in contact"); 0: touching only."""

@@ -1,7 +1,9 @@
 """`unibyd train`: retarget a demonstration (or read the cache), build its task, train a policy.
 
-`--method unibyd` (default) is the paper's method; `--method base` is its Table 2 base: imitation
-reward only, no shadow engine, no goal reward, no entropy bonus, no bound loss. Every setting is an
+`--method` takes every benchmark method that trains in one stage (`unibyd bench methods`): `unibyd`
+(default: the paper's method with this project's extensions, `docs/deviations.md`), `unibyd-paper`
+(the paper's method exactly), Table 2's `base` / `se` / `gr` / `gr_lsc`, `only_rl`, `dexmachina`,
+the ablations; `--without bc kl_lr` switches extensions back to the paper's. Every setting is an
 option (`--train.ppo.lr`, `--train.env.shadow.stored-action policy`, ...). The resolved config is
 written to `RUN/config.json`; `--resume` continues from `RUN/checkpoint.pt`. Started by `torchrun`
 with several processes (`torchrun --nproc-per-node 2 -m unibyd.cli -- train ...`; the `--` keeps
@@ -32,23 +34,24 @@ if TYPE_CHECKING:
     from unibyd.mdp.env import TaskVecEnv
     from unibyd.mdp.task import Task
 
-Method = Literal["unibyd", "base"]
 
+def method_config(cfg: TrainConfig, method: str, off: tuple[str, ...] = ()) -> TrainConfig:
+    """`cfg` as benchmark method `method` (`bench.methods.METHODS`: `unibyd`, `unibyd-paper`, `base`,
+    `se`, ...) makes it, with the extensions `off` (`rl.extensions`) set back to the paper's values."""
+    from unibyd.bench.methods import METHODS
+    from unibyd.errors import UniBYDError
+    from unibyd.rl.extensions import EXTENSIONS, without
 
-def method_config(cfg: TrainConfig, method: Method) -> TrainConfig:
-    """`cfg` for `method`: `base` switches off the shadow engine, the goal reward (and its annealing),
-    the entropy bonus and the bound loss."""
-    if method == "unibyd":
-        return cfg
-    cur = dataclasses.replace(cfg.curriculum, w_goal_max=0.0, w_goal_min=0.0, w_imi_min=cfg.curriculum.w_imi_max,
-                              entropy_start=0.0)  # fmt: skip
-    shadow = dataclasses.replace(cfg.env.shadow, enabled=False)
-    return dataclasses.replace(
-        cfg,
-        env=dataclasses.replace(cfg.env, shadow=shadow),
-        curriculum=cur,
-        ppo=dataclasses.replace(cfg.ppo, c_bound=0.0),
-    )
+    m = METHODS.get(method)
+    if m is None or m.config is None or m.imitator:
+        trainable = [k for k, v in METHODS.items() if v.config is not None and not v.imitator]
+        why = "trains nothing" if m is not None and m.config is None else "needs its imitator stage (unibyd bench)"
+        raise UniBYDError(f"method {method!r} {why if m is not None else 'is unknown'}; "
+                          f"`unibyd train --method` takes: {', '.join(trainable)}")  # fmt: skip
+    unknown = [n for n in off if n not in EXTENSIONS]
+    if unknown:
+        raise UniBYDError(f"unknown extensions {unknown} in --without; known: {', '.join(EXTENSIONS)}")
+    return without(m.config(cfg), *off)
 
 
 @dataclasses.dataclass
@@ -57,8 +60,12 @@ class Train(_Inputs):
 
     run_dir: Annotated[Path, tyro.conf.arg(name="run")] = Path("runs/train")
     """Run folder: config.json, metrics.jsonl, checkpoint.pt."""
-    method: Method = "unibyd"
-    """`unibyd` (the paper's method) or `base` (imitation only; the paper's Table 2 base)."""
+    method: str = "unibyd"
+    """A benchmark method (`unibyd bench methods`): `unibyd` (the paper's method with this project's
+    extensions, docs/deviations.md), `unibyd-paper` (the paper's method exactly), `base`, `se`, `gr`,
+    `gr_lsc`, `only_rl`, `dexmachina`, an ablation, ..."""
+    without: tuple[str, ...] = ()
+    """Extensions to switch back to the paper's form (`rl.extensions`: bc, kl_lr, ...)."""
     resume: bool = False
     """Continue from RUN/checkpoint.pt (same curriculum) instead of starting over."""
     train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
@@ -115,7 +122,7 @@ class Train(_Inputs):
         from unibyd.rl.runner import Trainer
 
         comm = from_environment()  # data-parallel when started by torchrun with several processes
-        cfg = method_config(self.train, self.method)
+        cfg = method_config(self.train, self.method, self.without)
         tasks = self.run_tasks()
         trainer = Trainer(tasks, cfg, self.run_dir, comm=comm)
         if self.resume:
@@ -152,15 +159,19 @@ class Eval:
 
     run_dir: Annotated[Path, tyro.conf.arg(name="run")]
     """The run folder written by `unibyd train`."""
-    checkpoint: Literal["best", "last"] = "best"
-    """`best` (`best.pt`: the highest of the top periodic checkpoints re-evaluated when training ended,
-    `rl.select_best`; else the highest periodic SR; when none was kept, the last) or `last`."""
+    checkpoint: Literal["last", "best"] = "last"
+    """`last` (default: the policy training ended with, the paper's and the figure to report; results
+    in `eval.json`, `eval.md`, `report.md`) or `best` (`best.pt`: the highest of the top periodic
+    checkpoints re-evaluated on validation trials when training ended, `rl.select_best`; else the
+    highest periodic SR; when none was kept, the last; results in `eval_best.json`, `eval_best.md`).
+    Validation and periodic trials share no perturbation with the test trials (`--stream test`)."""
     eval: Annotated[EvalConfig, tyro.conf.OmitArgPrefixes] = dataclasses.field(default_factory=EvalConfig)
     """Trials and their perturbations (`--trials`, `--object-shift`, ...)."""
     json: bool = False
     """Print the result as JSON."""
     video: Path | None = None
-    """Also render evaluation trial 0 (expert beside the policy in physics) as a GIF or MP4."""
+    """Also render the nominal trial (unperturbed, from frame 0; the expert beside the policy in physics)
+    as a GIF or MP4."""
     from_frames: int = 0
     """Also start the policy, and the expert's own actions, at every this-many-th frame (in the
     expert's state there, unperturbed): where along the demonstration each loses the object
@@ -181,6 +192,9 @@ class Eval:
         from unibyd.rl.evaluate import evaluate, mean_over_tasks
         from unibyd.rl.load import load_run
 
+        if self.checkpoint == "best" and self.eval.stream != "test":
+            raise SystemExit(f"error: best.pt was chosen on validation / periodic trials; evaluate it on the "
+                             f"test stream (--stream test), not --stream {self.eval.stream}")  # fmt: skip
         run = load_run(self.run_dir, self.checkpoint)
         model, tasks, cfg = run.model, run.tasks, run.cfg
         rows, videos = [], []
@@ -201,11 +215,16 @@ class Eval:
             rows.append(row)
         mean = mean_over_tasks(rows)
         summary = {"run": str(self.run_dir), "task": " + ".join(t.name for t in tasks), "epoch": run.epoch,
-                   **mean, "trials": self.eval.trials, "sim": self.sim or cfg.sim, "tasks": rows}  # fmt: skip
-        md = f"# Evaluation of {summary['task']} (epoch {run.epoch})\n\n{eval_table(summary)}{from_frames_lines(rows)}"
-        atomic_write(self.run_dir / "eval.md", md.encode())
-        atomic_write(self.run_dir / "eval.json", json.dumps(summary, indent=1).encode())
-        write_report(self.run_dir, summary, videos)
+                   "checkpoint": self.checkpoint, **mean, "trials": self.eval.trials, "sim": self.sim or cfg.sim,
+                   "eval_config": dataclasses.asdict(self.eval), "tasks": rows}  # fmt: skip
+        which = "the last checkpoint" if self.checkpoint == "last" else "best.pt (chosen on validation trials)"
+        md = (f"# Evaluation of {summary['task']} (epoch {run.epoch}, {which})\n\n{eval_table(summary)}"
+              f"{from_frames_lines(rows)}")  # fmt: skip
+        stem = "eval" if self.checkpoint == "last" else "eval_best"
+        atomic_write(self.run_dir / f"{stem}.md", md.encode())
+        atomic_write(self.run_dir / f"{stem}.json", json.dumps(summary, indent=1).encode())
+        if self.checkpoint == "last":
+            write_report(self.run_dir, summary, videos)
         if self.json:
             print(json.dumps(summary, indent=1))
         else:
