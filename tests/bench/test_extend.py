@@ -69,3 +69,19 @@ def test_extends_only_entries_stopped_at_a_cap_and_refuses_other_changes() -> No
     assert not extends(_row("maniptrans", 300, 25.0, b, imitator_minutes=8.0), dataclasses.replace(b, max_epochs=750))
     with pytest.raises(BenchError, match="num_envs 64 -> 128"):
         extends(at_epochs, dataclasses.replace(b, max_epochs=750, num_envs=128))
+
+
+def test_a_sweep_refuses_a_folder_of_protocol_1_entries(tmp_path) -> None:
+    """An entry measured before issue 41 (no `protocol`: `best.pt` on 100 trials, the methods with our
+    extensions) under a method name that now means the paper's method: a sweep into that folder
+    stops with a message instead of reading it back beside protocol-2 entries."""
+    from unibyd.bench.runner import PROTOCOL, settled_entries
+
+    b = Budget(max_epochs=500, max_minutes=45.0)
+    path = entry_path(tmp_path, LIFT, "base", 0)
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps(_row("base", 500, 20.0, b)))
+    with pytest.raises(BenchError, match="protocol 1"):
+        settled_entries(tmp_path, [(LIFT, "base", 0, b)])
+    path.write_text(json.dumps(_row("base", 500, 20.0, b, protocol=PROTOCOL)))
+    assert settled_entries(tmp_path, [(LIFT, "base", 0, b)]) == {(LIFT, "base", 0): path}

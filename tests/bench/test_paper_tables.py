@@ -9,7 +9,7 @@ from unibyd.bench.paper_tables import paper_tables
 from unibyd.bench.report import write_report
 
 
-def _row(task: str, group: str, method: str, seed: int, sr: float, pe: float = 1.0, **more: float | None) -> dict:
+def _row(task: str, group: str, method: str, seed: int, sr: float, pe: float = 1.0, **more: object) -> dict:
     return {"task": task, "group": group, "method": method, "seed": seed, "SR": sr, "PE_cm": pe, "OE_deg": 10.0,
             "AS": None, "mechanism": "m"} | more  # fmt: skip
 
@@ -28,7 +28,7 @@ def test_table_2_has_a_block_per_group_a_column_per_method_and_the_best_in_bold(
     tables = paper_tables(ROWS)
     assert [stem for stem, *_ in tables] == ["table2"]  # Table 1: no baseline besides UniBYD ran
     _, title, header, body = tables[0]
-    assert title.startswith("Table 2") and header == ["hand group", "metric", "base", "+SE", "UniBYD"]
+    assert title.startswith("Table 2") and header == ["hand group", "metric", "base", "+SE", "UniBYD (ours)"]
     rows = {(g, metric): cells for g, metric, *cells in body}
     assert [k for k in rows] == [(g, m) for g in ("2-finger", "3-finger") for m in ("SR ↑ (%)", "PE ↓ (cm)",
                                                                                     "OE ↓ (°)", "AS ↑")]  # fmt: skip
@@ -45,9 +45,9 @@ def test_the_report_writes_each_paper_table_as_markdown_and_csv(tmp_path: Path) 
         path.write_text(json.dumps(r))
     text = write_report(tmp_path).read_text()
     assert text.index("## Table 1") < text.index("## Table 2") < text.index("## Every method")
-    assert "| hand group | metric | Retarget | UniBYD |" in text and "Appendix" not in text
+    assert "| hand group | metric | Retarget | UniBYD (ours) |" in text and "Appendix" not in text
     csv = (tmp_path / "results_table2.csv").read_text().splitlines()
-    assert csv[0] == "hand group,metric,base,+SE,UniBYD" and len(csv) == 1 + 2 * 4
+    assert csv[0] == "hand group,metric,base,+SE,UniBYD (ours)" and len(csv) == 1 + 2 * 4
     assert not (tmp_path / "results_appendix.csv").exists()
 
 
@@ -71,8 +71,35 @@ def test_the_sensitivity_table_sets_each_hyperparameter_low_default_high() -> No
          "5e+05 (2/2 runs)", "—"],
     ]  # fmt: skip
     _, header, _ = tables["appendix"]
-    assert header == ["hand group", "metric", "UniBYD", "no_bound"]
+    assert header == ["hand group", "metric", "UniBYD (ours)", "no_bound"]
     assert "sensitivity" not in {stem for stem, *_ in paper_tables(ROWS)}
     alone = {stem: body for stem, _, _, body in paper_tables([_row("lift/two", "2-finger", "t_early_x1.5", 0, 0.7)])}
     assert alone["sensitivity"][0] == ["2-finger", "goal reward start epoch (T_early)", "SR ↑ (%)", "—", "—",
                                        "70.00 ± 0.00"]  # fmt: skip
+
+
+def test_publish_copies_the_csvs_and_the_tables_without_figures(tmp_path: Path) -> None:
+    """`unibyd bench report DIR --publish DEST`: what docs/results.md quotes, written by the tool; the
+    entries' SR beside best.pt's (labelled), and a note that protocol-1 entries are not comparable."""
+    from unibyd.bench.report import publish
+
+    rows = [
+        _row("lift/panda", "2-finger", "unibyd", 0, 0.9, protocol=2, selected={"epoch": 50, "SR": 1.0}),
+        _row("lift/panda", "2-finger", "base", 0, 0.5),
+    ]  # fmt: skip  (no protocol: an entry of protocol 1)
+    for r in rows:
+        path = tmp_path / "out" / "runs" / r["task"].replace("/", "__") / r["method"] / f"seed{r['seed']}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(r))
+    report = write_report(tmp_path / "out")
+    text = report.read_text()
+    assert "1 of 2 entries were measured under an earlier evaluation protocol" in text
+    assert "| lift/panda | unibyd | 1 | 90.0 ± 0.0 | 100.0 ± 0.0 | 50 | validation |" in text
+    tables = publish(report, tmp_path / "docs")
+    published = tables.read_text()
+    assert (
+        "![" not in published
+        and "| lift/panda | unibyd | 1 | 90.0 ± 0.0 | 100.0 ± 0.0 | 50 | validation |" in published
+    )
+    csvs = sorted(p.name for p in (tmp_path / "docs").glob("*.csv"))
+    assert csvs == sorted(p.name for p in (tmp_path / "out").glob("results*.csv")) and "results_selected.csv" in csvs

@@ -1,4 +1,4 @@
-"""The benchmark: its suite, its methods' switches, a resumable sweep, and the report's numbers."""
+"""The benchmark: its suite, a resumable sweep, and the report's numbers (the methods: test_methods)."""
 
 from __future__ import annotations
 
@@ -13,12 +13,10 @@ import torch
 
 from tests.conftest import shared_dir
 from unibyd.bench.curves import curve_series
-from unibyd.bench.methods import HAND_TERMS, METHODS
 from unibyd.bench.report import group_table, load_rows, task_table, write_report
-from unibyd.bench.runner import Budget, Paths, entry_path, run_sweep, task_budget, train_config
+from unibyd.bench.runner import Budget, Paths, entry_path, run_sweep, task_budget
 from unibyd.bench.suite import GRAB_CATEGORIES, GROUP_HANDS, TaskSpec, full_suite, select, tier_tasks
 from unibyd.errors import BenchError
-from unibyd.mdp.curriculum import reward_weights
 
 TINY = Budget(max_epochs=2, max_minutes=None, num_envs=4, eval_every=1, trials=2, t_decay=1.0, select_trials=2)
 LIFT = TaskSpec("lift", "synth:lift", "parallel_gripper", "2-finger")
@@ -51,71 +49,6 @@ def test_grab_sequences_of_the_suite_exist() -> None:
     for group in ("2-finger", "3-finger", "5-finger", "4-finger"):
         for hand in GROUP_HANDS[group]:
             assert "/" not in hand or (root / "assets" / "hands" / hand).exists(), hand
-
-
-def test_each_method_switches_exactly_its_mechanism() -> None:
-    cfg = {m: train_config(m, 0, TINY) for m in METHODS if METHODS[m].config is not None}
-    u = cfg["unibyd"]
-    shadow = {m: c.env.shadow.enabled for m, c in cfg.items()}
-    goal = {m: c.curriculum.w_goal_max > 0 for m, c in cfg.items()}
-    entropy = {m: c.curriculum.entropy_start > 0 for m, c in cfg.items()}
-    bound = {m: c.ppo.c_bound > 0 for m, c in cfg.items()}
-    expect = {  # shadow engine, goal reward, entropy, bound loss
-        "base": (False, False, False, False),
-        "se": (True, False, False, False),
-        "gr": (False, True, False, False),
-        "gr_lsc": (False, True, True, True),
-        "unibyd": (True, True, True, True),
-        "only_rl": (True, True, True, True),
-        "linear_support": (True, True, True, True),
-        "no_bound": (True, True, True, False),
-        "no_entropy": (True, True, False, True),
-        "no_anneal": (True, True, True, True),
-        "lifted_contacts": (True, True, True, True),
-        "lifted_fixed": (True, True, True, True),
-        "dexmachina": (True, False, False, False),
-        "maniptrans": (False, False, False, False),
-    }
-    for m, want in expect.items():
-        assert (shadow[m], goal[m], entropy[m], bound[m]) == want, m
-    r, ru = cfg["only_rl"].env.reward, u.env.reward
-    assert all(getattr(r, k).weight == 0 for k in HAND_TERMS)
-    assert all(getattr(ru, k).weight > 0 for k in HAND_TERMS)
-    assert (r.obj_pos, r.obj_rot, r.goal_bonus) == (ru.obj_pos, ru.obj_rot, ru.goal_bonus)
-    # annealing: epoch 0 is pure imitation; without it both weights are on from the start
-    assert reward_weights(0, 0.0, u.curriculum) == (1.0, 0.0)
-    assert reward_weights(0, 0.0, cfg["no_anneal"].curriculum) == (1.0, 3.0)
-    assert cfg["lifted_fixed"].curriculum == cfg["no_anneal"].curriculum
-    # the contact count's gate: only `lifted_contacts` (and `lifted_fixed`) waits for the object to be up
-    lifted = {m for m, c in cfg.items() if c.env.termination.contact_lifted > 0}
-    assert lifted == {"lifted_contacts", "lifted_fixed"}
-    assert cfg["lifted_contacts"].env.termination.contact_lifted == 0.01
-    assert cfg["lifted_fixed"].env == cfg["lifted_contacts"].env
-    assert dataclasses.replace(cfg["lifted_contacts"].env.termination, contact_lifted=0.0) == u.env.termination
-    assert u.max_epochs == TINY.max_epochs and u.curriculum.t_decay == TINY.t_decay
-    # DexMachina-style: support only, decaying exponentially after a hold, 50 N; the product task
-    # reward replaces the object terms; no dense hand imitation
-    d = cfg["dexmachina"]
-    assert not d.env.shadow.blend and d.env.shadow.support and u.env.shadow.blend
-    assert d.env.shadow.support_decay == "exponential" and d.env.shadow.gains.max_force == 50.0
-    # the paper's literal support decay: UniBYD's default is exponential in gain, `linear_support` is K beta
-    assert u.env.shadow.support_decay == "exponential" and cfg["linear_support"].env.shadow.support_decay == "linear"
-    assert cfg["linear_support"].env.shadow.gains == u.env.shadow.gains
-    assert d.curriculum.t_hold == pytest.approx(0.2 * d.curriculum.t_decay) and u.curriculum.t_hold == 0
-    rd = d.env.reward
-    assert (rd.task, rd.task_pos, rd.task_rot) == (5.0, 20.0, 5.0) and ru.task == 0
-    assert all(getattr(rd, k).weight == 0 for k in ("joint_pos", "joint_vel", "wrist_vel", "wrist_angvel", "obj_pos"))
-    assert rd.wrist_pos.weight == rd.tip_thumb.weight == 0.1
-    mt = cfg["maniptrans"].curriculum
-    assert (mt.t_gravity, mt.friction_start, mt.t_friction) == pytest.approx((0.4 * mt.t_decay, 3.0, 0.4 * mt.t_decay))
-    assert (u.curriculum.t_gravity, u.curriculum.friction_start) == (0.0, 1.0)
-    # the sensitivity sweep: one schedule constant at 0.5x / 1.5x of the budget's, the others unchanged
-    for field in ("t_decay", "t_early", "t_entropy_decay"):
-        for factor in (0.5, 1.5):
-            c = cfg[f"{field}_x{factor:g}"].curriculum
-            for other in ("t_decay", "t_early", "t_entropy_decay"):
-                want = getattr(u.curriculum, other) * (factor if other == field else 1.0)
-                assert getattr(c, other) == pytest.approx(want), (field, factor, other)
 
 
 def test_sweep_writes_one_json_per_entry_resumes_and_reports(tmp_path: Path) -> None:

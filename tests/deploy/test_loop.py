@@ -45,7 +45,7 @@ def trial(task: Task, policy, cfg: RuntimeConfig = NO_RATE_LIMIT, robot: SimRobo
 def test_expert_actions_give_the_evaluations_episode(lift_gripper: Task) -> None:
     """The Retarget baseline through the loop ends where `evaluate(None)`'s trial 0 ends, the same way."""
     report, _, _ = trial(lift_gripper, ExpertPolicy())
-    result = evaluate(None, lambda n: TaskVecEnv([lift_gripper], n, nthread=1), EvalConfig(trials=1))
+    result = evaluate(None, lambda n: TaskVecEnv([lift_gripper], n, nthread=1), EvalConfig.nominal(1))
     assert report.ticks == int(result.lengths[0])
     assert report.success == bool(result.successes[0])
 

@@ -198,3 +198,32 @@ def test_contact_count_waits_for_the_lift_when_asked(lift_gripper: Task) -> None
             assert lasted.tolist() == [2, 2]  # at t_min, the box still resting
         else:
             assert all(f in (first_up, first_up + 1) for f in end_frames), (end_frames, first_up)
+
+
+def test_every_training_episode_can_fail_before_it_succeeds(lift_gripper: Task) -> None:
+    """The latest training start leaves `t_min + T_stable` steps before `C_suc`: an episode started
+    there with the object 10 cm off its path ends as a failure. From the old latest start
+    (`T_max - 2 - T_stable`) the same episode could not fail: it succeeded after one step, before any
+    criterion was checked (the bias of `SR` and of the goal reward that issue 41 names)."""
+    env = TaskVecEnv([lift_gripper], 2, nthread=1)
+    g = env.groups[0]
+    term = env.cfg.termination
+    t_max = lift_gripper.num_frames
+    assert g.last_start == t_max - 1 - term.t_stable - (term.t_min + term.t_stable)
+    assert int(g.start_frames(5000, START).max()) == g.last_start  # reached, never passed
+    starts = torch.tensor([g.last_start, t_max - 2 - term.t_stable])
+    states = lift_gripper.targets.states[starts].clone()
+    a = lift_gripper.scene.object_qpos
+    states[:, g.backend.state_layout.qpos.start + a] += 0.10  # the object 10 cm off its path in x
+    env.schedule = dataclasses.replace(START, beta=0.0)  # no support pulls it back
+    env.reset_at(starts, states)
+    ended, success, failed_object = torch.zeros(2, dtype=torch.bool), torch.zeros(2, dtype=torch.bool), set()
+    lasted = torch.zeros(2, dtype=torch.long)
+    while not ended.all():
+        out = env.step(env.expert_action())
+        success |= out.success & ~ended
+        failed_object |= {i for i in range(2) if bool(out.failures["object"][i] & ~ended[i])}
+        lasted += (~ended).long()
+        ended |= out.done
+    assert not success[0] and failed_object == {0} and int(lasted[0]) == term.t_min
+    assert success[1] and int(lasted[1]) == 1  # the old last start: a "success" with the object 10 cm off

@@ -27,7 +27,9 @@ def test_eval_writes_summaries_report_and_video(lift_file, tmp_path) -> None:
     video = tmp_path / "rollout.gif"
     main(["eval", "--run", str(run), "--trials", "3", "--video", str(video)])
     summary = json.loads((run / "eval.json").read_text())
-    assert summary["trials"] == 3 and 0.0 <= summary["SR"] <= 1.0 and summary["tasks"][0]["video"] == str(video)
+    assert summary["trials"] == 3 and summary["tasks"][0]["video"] == str(video)
+    assert summary["checkpoint"] == "last" and summary["epoch"] == 2 and summary["eval_config"]["trials"] == 3
+    assert summary["SR"] == summary["tasks"][0]["SR"] and summary["SR"] * 3 == round(summary["SR"] * 3)
     assert (run / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     report = (run / "report.md").read_text()
     assert "Trained 2 epochs" in report and "curves.png" in report and "rollout.gif" in report
@@ -47,7 +49,7 @@ def test_rollout_is_the_evaluation_trial_zero(lift_gripper: Task) -> None:
     probe = TaskVecEnv([lift_gripper], 1, nthread=1)
     model = ActorCritic(probe.obs_size, probe.action_size, probe.layout.norm_mask, TINY.network)
     qpos, ok = rollout_qpos(model, probe)
-    result = evaluate(model, lambda n: TaskVecEnv([lift_gripper], n, nthread=1), EvalConfig(trials=1))
+    result = evaluate(model, lambda n: TaskVecEnv([lift_gripper], n, nthread=1), EvalConfig.nominal(1))
     assert len(qpos) + 1 == result.lengths[0]  # every step but the last (the env resets at once)
     assert ok == bool(result.successes[0])
     assert qpos.shape[1] == lift_gripper.scene.model.nq and torch.isfinite(torch.as_tensor(qpos)).all()
@@ -103,7 +105,7 @@ def test_from_frames_starts_in_the_experts_state_at_every_kth_frame(lift_gripper
         assert (res.remaining == window - res.starts).all()
         assert (res.lengths >= 1).all() and (res.lengths <= res.remaining).all()
         assert (res.lengths[res.successes] == res.remaining[res.successes]).all()
-        trial0 = evaluate(who, factory, EvalConfig(trials=1))
+        trial0 = evaluate(who, factory, EvalConfig.nominal(1))
         assert res.lengths[0] == trial0.lengths[0] and res.successes[0] == trial0.successes[0]
         again = from_frames(who, factory, every=7, batch=3)
         assert (again.lengths == res.lengths).all() and (again.successes == res.successes).all()

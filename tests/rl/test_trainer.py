@@ -117,7 +117,7 @@ def test_the_best_checkpoint_is_chosen_by_re_evaluating_the_candidates(lift_grip
     assert best["epoch"] == chosen["epoch"]
     trainer.model.load_state_dict(best["model"])
     again = evaluate(trainer.model, lambda n: TaskVecEnv([lift_gripper], n, trainer.env.cfg, nthread=1),
-                     EvalConfig(trials=4, seed=SELECT_SEED)).as_dict()  # fmt: skip
+                     EvalConfig(trials=4, seed=SELECT_SEED, stream="validation")).as_dict()  # fmt: skip
     assert score(again) == score(chosen)
     # resumed when finished (a bench entry killed in its final evaluation): the selection stands as it is
     written = (tmp_path / SELECTION).read_bytes()
@@ -141,7 +141,12 @@ def test_checkpoint_restores_model_optimiser_and_curriculum(lift_gripper: Task, 
     for pa, pb in zip(a.model.state_dict().values(), b.model.state_dict().values(), strict=True):
         assert torch.equal(pa, pb)
     assert b.curriculum.state_dict() == a.curriculum.state_dict() and b.epoch == 2
-    assert b.optimiser.state_dict()["state"].keys() == a.optimiser.state_dict()["state"].keys()
+    sa, sb = a.optimiser.state_dict(), b.optimiser.state_dict()
+    assert sa["state"].keys() == sb["state"].keys() and len(sa["state"]) > 0
+    for k, state in sa["state"].items():  # Adam's moments and step counts, value for value
+        assert state.keys() == sb["state"][k].keys()
+        assert all(torch.equal(torch.as_tensor(v), torch.as_tensor(sb["state"][k][n])) for n, v in state.items())
+    assert [g["lr"] for g in sa["param_groups"]] == [g["lr"] for g in sb["param_groups"]]
 
 
 def test_a_killed_run_resumes_its_curriculum(lift_file, tmp_path) -> None:
@@ -219,7 +224,14 @@ def test_ppo_update_moves_the_mean_towards_advantaged_actions() -> None:
     with torch.no_grad():
         _, mu1 = model.distribution(obs)
     assert float((mu1 - mu0)[:, 0].mean()) > 0.01 and abs(float((mu1 - mu0)[:, 1].mean())) < 0.01
-    assert 0.0 <= stats["clip_frac"] <= 1.0
+    assert stats["clip_frac"] > 0  # lr 1e-3 over 3 passes moves some ratios past 1 +- 0.2
+    fresh, obs, _, same = _sampled_batch(256)
+    same["advantages"] = batch["advantages"]
+    with torch.no_grad():  # the stored log-probabilities as the model computes them (of the clipped action)
+        same["log_probs"] = fresh.log_prob(fresh.distribution(obs)[0], same["actions"]).sum(-1)
+    still = ppo_update(fresh, torch.optim.Adam(fresh.parameters(), lr=0.0), same, PPOConfig(minibatch=64, epochs=1,
+                       kl_target=None), 0.0, torch.Generator().manual_seed(0))  # fmt: skip
+    assert still["kl"] < 1e-12 and still["clip_frac"] == 0.0  # lr 0: nothing moves, no ratio is clipped
 
 
 def test_behaviour_cloning_term_pulls_the_mean_to_the_expert() -> None:

@@ -1,5 +1,5 @@
 """Rollouts of one run at chosen epochs, like the paper's epoch 100 / 200 / 400 figure: the policy
-of each snapshot (`TrainConfig.snapshot_epochs`) alone in physics from frame 0 (evaluation trial 0),
+of each snapshot (`TrainConfig.snapshot_epochs`) alone in physics from frame 0 (the nominal evaluation trial),
 as a grid PNG (a row per epoch, four moments of its episode each) and a GIF of the episodes side by
 side."""
 

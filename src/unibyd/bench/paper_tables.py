@@ -22,16 +22,17 @@ from unibyd.bench.metrics import mean_std
 from unibyd.bench.report import per_seed, steps_cell
 
 TABLES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
-    ("table1", "Table 1: UniBYD against the baselines", ("retarget", "maniptrans", "dexmachina", "only_rl", "unibyd")),
-    ("table2", "Table 2: ablation of the shadow engine (SE), goal reward (GR) and LSC",
-     ("base", "se", "gr", "gr_lsc", "unibyd")),
+    ("table1", "Table 1: UniBYD against the baselines",
+     ("retarget", "maniptrans", "dexmachina", "only_rl", "unibyd-paper", "unibyd")),
+    ("table2", "Table 2: ablation of the shadow engine (SE), goal reward (GR) and LSC (the paper's methods exactly; "
+     "UniBYD with our extensions beside)", ("base", "se", "gr", "gr_lsc", "se_gr", "unibyd-paper", "unibyd")),
     ("appendix", "Appendix: UniBYD with one mechanism removed",
      ("unibyd", "no_vmorph", "no_bound", "no_entropy", "no_anneal", "linear_support")),
 )  # fmt: skip
 """(file stem, title, methods) of each table."""
 LABELS = {"retarget": "Retarget", "maniptrans": "ManipTrans-style", "dexmachina": "DexMachina-style",
-          "only_rl": "Only-RL", "base": "base", "se": "+SE", "gr": "+GR", "gr_lsc": "+GR+LSC",
-          "unibyd": "UniBYD"}  # fmt: skip
+          "only_rl": "Only-RL", "base": "base", "se": "+SE", "gr": "+GR", "gr_lsc": "+GR+LSC", "se_gr": "+SE+GR",
+          "unibyd-paper": "UniBYD (paper)", "unibyd": "UniBYD (ours)"}  # fmt: skip
 """Column heads as the paper writes them (other methods: their registry name)."""
 ROWS = (("SR", 100.0, "SR ↑ (%)", max), ("PE_cm", 1.0, "PE ↓ (cm)", min), ("OE_deg", 1.0, "OE ↓ (°)", min),
         ("AS", 1.0, "AS ↑", max))  # fmt: skip

@@ -142,6 +142,52 @@ def task_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     return header, body
 
 
+def selected_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
+    """The entries' SR (the policy training ended with) beside the SR of `best.pt`, the checkpoint
+    chosen on validation trials (`selected`, a label, never the entry's SR), mean ± std over seeds,
+    per task and method; only entries that kept a `best.pt`."""
+    by: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if r.get("selected"):
+            by[(r["task"], r["method"])].append(r)
+    header = ["task", "method", "seeds", "SR, last [%]", "SR, best.pt [%]", "best.pt's epochs", "chosen on"]
+    body = [[task, method, str(len(rs)), stat_cell([100 * r["SR"] for r in rs], "SR"),
+             stat_cell([100 * r["selected"]["SR"] for r in rs], "SR"),
+             ", ".join(str(r["selected"]["epoch"]) for r in rs),
+             ", ".join(r["selected"].get("chosen_on", "validation") for r in rs)]
+            for (task, method), rs in by.items()]  # fmt: skip
+    return header, body
+
+
+def protocol_note(rows: list[dict[str, Any]]) -> str:
+    """A warning when some entries were measured under an earlier evaluation protocol
+    (`bench.runner.PROTOCOL`), whose figures are not comparable with the current one's."""
+    from unibyd.bench.runner import PROTOCOL
+
+    old = [r for r in rows if r.get("protocol", 1) != PROTOCOL]
+    if not old:
+        return f"All entries: evaluation protocol {PROTOCOL} (the last checkpoint on 1,000 perturbed trials).\n\n"
+    return (f"**{len(old)} of {len(rows)} entries were measured under an earlier evaluation protocol** "
+            f"(protocol 1: `best.pt` on 100 trials with <= 5 mm / 5 deg start offsets, our extensions in every "
+            f"method); their figures are not comparable with protocol {PROTOCOL}'s.\n\n")  # fmt: skip
+
+
+def publish(report: Path, dest: Path) -> Path:
+    """Copy a report's CSVs and its tables (`results.md` without figures or curve headings, as
+    `tables.md`) into `dest`; returns `dest / "tables.md"`."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for table in sorted(report.parent.glob("results*.csv")):
+        atomic_write(dest / table.name, table.read_bytes())
+    keep = [line for line in report.read_text().splitlines()
+            if not line.startswith(("![", "### Training curves", "### Rollouts"))]  # fmt: skip
+    text = "\n".join(keep).replace("\n\n\n", "\n\n") + "\n"
+    atomic_write(
+        dest / "tables.md",
+        f"<!-- written by `unibyd bench report {report.parent} --publish {dest}` -->\n{text}".encode(),
+    )
+    return dest / "tables.md"
+
+
 def markdown(header: list[str], body: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in body]) + "\n"
@@ -200,11 +246,18 @@ def write_report(out: Path, videos: bool = False) -> Path:
 
     sh, sb = seed_table(rows, list(dict.fromkeys(line[0] for line in tb)), methods)
     atomic_write(out / "results_seeds.csv", _csv(sh, sb))
-    text = (f"# Benchmark: {len(rows)} runs\n\n{compute_summary(rows)}\n\nMethods:\n{mech}\n\n{paper}"
+    text = (f"# Benchmark: {len(rows)} runs\n\n{protocol_note(rows)}{compute_summary(rows)}\n\n"
+            f"Methods:\n{mech}\n\n{paper}"
             f"## Every method by hand group (mean ± std over seeds)\n\n"
             f"{markdown(gh, gb)}\n## By task\n\n{markdown(th, tb)}\n"
             f"## Per seed: SR [%] (at 2 cm), first epoch whose periodic SR reached 80 %\n\n"
             f"{markdown(sh, sb)}")  # fmt: skip
+    eh, eb = selected_table(rows)
+    if eb:
+        atomic_write(out / "results_selected.csv", _csv(eh, eb))
+        text += ("\n## Beside it, labelled: best.pt (chosen on validation trials when training ended, or by the "
+                 "periodic checks where fewer than two checkpoints were kept)\n\n"
+                 f"{markdown(eh, eb)}")  # fmt: skip
     hh, hb = hand_table(rows, methods)
     if hb:  # one policy across several hands: each hand apart
         atomic_write(out / "results_hands.csv", _csv(hh, hb))
@@ -215,6 +268,6 @@ def write_report(out: Path, videos: bool = False) -> Path:
                  f"\n\n![{task}: each seed]({seeds.relative_to(out)})\n")  # fmt: skip
     figures = epoch_figures(out, rows) if videos else []
     if figures:
-        text += "\n## Rollouts at the snapshot epochs (evaluation trial 0; GIF beside each PNG)\n\n"
+        text += "\n## Rollouts at the snapshot epochs (the nominal trial, unperturbed; GIF beside each PNG)\n\n"
         text += "\n".join(f"{label}:\n\n![{label}]({png.relative_to(out)})\n" for label, png in figures)
     return atomic_write(out / "results.md", text.encode())

@@ -1,7 +1,8 @@
 """Run one benchmark entry (task x method x seed) into one JSON, and a sweep of them.
 
-An entry trains with `unibyd train`'s trainer under a budget (`Budget`), evaluates its best
-checkpoint with `unibyd eval`'s protocol, and writes `OUT/runs/<task>/<method>/seed<k>.json`
+An entry trains with `unibyd train`'s trainer under a budget (`Budget`), evaluates the policy training
+ended with (its SR) and, labelled `selected` beside it, `best.pt` (chosen on validation trials) with
+`unibyd eval`'s protocol, and writes `OUT/runs/<task>/<method>/seed<k>.json`
 atomically. A sweep skips entries whose JSON exists and resumes an entry whose run folder holds a
 checkpoint (a killed sweep continues where it stopped). With `extend`, a finished entry that stopped
 at its budget's epochs or minutes trains on from its last checkpoint when the budget has grown
@@ -40,8 +41,9 @@ class Budget:
     num_envs: int = 64
     eval_every: int = 25
     """Epochs between periodic evaluations (they pick the best checkpoint and time-to-SR)."""
-    trials: int = 100
-    """Final evaluation trials."""
+    trials: int = 1000
+    """Final evaluation trials (the paper's 1,000), of the last checkpoint (the entry's SR) and of
+    `best.pt` beside it (`selected`)."""
     select_trials: int = 64
     """Trials for each candidate when the best checkpoint is chosen (`TrainConfig.select_trials`)."""
     t_decay: float | None = None
@@ -57,7 +59,7 @@ class Budget:
         """`make demo`'s epochs, `T_decay` / `T_early` and trials (synthetic gripper lift: 97 % evaluation
         SR in 100 epochs, ~3 min), but the entropy decays over `T_decay` (60) here, over its default 150
         in `make demo` (`train_config`)."""
-        return cls(max_epochs=100, max_minutes=None, num_envs=64, eval_every=10, trials=100, t_decay=60.0,
+        return cls(max_epochs=100, max_minutes=None, num_envs=64, eval_every=10, trials=1000, t_decay=60.0,
                    snapshots=(25, 50, 100))  # fmt: skip
 
 
@@ -68,6 +70,13 @@ class Paths:
     data: Path | None = None
     hands: Path | None = None
     objects: tuple[Path, ...] = ()
+
+
+PROTOCOL = 2
+"""The entry's evaluation protocol: 2 (issue 41) is the last checkpoint on 1,000 trials of
+`rl.evaluate.EvalConfig`'s perturbations (the start, weight, observation noise, control delay), the
+paper's methods exactly (`bench.methods`); entries without it (protocol 1) reported `best.pt` on 100
+trials perturbed by <= 5 mm / 5 deg, with our extensions in every method."""
 
 
 def entry_path(out: Path, task: TaskSpec, method: str, seed: int) -> Path:
@@ -86,6 +95,11 @@ def settled_entries(out: Path, jobs: Iterable[tuple[TaskSpec, str, int, Budget]]
     finished one, but with `extend` not those that `extends` to their budget."""
     jobs = list(jobs)
     done = finished_entries(out, (j[:3] for j in jobs))
+    old = [p for p in done.values() if json.loads(p.read_text()).get("protocol", 1) != PROTOCOL]
+    if old:
+        raise BenchError(f"{len(old)} finished entries under {out} were measured under evaluation protocol 1 (e.g. "
+                         f"{old[0]}): the methods' names and the evaluation have changed since (protocol "
+                         f"{PROTOCOL}); sweep into a new --out folder")  # fmt: skip
     if not extend:
         return done
     budgets = {j[:3]: j[3] for j in jobs}
@@ -224,10 +238,12 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
     first, *more = (_hand_source(task, paths, h) for h in task.hands)  # several: one policy across them
     train = Train(demo=_demo_file(out, task, paths), hand=first, also=tuple(more), objects=paths.objects,
                   fps=30.0, run_dir=run_dir, quiet=True)  # fmt: skip
-    row: dict[str, Any] = {"task": task.name, "category": task.category, "group": task.group, "hand": task.hand,
-                           "demo": task.demo, "method": method, "mechanism": METHODS[method].mechanism,
-                           "seed": seed, "budget": dataclasses.asdict(budget)}  # fmt: skip
+    row: dict[str, Any] = {"protocol": PROTOCOL, "task": task.name, "category": task.category, "group": task.group,
+                           "hand": task.hand, "demo": task.demo, "method": method,
+                           "mechanism": METHODS[method].mechanism, "seed": seed,
+                           "budget": dataclasses.asdict(budget)}  # fmt: skip
     evaluation = EvalConfig(trials=budget.trials, seed=seed)
+    row["eval_config"] = dataclasses.asdict(evaluation)
     if METHODS[method].config is None:
         from unibyd.mdp.env import TaskVecEnv
         from unibyd.rl.evaluate import evaluate
@@ -256,8 +272,16 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
         train = dataclasses.replace(train, train=cfg, resume=(run_dir / CHECKPOINT).exists())
         with contextlib.redirect_stdout(io.StringIO()):
             train.run()
-            Eval(run_dir=run_dir, eval=evaluation).run()
+            Eval(run_dir=run_dir, eval=evaluation).run()  # the policy training ended with: the entry's SR
+            if (run_dir / BEST).exists():  # beside it, labelled: the checkpoint chosen on validation trials
+                Eval(run_dir=run_dir, eval=evaluation, checkpoint="best").run()
         summary = json.loads((run_dir / "eval.json").read_text())
+        if (run_dir / "eval_best.json").exists():
+            from unibyd.rl.select_best import SELECTION
+
+            chosen = json.loads((run_dir / "eval_best.json").read_text())
+            on = "validation" if (run_dir / SELECTION).exists() else "periodic"  # too few candidates to re-evaluate
+            row["selected"] = {"epoch": chosen["epoch"], "chosen_on": on, **{k: chosen[k] for k in SUMMARY_KEYS}}
         metrics = read_metrics(run_dir)
         row |= {k: summary[k] for k in (*SUMMARY_KEYS, "trials")}
         last = metrics[-1] if metrics else {"epoch": 0, "samples": 0.0, "time/elapsed": 0.0}

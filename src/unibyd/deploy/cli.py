@@ -41,7 +41,7 @@ class Export:
     """The run folder written by `unibyd train`."""
     out: Path = Path("policy.onnx")
     """The ONNX file to write."""
-    checkpoint: Which = "best"
+    checkpoint: Which = "last"
     """`best` (highest periodic evaluation SR) or `last`."""
     json: bool = False
     """Print the summary as JSON."""
@@ -71,10 +71,11 @@ class Deploy:
     """The run folder written by `unibyd train`."""
     onnx: Path | None = None
     """Drive with this exported policy (`unibyd export`) instead of the run's torch checkpoint."""
-    checkpoint: Which = "best"
-    """The checkpoint (torch policy, and the task's settings either way)."""
+    checkpoint: Which = "last"
+    """The checkpoint (torch policy, and the task's settings either way): `last` (the policy training
+    ended with, as `unibyd eval`) or `best`."""
     trials: int = 20
-    """Trials; each but trial 0 starts from the evaluation's seeded perturbation."""
+    """Trials; each starts from the evaluation's seeded perturbation of its start (`rl.evaluate`)."""
     seed: int = 0
     """Seed of the perturbations (`unibyd eval`'s)."""
     realtime: bool = False

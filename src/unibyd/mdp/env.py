@@ -15,7 +15,8 @@ interface and one network. Per step, for an env at trajectory frame `t`:
 `terminated` (failure, or success at the trajectory's end: no bootstrap) and `truncated` (the
 `max_episode_steps` time-out: bootstrap from `final_obs`) are kept apart.
 
-Training episodes start at a uniformly random frame (paper's appendix); evaluation episodes
+Training episodes start at a uniformly random frame (paper's appendix) up to `_Group.last_start`,
+which leaves every episode `t_min + T_stable` steps before it can succeed; evaluation episodes
 (`Schedule.evaluation()`) at frame 0, with the policy alone and the fixed PE/OE test.
 """
 
@@ -91,6 +92,26 @@ class StepResult:
         return self.terminated | self.truncated
 
 
+@dataclasses.dataclass(frozen=True)
+class ObsNoise:
+    """Observation noise of an evaluation (`rl.evaluate`): added to what the policy observes, not to
+    the physics. `obj_pos` (N, T, 3) [m] to the object's position and `joint_pos` side -> (N, T, J)
+    to the finger joints, indexed by each env's step in its episode (the last row beyond T)."""
+
+    obj_pos: Tensor
+    joint_pos: dict[str, Tensor]
+
+    def apply(self, sim: SimTensors, steps: Tensor, rows: Tensor | None = None) -> SimTensors:
+        """A copy of `sim` (the envs `rows`, default all) as observed at episode steps `steps` (K,)."""
+        r = torch.arange(len(steps)) if rows is None else rows
+        k = steps.clamp(max=self.obj_pos.shape[1] - 1)
+        hands = {
+            side: dataclasses.replace(h, joint_pos=h.joint_pos + self.joint_pos[side][r, k])
+            for side, h in sim.hands.items()
+        }
+        return dataclasses.replace(sim, hands=hands, obj_pos=sim.obj_pos + self.obj_pos[r, k])
+
+
 def _at(h: HandTargets, frame: Tensor) -> HandTargets:
     return HandTargets(*(getattr(h, f.name)[frame] for f in dataclasses.fields(h)))
 
@@ -124,6 +145,19 @@ class _Group:
             T.lifted_frames(self.e.obj_pos, lift) if lift > 0 else torch.ones(self.e.num_frames, dtype=torch.bool)
         )
         self.t_max = self.e.num_frames
+        c = cfg.termination
+        latest = self.t_max - 1 - c.t_stable - (c.t_min + c.t_stable)
+        self.last_start = max(latest, 0)
+        """The latest start frame of a training episode: the one from which the episode lasts
+        `t_min + T_stable` steps before it can succeed (`C_suc` holds from frame `T_max - 1 - T_stable`),
+        so every episode has `T_stable + 1` steps at which its failure criteria are checked: an episode
+        that cannot fail would count as a success in the recent `SR` and earn the goal reward."""
+        if latest < 0:
+            warnings.warn(
+                f"task {task.name!r}: {self.t_max} frames are too few for an episode to fail before it succeeds "
+                f"(t_min {c.t_min} + 2 T_stable {2 * c.t_stable} + 1): its training episodes all succeed",
+                stacklevel=3,
+            )
         self.frame = torch.zeros(n, dtype=torch.long)
         self.steps = torch.zeros(n, dtype=torch.long)
         self.supporting = False  # the backend's support is switched on
@@ -138,12 +172,12 @@ class _Group:
         self._proximity: TipProximity | None = None  # built at its first use (the contact count)
         self.friction0 = self._spec_friction(task) if self.has_object else None
         self.lift_now = 0.0
+        self.obs_noise: ObsNoise | None = None  # an evaluation's observation noise
 
     def start_frames(self, k: int, schedule: Schedule) -> Tensor:
         if not (schedule.training and self.cfg.random_start):
             return torch.zeros(k, dtype=torch.long)
-        last = max(self.t_max - 2 - self.cfg.termination.t_stable, 0)
-        frames = torch.randint(0, last + 1, (k,), generator=self.gen)
+        frames = torch.randint(0, self.last_start + 1, (k,), generator=self.gen)
         if self.cfg.start_zero > 0:  # drawn only then, so the default's starts stay as they were
             frames[torch.rand(k, generator=self.gen) < self.cfg.start_zero] = 0
         return frames
@@ -154,7 +188,8 @@ class _Group:
         self.frame[ids], self.steps[ids] = frames, 0
 
     def observe(self) -> Tensor:
-        return self.obs(self.backend.tensors, self.frame)
+        sim = self.backend.tensors
+        return self.obs(sim if self.obs_noise is None else self.obs_noise.apply(sim, self.steps), self.frame)
 
     def wrist_qpos(self) -> dict[str, Tensor]:
         return {side: h.wrist_qpos.clone() for side, h in self.backend.tensors.hands.items()}
@@ -226,7 +261,10 @@ class _Group:
             ids = torch.nonzero(done).flatten()
             self.reset(ids, schedule)
             obs = final_obs.clone()
-            obs[ids] = self.obs(self.backend.tensors.rows(ids), self.frame[ids])  # the new episodes only
+            rows = self.backend.tensors.rows(ids)
+            if self.obs_noise is not None:
+                rows = self.obs_noise.apply(rows, self.steps[ids], ids)
+            obs[ids] = self.obs(rows, self.frame[ids])  # the new episodes only
         stored = executed if cfg.shadow.stored_action == "executed" else policy
         return StepResult(
             obs, reward, terminated, truncated, success, final_obs, stored, expert, terms, pe, oe, diverged, failures
@@ -269,7 +307,7 @@ class _Group:
         for side, h in sim.hands.items():
             eh = self.e.hands[side]
             touching = h.fingertip_contacts > 0
-            n_contact += h.contact_regions()
+            n_contact += h.contact_regions() if cfg.contact_count == "regions" else h.object_contacts.long()
             n_expert += eh.contacts[f].sum(-1)
             if schedule.strict:
                 tip_err = (h.fingertip_pos - eh.fingertips[f]).norm(dim=-1)
@@ -292,7 +330,7 @@ class _Group:
         envs of the Inspire task the query took 0.2x the step's physics (both timed on a loaded
         machine)."""
         d = self.cfg.termination.contact_near
-        if d <= 0 or self.task.shape is None or not bool(few.any()):
+        if d <= 0 or self.cfg.termination.contact_count != "regions" or self.task.shape is None or not bool(few.any()):
             return few
         if self._proximity is None:
             self._proximity = TipProximity(self.task.scene, self.task.shape)

@@ -95,5 +95,5 @@ def write_report(run_dir: Path, summary: dict[str, Any], videos: Sequence[Path] 
         lines.append("![training curves](curves.png)\n")
     for video in videos:
         rel = os.path.relpath(Path(video).resolve(), run_dir.resolve())
-        lines.append(f"Rollout of trial 0 (expert left, policy in physics right): ![rollout]({rel})\n")
+        lines.append(f"Rollout of the nominal trial (unperturbed; expert left, policy right): ![rollout]({rel})\n")
     return atomic_write(run_dir / "report.md", "\n".join(lines).encode())

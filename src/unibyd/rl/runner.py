@@ -315,7 +315,7 @@ class Trainer:
         and a candidate checkpoint when it ranks among the `keep_top` (`rl.select_best`)."""
         from unibyd.rl.evaluate import EvalConfig
 
-        result = self.evaluate_policy(EvalConfig(trials=self.cfg.eval_trials, seed=self.epoch))
+        result = self.evaluate_policy(EvalConfig(trials=self.cfg.eval_trials, seed=self.epoch, stream="periodic"))
         out = {f"eval/{k}": v for k, v in result.items()}
         run_dir = self.run_dir if self.is_writer else None
         if out["eval/SR"] > self.best_sr or self.best_sr < 0:

@@ -6,9 +6,9 @@ periodic SR is a noisy pick: on that run it chose a checkpoint that scored 78 % 
 the last one scored 81 %. The trainer keeps its `TrainConfig.keep_top` best periodic checkpoints by
 `score` in `RUN/candidates/epoch<e>.pt`; at the end of training `select_best` evaluates each of
 them and the last checkpoint on `TrainConfig.select_trials` trials, all with the same seeded
-perturbations (one seed, apart from the periodic checks' and the final evaluation's, so the final
-evaluation of the winner is not the sample that chose it), writes the highest as `best.pt` and the
-scores as `RUN/selection.json`.
+perturbations, writes the highest as `best.pt` and the
+scores as `RUN/selection.json`. The selection's trials are the `validation` stream, the periodic
+checks' the `periodic` one: neither shares a perturbation with the test trials (`rl.evaluate`).
 """
 
 from __future__ import annotations
@@ -73,7 +73,7 @@ def _finished(run_dir: Path, epochs: list[int], trials: int) -> dict | None:
         return None
     selection = json.loads(path.read_text())
     same = [r["epoch"] for r in selection["candidates"]] == epochs and selection["trials"] == trials
-    return selection if same and selection["seed"] == SELECT_SEED else None
+    return selection if same and selection["seed"] == SELECT_SEED and selection.get("stream") == "validation" else None
 
 
 def select_best(trainer: Trainer) -> dict | None:
@@ -104,7 +104,7 @@ def select_best(trainer: Trainer) -> dict | None:
         return done
     periodic = {e: list(s) for s, e in trainer.candidates.entries}
     current = {k: v.clone() for k, v in trainer.model.state_dict().items()}
-    cfg = EvalConfig(trials=trainer.cfg.select_trials, seed=SELECT_SEED)
+    cfg = EvalConfig(trials=trainer.cfg.select_trials, seed=SELECT_SEED, stream="validation")
     rows, t0 = [], time.perf_counter()
     try:
         for epoch, path in sorted(files.items()):
@@ -115,7 +115,7 @@ def select_best(trainer: Trainer) -> dict | None:
         trainer.model.load_state_dict(current)
     winner = max(rows, key=lambda r: (score(r), r["epoch"]))
     atomic_write(run_dir / BEST, files[winner["epoch"]].read_bytes())
-    selection = {"trials": cfg.trials, "seed": cfg.seed, "chosen": winner["epoch"], "candidates": rows,
-                 "seconds": time.perf_counter() - t0}  # fmt: skip
+    selection = {"trials": cfg.trials, "seed": cfg.seed, "stream": cfg.stream, "chosen": winner["epoch"],
+                 "candidates": rows, "seconds": time.perf_counter() - t0}  # fmt: skip
     atomic_write(run_dir / SELECTION, json.dumps(selection, indent=1).encode())
     return selection

@@ -1,10 +1,10 @@
 """`unibyd score --run DIR` (AS of a trained run) and `unibyd rate serve|export` (the human rating page).
 
-`unibyd score` renders evaluation trial 0 of each task as four frames (`RUN/as/<task>/frame_K.png`),
-registers them for human rating when `--ratings FILE` is given (and reads back the scores collected
-so far), asks the model when a chat API is configured (`--llm-url` or `$UNIBYD_LLM_URL`), and writes
-`RUN/as.json`. Run it again after volunteers have rated: the model's scores of the same checkpoint
-are kept (`--rescore-model` asks again).
+`unibyd score` renders the nominal evaluation trial (unperturbed) of each task as four frames
+(`RUN/as/<task>/frame_K.png`), registers them for human rating when `--ratings FILE` is given (and
+reads back the scores collected so far), asks the model when a chat API is configured (`--llm-url`
+or `$UNIBYD_LLM_URL`), and writes `RUN/as.json`. Run it again after volunteers have rated: the
+model's scores of the same checkpoint are kept (`--rescore-model` asks again).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ class Score:
 
     run_dir: Annotated[Path, tyro.conf.arg(name="run")]
     """The run folder written by `unibyd train`."""
-    checkpoint: Which = "best"
+    checkpoint: Which = "last"
     ratings: Path | None = None
     """The human ratings database (`unibyd rate serve --db FILE`); the run's frames are added to it."""
     llm_url: str | None = None

@@ -1,4 +1,4 @@
-"""Four sequential frames of a rollout (the AS input): the policy's evaluation trial 0 in physics,
+"""Four sequential frames of a rollout (the AS input): the policy's nominal evaluation trial (unperturbed) in physics,
 rendered offscreen from one fixed camera close to the expert object's path, at the start, one third,
 two thirds and the end of the episode."""
 
