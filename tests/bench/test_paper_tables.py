@@ -103,3 +103,6 @@ def test_publish_copies_the_csvs_and_the_tables_without_figures(tmp_path: Path) 
     )
     csvs = sorted(p.name for p in (tmp_path / "docs").glob("*.csv"))
     assert csvs == sorted(p.name for p in (tmp_path / "out").glob("results*.csv")) and "results_selected.csv" in csvs
+    entries = sorted(p.relative_to(tmp_path / "docs").as_posix() for p in (tmp_path / "docs").rglob("seed*.json"))
+    assert entries == ["runs/lift__panda/base/seed0.json", "runs/lift__panda/unibyd/seed0.json"]
+    assert json.loads((tmp_path / "docs" / entries[1]).read_text()) == rows[0]

@@ -173,11 +173,18 @@ def protocol_note(rows: list[dict[str, Any]]) -> str:
 
 
 def publish(report: Path, dest: Path) -> Path:
-    """Copy a report's CSVs and its tables (`results.md` without figures or curve headings, as
-    `tables.md`) into `dest`; returns `dest / "tables.md"`."""
+    """Copy a report's CSVs, its tables (`results.md` without figures or curve headings, as
+    `tables.md`) and its entries' JSONs (`runs/<task>/<method>/seed<k>.json`, without the run folders)
+    into `dest`; returns `dest / "tables.md"`. `dest` is then a benchmark folder of its own: `unibyd
+    bench report DEST` rebuilds the tables, and copying its `runs/` into a sweep's `--out` resumes
+    the sweep where it was published."""
     dest.mkdir(parents=True, exist_ok=True)
     for table in sorted(report.parent.glob("results*.csv")):
         atomic_write(dest / table.name, table.read_bytes())
+    for entry in sorted((report.parent / "runs").glob("*/*/seed*.json")):
+        target = dest / entry.relative_to(report.parent)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(target, entry.read_bytes())
     keep = [line for line in report.read_text().splitlines()
             if not line.startswith(("![", "### Training curves", "### Rollouts"))]  # fmt: skip
     text = "\n".join(keep).replace("\n\n\n", "\n\n") + "\n"
