@@ -10,22 +10,55 @@ Every command is a config dataclass; tyro turns its fields (and their docstrings
 
 from __future__ import annotations
 
+import ast
 import dataclasses
+import importlib
+import importlib.util
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import tyro
 
-from unibyd.bench.cli import Bench
-from unibyd.deploy.cli import Deploy, Export
 from unibyd.errors import UniBYDError
-from unibyd.human.cli import Human
-from unibyd.retarget.cli import Retarget
-from unibyd.rl.cli import Eval, Train
-from unibyd.score.cli import Rate, Score
-from unibyd.sim.cli import Replay
+
+COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("unibyd.cli", "Demo"),
+    "hands": ("unibyd.cli", "Hands"),
+    "human": ("unibyd.human.cli", "Human"),
+    "retarget": ("unibyd.retarget.cli", "Retarget"),
+    "replay": ("unibyd.sim.cli", "Replay"),
+    "train": ("unibyd.rl.cli", "Train"),
+    "eval": ("unibyd.rl.cli", "Eval"),
+    "bench": ("unibyd.bench.cli", "Bench"),
+    "export": ("unibyd.deploy.cli", "Export"),
+    "deploy": ("unibyd.deploy.cli", "Deploy"),
+    "score": ("unibyd.score.cli", "Score"),
+    "rate": ("unibyd.score.cli", "Rate"),
+}
+"""Each subcommand: the module and the config dataclass that run it. A module is imported only when
+its command runs (or shows its help), so `unibyd --help` and the light commands do not wait for
+torch or MuJoCo to load."""
+
+SUBCOMMANDS: dict[tuple[str, str], tuple[str, str]] = {
+    ("retarget", "show"): ("unibyd.retarget.cli", "RetargetShow"),
+    ("bench", "methods"): ("unibyd.bench.cli", "BenchMethods"),
+    ("bench", "report"): ("unibyd.bench.cli", "BenchReport"),
+}
+"""Commands whose config is not a subcommand of the first word's (`retarget` and `bench` take
+options themselves), dispatched on their first two words."""
+
+
+def summary(module: str, name: str) -> str:
+    """The docstring of class `name` in `module`'s source, read without importing the module [one
+    line; "" when it has none]."""
+    spec = importlib.util.find_spec(module)
+    assert spec is not None and spec.origin is not None, module
+    tree = ast.parse(Path(spec.origin).read_text())
+    found = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == name)
+    return " ".join((ast.get_docstring(found) or "").split())
 
 
 @dataclasses.dataclass
@@ -119,44 +152,39 @@ class Demo:
         run_demo(self.out, self.run_dir, self.train)
 
 
+def command(module: str, name: str) -> type:
+    """The config dataclass `name` of `module` (imported now)."""
+    return getattr(importlib.import_module(module), name)
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Entry point of the `unibyd` command."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    if args[:2] == ["retarget", "show"]:  # `retarget` takes options itself, so `show` is dispatched here
-        from unibyd.retarget.cli import RetargetShow
+    """Entry point of the `unibyd` command: imports only the module of the command given. Output
+    piped into a reader that stops early (`| head`) ends the command quietly."""
+    try:
+        _main(list(sys.argv[1:] if argv is None else argv))
+        sys.stdout.flush()  # here, not at exit, where a closed pipe's error cannot be caught
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        raise SystemExit(1) from None
 
-        _run(tyro.cli(RetargetShow, args=args[2:], prog="unibyd retarget show"))
-        return
-    if args[:2] == ["bench", "methods"]:
-        from unibyd.bench.cli import BenchMethods
 
-        _run(tyro.cli(BenchMethods, args=args[2:], prog="unibyd bench methods"))
+def _main(args: list[str]) -> None:
+    if args[:1] == ["--"]:  # `torchrun ... -m unibyd.cli -- train ...`
+        args = args[1:]
+    if tuple(args[:2]) in SUBCOMMANDS:
+        _run(tyro.cli(command(*SUBCOMMANDS[args[0], args[1]]), args=args[2:], prog=f"unibyd {args[0]} {args[1]}"))
         return
-    if args[:2] == ["bench", "report"]:
-        from unibyd.bench.cli import BenchReport
-
-        _run(tyro.cli(BenchReport, args=args[2:], prog="unibyd bench report"))
+    if args[:1] and args[0] in COMMANDS:
+        _run(tyro.cli(command(*COMMANDS[args[0]]), args=args[1:], prog=f"unibyd {args[0]}",
+                      config=(tyro.conf.OmitSubcommandPrefixes,)))  # fmt: skip
         return
-    cmd = tyro.extras.subcommand_cli_from_dict(
-        {
-            "demo": Demo,
-            "hands": Hands,
-            "human": Human,
-            "retarget": Retarget,
-            "replay": Replay,
-            "train": Train,
-            "eval": Eval,
-            "bench": Bench,
-            "export": Export,
-            "deploy": Deploy,
-            "score": Score,
-            "rate": Rate,
-        },
-        args=args,
-        prog="unibyd",
-        config=(tyro.conf.OmitSubcommandPrefixes,),
-    )
-    _run(cmd)
+    # no command, a help flag or an unknown word: tyro's list of the commands (and its error), from
+    # stand-ins that carry each command's summary, so that nothing heavy is imported to print it
+    stand_ins = {name: dataclasses.make_dataclass(cls, [], namespace={"__doc__": summary(module, cls)})
+                 for name, (module, cls) in COMMANDS.items()}  # fmt: skip
+    tyro.extras.subcommand_cli_from_dict(stand_ins, args=args, prog="unibyd",
+                                         config=(tyro.conf.OmitSubcommandPrefixes,))  # fmt: skip
+    raise SystemExit(2)  # not reached: every args that no command takes makes tyro exit
 
 
 def _run(cmd: Any) -> None:

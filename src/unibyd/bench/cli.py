@@ -13,7 +13,9 @@ from unibyd.bench.suite import DEV_METHODS, SMOKE_METHODS, TaskSpec, Tier
 
 @dataclasses.dataclass
 class Bench:
-    """Run a benchmark tier: every (task, method, seed) trained, evaluated, one JSON each; resumable."""
+    """Run a benchmark tier: every (task, method, seed) trained, evaluated, one JSON each; resumable.
+    Also: `unibyd bench report DIR` (tables, CSVs, plots of a sweep's folder) and `unibyd bench
+    methods [METHOD ...] [--json]` (what each method switches on)."""
 
     tier: Tier = "smoke"
     """`smoke` (synthetic, minutes), `dev` (GRAB lifts per hand group, hours), `full` (cluster / GPU)."""

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Literal
 
-from unibyd.retarget.ik import IKConfig
+from unibyd.retarget.ik_config import IKConfig
 from unibyd.retarget.pipeline import RetargetConfig, default_cache_dir
 
 
@@ -116,7 +116,8 @@ class _Inputs:
 
 @dataclasses.dataclass
 class Retarget(_Inputs):
-    """Retarget a demonstration (.npz) to a robot hand; writes an ExpertTrajectory (.npz)."""
+    """Retarget a demonstration (.npz) to a robot hand; writes an ExpertTrajectory (.npz). Also:
+    `unibyd retarget show --demo FILE --hand HAND --out FILE.gif` renders the expert beside the human."""
 
     out: Path | None = None
     """Where to write the expert trajectory; default: the cache folder."""
