@@ -54,6 +54,10 @@ def method_config(cfg: TrainConfig, method: str, off: tuple[str, ...] = ()) -> T
     return without(m.config(cfg), *off)
 
 
+INPUTS = "inputs"
+"""A run folder's copies of its demonstrations (`Train.relocatable`)."""
+
+
 @dataclasses.dataclass
 class Train(_Inputs):
     """Train a policy on a demonstration retargeted to a hand."""
@@ -116,6 +120,33 @@ class Train(_Inputs):
             return Task.build(f"{name}/hand_only", hands, expert, None, table, self.physics, self.grip)
         return Task.build(name, hands, expert, shape, table, self.physics, self.grip)
 
+    def relocatable(self) -> Train:
+        """These inputs as a run folder records them: every path absolute, and each demonstration
+        copied into `RUN/inputs/` (`load.relocate` falls back to the copy where the original has
+        moved or the folder went to another machine)."""
+        from unibyd.fileio import atomic_write
+
+        def copied(demo: Path) -> Path:
+            copy = self.run_dir / INPUTS / demo.name
+            if demo.exists() and demo.resolve() != copy.resolve():
+                copy.parent.mkdir(parents=True, exist_ok=True)
+                atomic_write(copy, demo.read_bytes())
+            return demo.resolve()
+
+        def absolute(source: str) -> str:
+            return str(Path(source).resolve()) if Path(source).suffix in (".urdf", ".xml") else source
+
+        also = []
+        for spec in self.also:
+            demo, sep, hand = spec.partition(".npz:")
+            also.append(f"{copied(Path(demo + '.npz'))}:{absolute(hand)}" if sep else absolute(spec))
+        return dataclasses.replace(
+            self, demo=copied(Path(self.demo)), hand=absolute(self.hand), also=tuple(also),
+            hand_left=None if self.hand_left is None else absolute(self.hand_left),
+            objects=tuple(Path(o).resolve() for o in self.objects), run_dir=self.run_dir.resolve(),
+            cache_dir=None if self.cache_dir is None else self.cache_dir.resolve(),
+        )  # fmt: skip
+
     def run(self) -> None:
         from unibyd.fileio import atomic_write
         from unibyd.rl.distributed import from_environment
@@ -132,7 +163,7 @@ class Train(_Inputs):
         elif comm.is_writer and (self.run_dir / CHECKPOINT).exists():
             raise SystemExit(f"error: {self.run_dir} already holds a run; --resume it or choose another --run")
         if comm.is_writer:
-            info = {"task": " + ".join(t.name for t in tasks), "inputs": to_json_dict(self),
+            info = {"task": " + ".join(t.name for t in tasks), "inputs": to_json_dict(self.relocatable()),
                     "resolved": to_json_dict(cfg), "processes": comm.world}  # fmt: skip
             atomic_write(self.run_dir / "config.json", json.dumps(info, indent=1).encode())
         try:

@@ -57,7 +57,7 @@ def load_run(run_dir: Path, checkpoint: Which = "best", path: Path | None = None
     if not path.exists():
         raise RunError(f"{run_dir} holds no checkpoint yet ({path.name} missing)")
     info = json.loads(config.read_text())
-    inputs = from_dict(Train, info["inputs"])
+    inputs = relocate(from_dict(Train, info["inputs"]), run_dir)
     cfg = from_dict(TrainConfig, info["resolved"])
     inputs.quiet = True
     tasks = inputs.run_tasks()
@@ -68,3 +68,25 @@ def load_run(run_dir: Path, checkpoint: Which = "best", path: Path | None = None
     load_model(model, state["model"], path)
     model.eval()
     return LoadedRun(run_dir, inputs, cfg, tasks, model, path, int(state["epoch"]))
+
+
+def relocate(inputs: Train, run_dir: Path) -> Train:
+    """A run's recorded inputs, read where the folder now is: a demonstration that is not where it
+    was recorded is read from the run's copy (`RUN/inputs/<name>`), and the run folder is `run_dir`.
+    Raises `RunError` naming both places when neither holds it."""
+    from unibyd.rl.cli import INPUTS
+
+    def found(demo: Path) -> Path:
+        if demo.exists():
+            return demo
+        copy = run_dir / INPUTS / demo.name
+        if copy.exists():
+            return copy
+        raise RunError(f"{run_dir}: its demonstration {demo} does not exist, and the run holds no copy "
+                       f"({copy}; runs trained before 2026-12-22 kept none): put the file back there")  # fmt: skip
+
+    also = []
+    for spec in inputs.also:
+        demo, sep, hand = spec.partition(".npz:")
+        also.append(f"{found(Path(demo + '.npz'))}:{hand}" if sep else spec)
+    return dataclasses.replace(inputs, demo=found(Path(inputs.demo)), also=tuple(also), run_dir=run_dir)
