@@ -1,4 +1,4 @@
-"""`unibyd` command line: `unibyd demo`, `unibyd hands [list|show HAND]`, `unibyd human [inspect|synth|show|convert]`,
+"""`unibyd` command line: `unibyd demo`, `unibyd hands [list|show HAND]`, `unibyd human [inspect|synth|show]`,
 `unibyd retarget --demo FILE --hand HAND`, `unibyd retarget show --demo FILE --hand HAND --out FILE.gif`,
 `unibyd replay --demo FILE --hand HAND [--support] [--json] [--video FILE]`,
 `unibyd train --demo FILE --hand HAND [--method unibyd|base] [--run DIR] [--resume]`,

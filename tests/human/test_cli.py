@@ -1,4 +1,4 @@
-"""`unibyd human inspect | synth | show | convert`: outputs a person or a script can use, clear errors."""
+"""`unibyd human inspect | synth | show`: outputs a person or a script can use, clear errors."""
 
 from __future__ import annotations
 
@@ -53,10 +53,15 @@ def test_inspect_reports_errors_in_json(tmp_path: Path, lift_file: Path, capsys:
     data = dict(np.load(lift_file))
     data["obj_quat"] = data["obj_quat"] * 1.2  # not unit any more
     np.savez(tmp_path / "bad.npz", **data)
+    main(["human", "inspect", str(lift_file)])  # a clean demo returns: exit status 0
     capsys.readouterr()
-    main(["human", "inspect", str(tmp_path / "bad.npz"), "--json"])
+    with pytest.raises(SystemExit) as exc:  # a script can gate on it: 1 for a demo with errors
+        main(["human", "inspect", str(tmp_path / "bad.npz"), "--json"])
     info = json.loads(capsys.readouterr().out)
-    assert info["valid"] is False and "quat_norm" in [p["code"] for p in info["problems"]]
+    assert exc.value.code == 1 and info["valid"] is False and "quat_norm" in [p["code"] for p in info["problems"]]
+    with pytest.raises(SystemExit) as exc:
+        main(["human", "inspect", str(tmp_path / "bad.npz")])
+    assert exc.value.code == 1 and "quat_norm" in capsys.readouterr().out
 
 
 def test_show_png_draws_hand_and_contacts(lift_file: Path, tmp_path: Path) -> None:
@@ -99,9 +104,9 @@ def test_errors_exit_with_message(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert exc.value.code == 2 and "does not exist" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["human", "show", str(tmp_path / "missing.npz"), "--out", str(tmp_path / "x.webm")])
-    with pytest.raises(SystemExit) as exc:
+    with pytest.raises(SystemExit) as exc:  # no converter exists yet, so none is offered
         main(["human", "convert", "oakink2", str(tmp_path)])
-    assert "no converter for dataset 'oakink2'" in capsys.readouterr().err
+    assert exc.value.code == 2 and "convert" in capsys.readouterr().err
 
 
 def test_show_mp4(lift_file: Path, tmp_path: Path) -> None:
@@ -118,9 +123,12 @@ def test_inspect_a_folder(lift_file: Path, tmp_path: Path, capsys: pytest.Captur
     (tmp_path / "lift.npz").write_bytes(lift_file.read_bytes())
     (tmp_path / "broken.npz").write_bytes(b"junk")
     capsys.readouterr()
-    main(["human", "inspect", str(tmp_path), "--json"])
+    with pytest.raises(SystemExit) as exc:
+        main(["human", "inspect", str(tmp_path), "--json"])
+    assert exc.value.code == 1
     rows = {Path(r["file"]).name: r for r in json.loads(capsys.readouterr().out)}
     assert rows["lift.npz"]["valid"] and not rows["broken.npz"]["valid"]
     assert rows["broken.npz"]["problems"][0]["code"] == "unreadable"
-    main(["human", "inspect", str(tmp_path)])
-    assert "2 demos, 1 valid, 1 with errors" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exc:
+        main(["human", "inspect", str(tmp_path)])
+    assert exc.value.code == 1 and "2 demos, 1 valid, 1 with errors" in capsys.readouterr().out

@@ -43,6 +43,8 @@ class HumanInspect:
         print(json.dumps(info, indent=2) if self.json else format_summary(info))
         if "plot" in info and not self.json:
             print(f"  plot: {info['plot']}")
+        if not info["valid"]:
+            raise SystemExit(1)  # a script can gate on it: 1 = the demo has errors, 2 = unreadable
 
     def _folder(self) -> None:
         from tqdm import tqdm
@@ -61,8 +63,11 @@ class HumanInspect:
             except DemoError as err:  # a broken file is a row, not the end of the listing
                 info = {"file": str(path), "valid": False, "problems": [{"code": "unreadable", "message": str(err)}]}
             rows.append(info)
+        bad = sum(not info["valid"] for info in rows)
         if self.json:
             print(json.dumps(rows, indent=2))
+            if bad:
+                raise SystemExit(1)
             return
         print(f"{'file':36s} {'frames':>6s} {'window [s]':>13s} {'valid':>5s}  problems")
         for info in rows:
@@ -72,8 +77,9 @@ class HumanInspect:
             print(
                 f"{name:36s} {info.get('frames', 0):6d} {window:>13s} {'yes' if info['valid'] else 'NO':>5s}  {codes}"
             )
-        bad = sum(not info["valid"] for info in rows)
         print(f"\n{len(rows)} demos, {len(rows) - bad} valid, {bad} with errors (details: unibyd human inspect FILE)")
+        if bad:
+            raise SystemExit(1)
 
 
 @dataclasses.dataclass
@@ -147,31 +153,14 @@ class HumanShow:
 
 
 @dataclasses.dataclass
-class HumanConvert:
-    """Convert a raw dataset that needs the MANO model (OakInk-V2, GRAB raw) into demo files."""
-
-    dataset: tyro.conf.Positional[str]
-    source: tyro.conf.Positional[Path]
-    out: Path = Path("out/human")
-    mano_dir: Path | None = None
-    """The folder with the user's MANO model files (MANO_RIGHT.pkl, MANO_LEFT.pkl)."""
-
-    def run(self) -> None:
-        from unibyd.human.convert import convert
-
-        for path in convert(self.dataset, self.source, self.out, self.mano_dir):
-            print(path)
-
-
-@dataclasses.dataclass
 class Human:
-    """Human demonstrations: inspect a file, make synthetic ones, render one, convert raw datasets."""
+    """Human demonstrations: inspect a file (exit status 1 when it has errors), make synthetic ones,
+    render one."""
 
     cmd: (
         Annotated[HumanInspect, tyro.conf.subcommand("inspect")]
         | Annotated[HumanSynth, tyro.conf.subcommand("synth")]
         | Annotated[HumanShow, tyro.conf.subcommand("show")]
-        | Annotated[HumanConvert, tyro.conf.subcommand("convert")]
     )
 
     def run(self) -> None:
