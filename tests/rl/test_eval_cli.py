@@ -34,13 +34,17 @@ def test_eval_writes_summaries_report_and_video(lift_file, tmp_path) -> None:
     report = (run / "report.md").read_text()
     assert "Trained 2 epochs" in report and "curves.png" in report and "rollout.gif" in report
     assert iio.imread(video).shape[0] >= 1
+    # a quick evaluation over fewer trials does not replace eval.json or report.md: it goes beside them
     main(["eval", "--run", str(run), "--trials", "2", "--from-frames", "20"])
-    summary = json.loads((run / "eval.json").read_text())
+    assert json.loads((run / "eval.json").read_text())["trials"] == 3 and (run / "report.md").read_text() == report
+    summary = json.loads((run / "eval_trials2.json").read_text())
     ff = summary["tasks"][0]["from_frames"]
     window = ff["policy"]["remaining"][0]
-    assert ff["policy"]["starts"] == ff["expert"]["starts"] == list(range(0, window, 20))
+    assert summary["trials"] == 2 and ff["policy"]["starts"] == ff["expert"]["starts"] == list(range(0, window, 20))
     assert (run / "from_frames.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "Started every 20 frames" in (run / "eval.md").read_text()
+    assert "Started every 20 frames" in (run / "eval_trials2.md").read_text()
+    main(["eval", "--run", str(run), "--trials", "2", "--from-frames", "20", "--replace"])
+    assert json.loads((run / "eval.json").read_text())["trials"] == 2
     assert "from_frames.png" in (run / "report.md").read_text()
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
@@ -211,6 +212,19 @@ class Eval:
     """The simulation backend of the trials, the video and `--from-frames`: `cpu` or `warp` (default:
     the one the run trained on, `--train.sim`). A policy trained on one and evaluated on the other is a
     sim-to-sim check."""
+    replace: bool = False
+    """Write `eval.json` / `report.md` even where they hold an evaluation over more trials. Without it a
+    smaller evaluation (a quick `--trials 4`) goes to `eval_trials<N>.json` / `.md` beside them."""
+
+    def _stem(self) -> str:
+        """Where this evaluation's results go: `eval` (`eval_best` for best.pt), or `eval_trials<N>`
+        where the run already holds one over more trials and `--replace` was not given."""
+        stem = "eval" if self.checkpoint == "last" else "eval_best"
+        prior = self.run_dir / f"{stem}.json"
+        if self.replace or not prior.exists():
+            return stem
+        before = int(json.loads(prior.read_text()).get("trials", 0))
+        return stem if self.eval.trials >= before else f"{stem}_trials{self.eval.trials}"
 
     def _envs(self, task: Task, cfg: TrainConfig, n: int, nthread: int | None) -> TaskVecEnv:
         """`n` envs of `task` on this evaluation's backend."""
@@ -251,15 +265,20 @@ class Eval:
         which = "the last checkpoint" if self.checkpoint == "last" else "best.pt (chosen on validation trials)"
         md = (f"# Evaluation of {summary['task']} (epoch {run.epoch}, {which})\n\n{eval_table(summary)}"
               f"{from_frames_lines(rows)}")  # fmt: skip
-        stem = "eval" if self.checkpoint == "last" else "eval_best"
+        stem = self._stem()
         atomic_write(self.run_dir / f"{stem}.md", md.encode())
         atomic_write(self.run_dir / f"{stem}.json", json.dumps(summary, indent=1).encode())
-        if self.checkpoint == "last":
+        if stem == "eval":
             write_report(self.run_dir, summary, videos)
         if self.json:
             print(json.dumps(summary, indent=1))
         else:
             print(md)
+        if stem.endswith(f"_trials{self.eval.trials}"):
+            kept = stem.removesuffix(f"_trials{self.eval.trials}")
+            print(f"note: {self.run_dir / kept}.json holds an evaluation over more trials and is kept (so is "
+                  f"report.md); this one is in {self.run_dir / stem}.json (--replace: overwrite)",
+                  file=sys.stderr)  # fmt: skip
 
     def _from_frames(self, model, task, cfg, k: int | None) -> dict[str, Any]:
         """The policy's and the expert's `from_frames` on `task`, plotted into the run folder."""
