@@ -3,6 +3,7 @@ config, and output piped into a reader that stops early."""
 
 from __future__ import annotations
 
+import inspect
 import os
 import subprocess
 import sys
@@ -41,7 +42,8 @@ def test_the_command_list_names_every_command_and_loads_no_heavy_library() -> No
 def test_each_summary_is_its_configs_docstring(name: str) -> None:
     """What the list says of a command (read from the source) is what the command's own help says."""
     cls = command(*COMMANDS[name])
-    assert summary(*COMMANDS[name]) == " ".join((cls.__doc__ or "").split()) != ""
+    first = inspect.cleandoc(cls.__doc__ or "").split("\n\n")[0]
+    assert summary(*COMMANDS[name]) == " ".join(first.split()) != ""
     assert callable(getattr(cls, "run", None))
 
 

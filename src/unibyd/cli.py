@@ -52,13 +52,13 @@ options themselves), dispatched on their first two words."""
 
 
 def summary(module: str, name: str) -> str:
-    """The docstring of class `name` in `module`'s source, read without importing the module [one
-    line; "" when it has none]."""
+    """The first paragraph of the docstring of class `name` in `module`'s source, read without
+    importing the module [one line; "" when it has none]."""
     spec = importlib.util.find_spec(module)
     assert spec is not None and spec.origin is not None, module
     tree = ast.parse(Path(spec.origin).read_text())
     found = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == name)
-    return " ".join((ast.get_docstring(found) or "").split())
+    return " ".join((ast.get_docstring(found) or "").split("\n\n")[0].split())
 
 
 @dataclasses.dataclass

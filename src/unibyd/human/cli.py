@@ -129,7 +129,9 @@ class HumanShow:
     fps: float = 20.0
     """Frame rate of the video [Hz]."""
     width: int = 480
+    """Frame width [px]."""
     height: int = 360
+    """Frame height [px]."""
     window: bool = False
     """Show only the manipulation window."""
     objects: tuple[Path, ...] = ()

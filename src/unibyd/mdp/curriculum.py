@@ -72,14 +72,19 @@ class CurriculumConfig:
     throughout: the paper's `base`, which has no goal phase) or `goal` (the goal phase's throughout:
     Only-RL and DexMachina-style, which imitate no hand)."""
     w_imi_max: float = 1.0
+    """`w_imi` in the imitation phase, where the annealing starts (the paper: 1.0)."""
     w_imi_min: float = 0.2
+    """Floor of `w_imi` as the annealing shifts to the goal (the paper: 0.2)."""
     w_goal_max: float = 3.0
+    """`w_goal` the annealing shifts to (the paper: 3.0)."""
     w_goal_min: float = 0.2
+    """Floor of `w_goal` once the goal phase starts (the paper: 0.2)."""
     window: int = 100
     """`M`: training episodes in the recent success rate."""
     t_tighten: float = 3200.0
     """Tightening period of `S(t)` [per-env control steps] (ManipTrans's value)."""
     s_final: float = 0.7
+    """`S(t)`'s final factor on the failure thresholds (ManipTrans's value)."""
     unit: Literal["epoch", "samples"] = "epoch"
     """What the schedules count; see the module docstring."""
     samples_per_epoch: int = REF_SAMPLES_PER_EPOCH

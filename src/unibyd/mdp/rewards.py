@@ -45,7 +45,9 @@ class Term:
     """One kernel term `weight exp(-sensitivity E)`."""
 
     weight: float
+    """`w` (the appendix's table)."""
     sensitivity: float
+    """`lambda`, the kernel's sensitivity [1 / the error's unit]."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,6 +72,7 @@ class RewardConfig:
     force_far: float = 0.03
     """... and from which it no longer counts."""
     force_eps: float = 1e-5
+    """`epsilon` [N] in the contact-force term `exp(-1 / (F + epsilon))`."""
     force_resultant: bool = False
     """`F` as the magnitude of the resultant `||sum_f w_f F_f||` (the appendix's "resultant vector");
     False (default, the `force_norms` extension): `sum_f w_f ||F_f||`, which an opposing pinch does

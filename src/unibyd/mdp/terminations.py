@@ -76,7 +76,9 @@ class TerminationConfig:
     tip_thumb: float = 0.04 / 0.7
     """`delta_finger` of the thumb [m]; the index and middle below."""
     tip_index: float = 0.045 / 0.7
+    """`delta_finger` of the index [m]."""
     tip_middle: float = 0.05 / 0.7
+    """`delta_finger` of the middle and the other fingers [m]."""
     tip_check_near: float = 0.10
     """Fingertip deviation is checked only for expert fingertips this close to the object [m] (not in
     ManipTrans, which checks always). Measured (GRAB cubesmall_lift, Panda): after the release the
@@ -94,7 +96,9 @@ class TerminationConfig:
     """...and the expert counts as at the object this many seconds before and after a frame where it
     is (the controller's lag when a finger lets go); 0: that frame only."""
     n_min_one_hand: int = 2
+    """`N_min`: contacts a one-hand task's goal phase needs while the expert holds the object."""
     n_min_two_hands: int = 3
+    """`N_min` of a two-hand task."""
     contact_count: Literal["regions", "points"] = "regions"
     """What `N_contact` counts: `regions` (default, the `contact_regions` extension: each finger and
     the palm once, see the module docstring) or `points` (the appendix's "effective contact points":
@@ -116,11 +120,15 @@ class TerminationConfig:
     t_stable: int = 3
     """`T_stable` [frames]."""
     max_wrist_speed: float = 100.0
-    """Sanity limits (SI units, ManipTrans's), always on."""
+    """Sanity limits (SI units, ManipTrans's), always on: wrist speed [m/s]."""
     max_wrist_ang_speed: float = 200.0
+    """Wrist angular speed limit [rad/s]."""
     max_joint_speed: float = 100.0
+    """Finger joint speed limit [rad/s or m/s]."""
     max_obj_speed: float = 100.0
+    """Object speed limit [m/s]."""
     max_obj_ang_speed: float = 200.0
+    """Object angular speed limit [rad/s]."""
 
 
 def object_deviation(pe: Tensor, oe: Tensor, scale: float, cfg: TerminationConfig) -> Tensor:

@@ -23,8 +23,9 @@ class _Inputs:
     """Robot hand for the left human hand of a two-hand demo; default: `hand`, mirrored."""
     objects: tuple[Path, ...] = ()
     """Extra folders searched for object meshes (`<dir>/<name>/<name>.stl`)."""
-    fps: float = 60.0
-    """Control rate of the expert trajectory [Hz]."""
+    fps: float = 30.0
+    """Control rate of the expert trajectory [Hz] (30: what the benchmark, `make demo` and every
+    documented run use; the library's `RetargetConfig.fps` is 60)."""
     solver: Literal["lm", "adam"] = "lm"
     """`lm` (Levenberg-Marquardt, default) or the paper's `adam`."""
     contact: bool = True
@@ -72,8 +73,8 @@ class _Inputs:
     """Model name (default $UNIBYD_LLM_MODEL, else gemini-2.5-pro)."""
     cache_dir: Path | None = None
     """Cache of expert trajectories (default: $XDG_CACHE_HOME/unibyd/experts)."""
-    no_cache: bool = False
-    """Recompute even when a cached result exists."""
+    cache: bool = True
+    """Read and write the cache of expert trajectories (`--no-cache`: recompute, and keep nothing)."""
 
     def _run(self, progress: bool):
         from unibyd.hands.load import load_hand
@@ -102,7 +103,7 @@ class _Inputs:
             from unibyd.retarget.llm import ChatClient, llm_roles
 
             roles = llm_roles(ChatClient.from_env(self.llm_url, self.llm_model))
-        cache = None if self.no_cache else (self.cache_dir or default_cache_dir())
+        cache = (self.cache_dir or default_cache_dir()) if self.cache else None
         expert, report = retarget_demo(demo, hands, cfg, self.objects, cache_dir=cache, progress=progress, roles=roles)
         return demo, hands, cfg, expert, report, cache
 

@@ -61,7 +61,12 @@ INPUTS = "inputs"
 
 @dataclasses.dataclass
 class Train(_Inputs):
-    """Train a policy on a demonstration retargeted to a hand."""
+    """Train a policy on a demonstration retargeted to a hand.
+
+    The options most runs need: `--demo FILE --hand HAND` (a built-in name, a URDF / MJCF path or
+    `menagerie:NAME`), `--objects DIR` (object meshes), `--run DIR`, `--method METHOD` (`unibyd bench
+    methods`), `--train.max-epochs N`, `--train.max-minutes M`, `--train.num-envs N`, `--train.seed S`,
+    `--train.sim cpu|warp`, `--resume`. The rest tune the method (docs/train.md)."""
 
     run_dir: Annotated[Path, tyro.conf.arg(name="run")] = Path("runs/train")
     """Run folder: config.json, metrics.jsonl, checkpoint.pt."""

@@ -19,10 +19,14 @@ import numpy as np
 
 @dataclasses.dataclass(frozen=True)
 class EarlyStopConfig:
+    """The paper's early stop: the mean reward's slopes over the last `windows` epochs all flat."""
+
     enabled: bool = True
+    """Stop training early on a plateau (off: train the whole budget)."""
     min_epochs: int = 150
     """`delta_early`: no stop before this many epochs."""
     windows: tuple[int, ...] = (8, 32, 64)
+    """Epochs over which each slope is fitted (the paper's `{8, 32, 64}`)."""
     threshold: float = 1e-4
     """`delta_slope` [reward per epoch]."""
     two_sided: bool = True

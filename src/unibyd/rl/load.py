@@ -57,7 +57,10 @@ def load_run(run_dir: Path, checkpoint: Which = "best", path: Path | None = None
     if not path.exists():
         raise RunError(f"{run_dir} holds no checkpoint yet ({path.name} missing)")
     info = json.loads(config.read_text())
-    inputs = relocate(from_dict(Train, info["inputs"]), run_dir)
+    recorded = dict(info["inputs"])
+    if "no_cache" in recorded:  # runs trained before 2026-12-22 record `no_cache`, now `cache`
+        recorded["cache"] = not recorded.pop("no_cache")
+    inputs = relocate(from_dict(Train, recorded), run_dir)
     cfg = from_dict(TrainConfig, info["resolved"])
     inputs.quiet = True
     tasks = inputs.run_tasks()

@@ -34,19 +34,29 @@ class PPOConfig:
     """The paper's PPO settings (appendix table) and the documented additions."""
 
     lr: float = 5e-4
+    """Adam learning rate (the paper: 5e-4; with `kl_target` the starting rate)."""
     minibatch: int = 1024
+    """Samples per gradient step (the paper: 1024)."""
     horizon: int = 32
+    """Steps per env in each rollout (the paper: 32)."""
     epochs: int = 5
     """Optimisation passes over each rollout."""
     gamma: float = 0.99
+    """Discount factor (the paper: 0.99)."""
     lam: float = 0.95
+    """GAE lambda (the paper: 0.95)."""
     clip: float = 0.2
+    """PPO's ratio clip epsilon (the paper: 0.2)."""
     c_vf: float = 4.0
+    """Weight of the value loss (the paper: 4)."""
     c_bound: float = 0.1
+    """Weight of the bound loss on the action mean (the paper's LSC: 0.1; 0 in rungs without LSC)."""
     mu_bound: float = 1.1
     """Soft bound on the action mean (not in the paper; rl_games's value)."""
     max_grad_norm: float = 1.0
+    """Gradient-norm clip (the paper: 1.0)."""
     normalise_advantages: bool = True
+    """Standardise the advantages per minibatch (rl_games; the paper says nothing)."""
     clip_value: bool = True
     """Clip the value update around the old values (rl_games; off: plain MSE)."""
     c_bc: float = 1.0
@@ -68,7 +78,9 @@ class PPOConfig:
     at the fixed lr 5e-4 the KL per epoch reached 0.05-0.4 with the shadow engine and 0.3-40 after it,
     and the policy fell apart at `beta` = 0; with 0.016 the rate settles near 2e-5."""
     lr_min: float = 1e-6
+    """Lowest rate the KL-adaptive schedule may set."""
     lr_max: float = 1e-2
+    """Highest rate the KL-adaptive schedule may set."""
 
 
 def gaussian_kl(mu0: Tensor, log_std0: Tensor, mu1: Tensor, log_std1: Tensor, mask: Tensor | None = None) -> Tensor:

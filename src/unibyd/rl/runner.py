@@ -66,10 +66,12 @@ class TrainConfig:
     num_envs: int = 64
     """Envs per task."""
     max_epochs: int = 500
+    """Training epochs at most (one rollout of `ppo.horizon` steps per env and its updates each)."""
     max_minutes: float | None = None
     """Stop after this much training time [min] (`time/elapsed`: training and periodic evaluation,
     summed over resumes), whichever of it and `max_epochs` comes first; None: epochs only."""
     seed: int = 0
+    """Seed of the policy's initialisation, the rollouts' noise and the episodes' start frames."""
     checkpoint_every: int = 10
     """Epochs between checkpoints (and at the end)."""
     nthread: int | None = None

@@ -30,6 +30,7 @@ class Score:
     run_dir: Annotated[Path, tyro.conf.arg(name="run")]
     """The run folder written by `unibyd train`."""
     checkpoint: Which = "last"
+    """The policy scored: `last` (the one training ended with) or `best` (`best.pt`)."""
     ratings: Path | None = None
     """The human ratings database (`unibyd rate serve --db FILE`); the run's frames are added to it."""
     llm_url: str | None = None
@@ -115,6 +116,7 @@ class RateServe:
     host: str = "127.0.0.1"
     """Interface to listen on (0.0.0.0: every machine that reaches this one)."""
     port: int = 8765
+    """TCP port of the page (0: any free one, printed)."""
 
     def run(self) -> None:
         from unibyd.score.page import make_server
@@ -136,6 +138,7 @@ class RateExport:
     """Export every rating (item, run label, rater, score, time) as CSV or JSON."""
 
     db: Path
+    """The ratings database."""
     out: Path | None = None
     """File to write (format from its suffix); none: print CSV."""
     format: Literal["csv", "json"] | None = None

@@ -35,7 +35,8 @@ from unibyd.sim.scene import Scene
 
 @dataclasses.dataclass(frozen=True)
 class SupportConfig:
-    """Gains of the object support (the paper's values)."""
+    """Gains of the object support: this project's defaults (the `support_gains` extension, 100x
+    and 3.3x the paper's; `SupportConfig.paper()` gives the paper's 10 and 3)."""
 
     kp_cfg: float = 1000.0
     """Baseline proportional gain [N/m] at the reference mass (the paper: 10; see the module docstring)."""
@@ -56,7 +57,8 @@ class SupportConfig:
 
     @classmethod
     def paper(cls) -> SupportConfig:
-        """The paper's gains (`Kp_cfg = 10`, `Kd_cfg = 3`), with gravity compensation."""
+        """The paper's gains (`Kp_cfg = 10`, `Kd_cfg = 3`), with gravity compensation (itself an
+        extension, `gravity_compensation`)."""
         return cls(kp_cfg=10.0, kd_cfg=3.0)
 
 
