@@ -25,6 +25,7 @@ import numpy as np
 from unibyd.errors import HandError
 from unibyd.hands.morphology import Morphology, home_qpos, trunk_joints
 from unibyd.hands.spec import WRIST_JOINTS, HandModel, Side
+from unibyd.sim.compile import compile_spec
 
 ROLE_COLOURS: dict[str, tuple[float, float, float, float]] = {
     "thumb": (0.9, 0.1, 0.1, 1.0),
@@ -66,7 +67,7 @@ class HandBuildConfig:
 
 def _compile(spec: mujoco.MjSpec, name: str) -> mujoco.MjModel:
     try:
-        return spec.compile()
+        return compile_spec(spec)
     except ValueError as e:
         raise HandError(f"hand {name!r} does not compile in MuJoCo: {e}") from None
 

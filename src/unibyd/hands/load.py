@@ -20,6 +20,7 @@ from unibyd.hands.mjcf import load_mjcf
 from unibyd.hands.morphology import analyse
 from unibyd.hands.spec import HandModel, Side
 from unibyd.hands.urdf import load_urdf
+from unibyd.sim.compile import compile_spec
 
 _LEFT = re.compile(r"(^|[^a-z])(left|lh|l)([^a-z]|$)")
 _RIGHT = re.compile(r"(^|[^a-z])(right|rh|r)([^a-z]|$)")
@@ -73,14 +74,14 @@ def load_hand(
     cfg = config or HandBuildConfig()
     spec, label, dropped, named_side = _raw_spec(source)
     spec, locked = prepare(spec, label)
-    model = spec.compile()
+    model = compile_spec(spec)
     morph = analyse(model, label)
     hand_side: Side = side or named_side or "right"
     if source in builtin.names() and hand_side == "left":
         hand_side, mirror = "right", not mirror  # built-in hands are written as right hands
     if mirror:
         spec = mirror_spec(spec, lateral_axis(model, morph))
-        model = spec.compile()
+        model = compile_spec(spec)
         morph = analyse(model, label)
         hand_side = "left" if hand_side == "right" else "right"
         if source not in builtin.names():

@@ -21,6 +21,7 @@ import numpy as np
 from unibyd.errors import UniBYDError
 from unibyd.hands.spec import HandModel
 from unibyd.human.objects import ObjectShape
+from unibyd.sim.compile import compile_spec
 from unibyd.sim.physics import PhysicsConfig
 from unibyd.sim.sensors import SensorMap, add_task_sensors
 from unibyd.sim.table import SLAB_HALF, Table
@@ -165,7 +166,7 @@ def build_scene(
     if physics is not None:
         add_task_sensors(spec, hands, shape is not None)
     try:
-        model = spec.compile()
+        model = compile_spec(spec)
     except ValueError as e:
         raise SceneError(f"cannot build the scene: {e}") from None
     mass = shape.geometry.mass if shape is not None else None
@@ -177,7 +178,7 @@ def build_scene(
         for g in spec.geoms:
             if g.name.startswith("object_collision"):
                 g.density = g.density * factor
-        model = spec.compile()
+        model = compile_spec(spec)
     hand_qpos, hand_geoms = {}, {}
     for side, hand in hands.items():
         hm = hand.model

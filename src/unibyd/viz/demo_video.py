@@ -20,6 +20,7 @@ from unibyd.fileio import atomic_write
 from unibyd.human.demo import HumanDemo, Side
 from unibyd.human.objects import ObjectShape
 from unibyd.human.skeleton import BONES, TIPS
+from unibyd.sim.compile import compile_spec
 
 HAND_COLOURS = {"right": (0.95, 0.55, 0.2, 1.0), "left": (0.25, 0.55, 0.95, 1.0)}
 CONTACT_COLOUR = (0.2, 0.85, 0.3, 1.0)
@@ -64,7 +65,7 @@ def _scene(demo: HumanDemo, shape: ObjectShape, size: tuple[int, int]) -> mujoco
         }
         body.add_geom(type=kinds[geom.kind], size=[*geom.size, 0, 0][:3], rgba=colour)
     try:
-        return spec.compile()
+        return compile_spec(spec)
     except ValueError as e:
         raise RenderError(f"cannot build the scene of object {geom.name!r}: {e}") from None
 

@@ -14,6 +14,7 @@ from unibyd.errors import RenderError
 from unibyd.fileio import atomic_write
 from unibyd.hands.build import ROLE_COLOURS
 from unibyd.hands.spec import HandModel
+from unibyd.sim.compile import compile_spec
 
 VIEWS: dict[str, tuple[float, float]] = {
     "front": (0.0, -20.0),
@@ -42,7 +43,7 @@ def _marked_model(hand: HandModel) -> mujoco.MjModel:
         spec.worldbody.add_light(pos=pos, dir=list(-np.array(pos)), diffuse=[0.6, 0.6, 0.6])
     spec.visual.global_.offwidth = 1024
     spec.visual.global_.offheight = 1024
-    return spec.compile()
+    return compile_spec(spec)
 
 
 def render_views(
