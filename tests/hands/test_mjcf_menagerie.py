@@ -64,3 +64,13 @@ def test_menagerie_unknown_name(monkeypatch: pytest.MonkeyPatch, tmp_path: Path)
     monkeypatch.setenv("MENAGERIE_ROOT", str(tmp_path))
     with pytest.raises(HandError, match="menagerie hand"):
         load_hand("menagerie:no_such_robot")
+
+
+def test_menagerie_offline_says_how_to_point_at_a_checkout(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """A download that cannot happen (no network: here an address that refuses at once) names
+    MENAGERIE_ROOT, not a bare `urlopen error`."""
+    monkeypatch.delenv("MENAGERIE_ROOT", raising=False)
+    monkeypatch.setenv("MENAGERIE_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("MENAGERIE_BASE_URL", "http://127.0.0.1:9")
+    with pytest.raises(HandError, match=r"could not be downloaded .*point MENAGERIE_ROOT at a local checkout"):
+        load_hand("menagerie:shadow_hand")

@@ -24,5 +24,12 @@ def menagerie_path(source: str) -> Path:
         robot = mm.get(name)
         entry = entry or robot.default_model
         return Path(robot.xml(entry))
+    except mm.DownloadError as e:  # offline, or the archive host unreachable
+        raise HandError(
+            f"menagerie hand {source!r}: the model could not be downloaded ({e}). Without network, point "
+            "MENAGERIE_ROOT at a local checkout of MuJoCo Menagerie (git clone "
+            "https://github.com/google-deepmind/mujoco_menagerie; export MENAGERIE_ROOT=$PWD/mujoco_menagerie), "
+            "or pass the model's XML file as the hand"
+        ) from None
     except mm.MenagerieError as e:
         raise HandError(f"menagerie hand {source!r}: {e}") from None
