@@ -51,6 +51,9 @@ class Bench:
     max_epochs: int | None = None
     """Training epochs per entry at most (default: the tier's, 500 but 750 for the `dev` Panda and 1200
     for the `dev` Inspire)."""
+    dry_run: bool = False
+    """List the entries the sweep would run (finished ones skipped), what their inputs lack, and an
+    estimate of the hours it takes (`bench.plan`); run nothing."""
     extend: bool = False
     """Let finished entries that stopped at their budget's epochs or minutes train on from their last
     checkpoint up to a larger `--max-epochs` / `--max-minutes` (the JSON keeps what each had before,
@@ -79,7 +82,15 @@ class Bench:
         paths = Paths(self.data, self.hands_dir, self.objects)
         n = len(tasks) * len(methods) * len(seeds)
         jobs = [(t, m, s, budget(t)) for s in seeds for t in tasks for m in methods]
-        done_before = len(settled_entries(self.out, jobs, self.extend))
+        settled = settled_entries(self.out, jobs, self.extend)
+        done_before = len(settled)
+        if self.dry_run:
+            from unibyd.bench.plan import estimate, missing_inputs, plan_text
+
+            todo = [j for j in jobs if j[:3] not in settled]
+            print(plan_text(estimate(todo, self.out, self.tier), done_before, self.workers,
+                            missing_inputs(tasks, paths), self.out))  # fmt: skip
+            return
         outgrown = [] if self.extend else outgrown_entries(self.out, jobs)
         if outgrown:
             print(f"note: {len(outgrown)} finished entries stopped at a smaller budget than this sweep's and are "

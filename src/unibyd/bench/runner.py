@@ -171,7 +171,7 @@ def _hand_source(task: TaskSpec, paths: Paths, hand: str | None = None) -> str:
     if "/" not in hand:
         return hand  # a built-in hand
     if paths.hands is None:
-        raise BenchError(f"task {task.name} needs the robot hands folder: pass --hands DIR")
+        raise BenchError(f"task {task.name} needs the robot hands folder: pass --hands-dir DIR")
     return str(paths.hands / hand)
 
 
