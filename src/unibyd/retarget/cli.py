@@ -73,6 +73,9 @@ class _Inputs:
     """Model name (default $UNIBYD_LLM_MODEL, else gemini-2.5-pro)."""
     cache_dir: Path | None = None
     """Cache of expert trajectories (default: $XDG_CACHE_HOME/unibyd/experts)."""
+    retarget_threads: int = 1
+    """torch threads of the retargeting (`retarget.pipeline.SOLVE_THREADS`: 1 is fastest at its sizes,
+    most of all on a busy machine); 0: torch's default (one per core)."""
     cache: bool = True
     """Read and write the cache of expert trajectories (`--no-cache`: recompute, and keep nothing)."""
 
@@ -104,7 +107,8 @@ class _Inputs:
 
             roles = llm_roles(ChatClient.from_env(self.llm_url, self.llm_model))
         cache = (self.cache_dir or default_cache_dir()) if self.cache else None
-        expert, report = retarget_demo(demo, hands, cfg, self.objects, cache_dir=cache, progress=progress, roles=roles)
+        expert, report = retarget_demo(demo, hands, cfg, self.objects, cache_dir=cache, progress=progress, roles=roles,
+                                       threads=self.retarget_threads or None)  # fmt: skip
         return demo, hands, cfg, expert, report, cache
 
     def _prepared(self, demo, hands: dict, cfg: RetargetConfig):

@@ -301,6 +301,14 @@ def default_cache_dir() -> Path:
     return Path(base) / "unibyd" / "experts"
 
 
+SOLVE_THREADS = 1
+"""torch's intra-op threads while retargeting. The solve's tensors are small (a batch of frames
+times a few dozen bodies), so threads add more synchronisation than work: on GRAB `cubesmall_lift`
+with the Shadow hand (`unibyd retarget --no-cache`, 2 cores with two trainings beside it) 1 thread
+took 7.7-7.9 s where torch's default 2 took 23-30 s, for the same expert (3.59 mm fingertip error);
+`benchmarks/retarget_speed.py --threads` measures it on an idle machine."""
+
+
 def retarget_demo(
     demo: HumanDemo,
     hands: dict[str, HandModel],
@@ -310,11 +318,29 @@ def retarget_demo(
     cache_dir: Path | None = None,
     progress: bool = False,
     roles: LoopRoles | None = None,
+    threads: int | None = SOLVE_THREADS,
 ) -> tuple[ExpertTrajectory, RetargetReport]:
-    """Retarget every hand of `demo` to `hands` (side -> robot hand of that side).
+    """Retarget every hand of `demo` to `hands` (side -> robot hand of that side), on `threads`
+    torch threads (None: torch's setting as it is).
 
     A one-hand demo whose side has no robot hand but the other side has is mirrored first. With a
     `cache_dir`, a trajectory computed before with the same inputs is read back instead."""
+    from unibyd.threads import torch_threads
+
+    with torch_threads(threads):
+        return _retarget_demo(demo, hands, config, object_dirs, mappings, cache_dir, progress, roles)
+
+
+def _retarget_demo(
+    demo: HumanDemo,
+    hands: dict[str, HandModel],
+    config: RetargetConfig | None,
+    object_dirs: Sequence[Path | str],
+    mappings: dict[str, Mapping] | None,
+    cache_dir: Path | None,
+    progress: bool,
+    roles: LoopRoles | None,
+) -> tuple[ExpertTrajectory, RetargetReport]:
     from unibyd.retarget.expert import load_expert
 
     cfg = config or RetargetConfig()
