@@ -85,3 +85,24 @@ def test_loop_runs_inside_retargeting_and_reports_rounds() -> None:
     assert r.accepted is True and r.rounds[0]["verdict"]["verdict"] == "ACCEPT"
     _, report = retarget_demo(demo, {"right": hand("five_finger_dexterous")}, RetargetConfig(fps=15.0, search=False))
     assert report.hands[0].accepted is None and report.hands[0].rounds == []
+
+
+def test_a_trials_first_frames_are_what_solving_them_alone_gives() -> None:
+    """The loop solves its sample frames once and shows the validator the first two: with the
+    smoothing off each frame is solved on its own, so they match a solve of those two frames alone."""
+    from unibyd.human.prepare import prepare_demo
+    from unibyd.human.segment import analyse_contacts
+    from unibyd.retarget.loop import run_trial, sample_frames, solve_trial
+
+    h = hand("three_finger")
+    demo = prepare_demo(synthesize("lift", seed=0), fps=30.0)
+    shape = demo.shape()
+    analysis = analyse_contacts(demo, shape)
+    frames = sample_frames(analysis.held["right"], 12)
+    mapping = default_mapping(h)
+    cfg = RetargetConfig(fps=30.0)
+    first = solve_trial(demo, "right", h, shape, mapping, frames, cfg, analysis.contact["right"]).trial(slice(0, 2))
+    alone = run_trial(demo, "right", h, shape, mapping, frames[:2], cfg, analysis.contact["right"])
+    assert len(frames) == 12 and list(first.frames) == list(alone.frames) == list(frames[:2])
+    assert np.array_equal(first.qpos, alone.qpos) and np.array_equal(first.tip_err, alone.tip_err)  # bit for bit
+    assert (first.penetration, first.table_penetration) == (alone.penetration, alone.table_penetration)

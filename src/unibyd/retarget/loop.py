@@ -306,6 +306,48 @@ def run_trial(
     config: Any, human_contact: np.ndarray, views: bool = False,
 ) -> Trial:  # fmt: skip
     """Retarget `frames` of `demo` (no smoothing across them) with `mapping` and measure them."""
+    return solve_trial(demo, side, hand, shape, mapping, frames, config, human_contact).trial(views=views)
+
+
+@dataclasses.dataclass
+class SolvedTrial:
+    """The IK of a trial's frames and what measuring them needs; `trial(rows)` measures a subset."""
+
+    mapping: Mapping
+    frames: np.ndarray  # (S,)
+    sub: HumanDemo
+    side: str
+    scene: Any  # sim.scene.Scene
+    qpos: np.ndarray  # (S, nq)
+    fingertips: np.ndarray  # (S, F, 3)
+    human_tips: np.ndarray  # (S, F, 3)
+    tip_distance: np.ndarray  # (S, F)
+    tip_normal: np.ndarray  # (S, F, 3)
+    contacts: np.ndarray  # (S, F)
+
+    def trial(self, rows: slice = slice(None), views: bool = False) -> Trial:
+        """The `Trial` of the solved frames `rows` (each frame is solved on its own: no smoothing)."""
+        side, qpos = self.side, self.qpos[rows]
+        obj_pos, obj_quat = self.sub.obj_pos[rows], self.sub.obj_quat[rows]
+        sdata = mujoco.MjData(self.scene.model)
+        pen, table = self.scene.worst_penetration(sdata, {side: qpos}, obj_pos, obj_quat)[side]
+        image_views = None
+        if views:
+            from unibyd.viz.scene_views import render_scene_views
+
+            self.scene.set_pose(sdata, {side: qpos[0]}, obj_pos[0], obj_quat[0])
+            mujoco.mj_forward(self.scene.model, sdata)
+            image_views = render_scene_views(self.scene, sdata, centre=obj_pos[0])
+        tip_err = np.linalg.norm(self.fingertips[rows] - self.human_tips[rows], axis=-1)
+        return Trial(self.mapping, self.frames[rows], tip_err, pen, table, self.tip_distance[rows],
+                     self.tip_normal[rows], self.contacts[rows], qpos, image_views)  # fmt: skip
+
+
+def solve_trial(
+    demo: HumanDemo, side: str, hand: HandModel, shape: ObjectShape | None, mapping: Mapping, frames: np.ndarray,
+    config: Any, human_contact: np.ndarray,
+) -> SolvedTrial:  # fmt: skip
+    """The IK of `frames` of `demo` with `mapping`, smoothing off (each frame on its own)."""
     from unibyd.retarget.ik import IKConfig
     from unibyd.retarget.outputs import hand_outputs
     from unibyd.retarget.pipeline import object_sdf, retarget_track
@@ -324,17 +366,8 @@ def run_trial(
     else:
         dist, normal = eh.tip_distance, np.zeros((*eh.contacts.shape, 3))
     scene = build_scene({side: hand}, shape, table_of(demo, shape), demo.obj_pos[0])
-    sdata = mujoco.MjData(scene.model)
-    pen, table = scene.worst_penetration(sdata, {side: eh.qpos}, sub.obj_pos, sub.obj_quat)[side]
-    image_views = None
-    if views:
-        from unibyd.viz.scene_views import render_scene_views
-
-        scene.set_pose(sdata, {side: eh.qpos[0]}, sub.obj_pos[0], sub.obj_quat[0])
-        mujoco.mj_forward(scene.model, sdata)
-        image_views = render_scene_views(scene, sdata, centre=sub.obj_pos[0])
-    tip_err = np.linalg.norm(eh.fingertips - eh.human_tips, axis=-1)
-    return Trial(mapping, frames, tip_err, pen, table, dist, normal, eh.contacts, eh.qpos, image_views)
+    return SolvedTrial(mapping, np.asarray(frames), sub, side, scene, eh.qpos, eh.fingertips, eh.human_tips, dist,
+                       normal, eh.contacts)  # fmt: skip
 
 
 def run_loop(
@@ -367,12 +400,18 @@ def run_loop(
         if pre.verdict != "GO":
             rounds.append(Round(mapping, pre, None, None))
             continue
-        first = run_trial(demo, side, hand, shape, mapping, frames[:2], config, human_contact)
-        validation = validator.validate(mapping, hand, context, first)
+        # one solve of the sample frames: the validator sees its first two, the judge all of them. Each
+        # frame is solved on its own, so the first two are what solving them alone gives (bit for bit on
+        # the synthetic lift; on GRAB cubesmall_lift and mug_drink_1 with 7 hands every round's score and
+        # every chosen mapping were the same as with a separate solve, one borderline validation of the
+        # built-in three-finger hand flipped to REGENERATE in 2 of its 6 rounds: the hand scale is a
+        # median over the frames solved)
+        solved = solve_trial(demo, side, hand, shape, mapping, frames, config, human_contact)
+        validation = validator.validate(mapping, hand, context, solved.trial(slice(0, 2)))
         if validation.verdict != "GO":
             rounds.append(Round(mapping, validation, None, None))
             continue
-        trial = run_trial(demo, side, hand, shape, mapping, frames, config, human_contact, views=judge.wants_views)
+        trial = solved.trial(views=judge.wants_views)
         verdict = judge.judge(trial, hand, context)
         score = trial.score()
         rounds.append(Round(mapping, validation, verdict, score))
