@@ -46,16 +46,24 @@ class SdfGrid:
         pad: float = 0.03,
         max_cells: int = 80,
         exact_within: float = 0.006,
+        progress: bool = False,
     ) -> SdfGrid:
         """Sample `shape` on a grid covering its surface plus `pad` [m], at most `max_cells` a side;
-        distances are exact within `exact_within` [m] of the surface (where penetration is decided)."""
+        distances are exact within `exact_within` [m] of the surface (where penetration is decided).
+        `progress`: a bar over the grid's x slabs."""
         pts = shape.surface_points
         lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
         step = max(step, float((hi - lo).max()) / (max_cells - 1))
         n = np.ceil((hi - lo) / step).astype(int) + 1
         axes = [lo[i] + step * np.arange(n[i]) for i in range(3)]
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
-        values = collision_distance(shape, grid.reshape(-1, 3), exact_within).reshape(tuple(n))
+        slabs = range(n[0])
+        if progress:
+            from tqdm import tqdm
+
+            slabs = tqdm(slabs, desc=f"distance grid of {shape.geometry.name}", unit="slab", leave=False)
+        values = np.stack([collision_distance(shape, grid[i].reshape(-1, 3), exact_within).reshape(n[1], n[2])
+                           for i in slabs])  # fmt: skip
         gradient = np.stack(np.gradient(values, step), axis=-1)
         return cls(lo, step, values, gradient)
 

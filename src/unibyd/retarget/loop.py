@@ -373,9 +373,28 @@ def solve_trial(
 def run_loop(
     demo: HumanDemo, side: str, hand: HandModel, shape: ObjectShape | None, config: Any, human_contact: np.ndarray,
     held: np.ndarray, mapper: Mapper | None = None, validator: Validator | None = None, judge: Judge | None = None,
-    max_rounds: int = 6, sample: int = 12,
+    max_rounds: int = 6, sample: int = 12, progress: bool = False,
 ) -> LoopResult:  # fmt: skip
-    """Search a mapping for `hand` on the prepared `demo` (its `side` hand); see the module docstring."""
+    """Search a mapping for `hand` on the prepared `demo` (its `side` hand); see the module docstring.
+    `progress`: a bar over the rounds, with each round's verdict."""
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=max_rounds, desc=f"mapping {hand.name}", unit="round", leave=False)
+    try:
+        return _search(demo, side, hand, shape, config, human_contact, held, mapper, validator, judge, max_rounds,
+                       sample, bar)  # fmt: skip
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _search(
+    demo: HumanDemo, side: str, hand: HandModel, shape: ObjectShape | None, config: Any, human_contact: np.ndarray,
+    held: np.ndarray, mapper: Mapper | None, validator: Validator | None, judge: Judge | None, max_rounds: int,
+    sample: int, bar: Any,
+) -> LoopResult:  # fmt: skip
     mapper = mapper or RuleMapper()
     validator = validator or RuleValidator()
     judge = judge or RuleJudge()
@@ -392,13 +411,20 @@ def run_loop(
     context = LoopContext(demo, side, demo.source or "demo", fingers)
     rounds: list[Round] = []
     best: tuple[float, Mapping] | None = None
+
+    def record(r: Round) -> None:
+        rounds.append(r)
+        if bar is not None:
+            bar.update()
+            bar.set_postfix_str(f"{r.mapping.note[:30]}: {r.verdict.verdict if r.verdict else r.validation.verdict}")
+
     for _ in range(max_rounds):
         mapping = mapper.propose(hand, context, rounds)
         if mapping is None:
             break
         pre = validator.validate(mapping, hand, context, None)
         if pre.verdict != "GO":
-            rounds.append(Round(mapping, pre, None, None))
+            record(Round(mapping, pre, None, None))
             continue
         # one solve of the sample frames: the validator sees its first two, the judge all of them. Each
         # frame is solved on its own, so the first two are what solving them alone gives (bit for bit on
@@ -409,12 +435,12 @@ def run_loop(
         solved = solve_trial(demo, side, hand, shape, mapping, frames, config, human_contact)
         validation = validator.validate(mapping, hand, context, solved.trial(slice(0, 2)))
         if validation.verdict != "GO":
-            rounds.append(Round(mapping, validation, None, None))
+            record(Round(mapping, validation, None, None))
             continue
         trial = solved.trial(views=judge.wants_views)
         verdict = judge.judge(trial, hand, context)
         score = trial.score()
-        rounds.append(Round(mapping, validation, verdict, score))
+        record(Round(mapping, validation, verdict, score))
         if best is None or score < best[0]:
             best = (score, mapping)
         if verdict.verdict == "ACCEPT":

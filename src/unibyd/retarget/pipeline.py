@@ -174,10 +174,10 @@ class RetargetReport:
 _SDF_CACHE: dict[str, SdfGrid] = {}
 
 
-def object_sdf(shape: ObjectShape, step: float) -> TorchSdf:
+def object_sdf(shape: ObjectShape, step: float, progress: bool = False) -> TorchSdf:
     """The object's distance grid, memoised in memory and on disk (`$XDG_CACHE_HOME/unibyd/sdf`,
     keyed by the geometry, the bytes of its mesh files and the spacing): a many-piece mesh takes
-    tens of seconds to sample exactly, once."""
+    tens of seconds to sample exactly, once (`progress`: a bar while it does)."""
     h = hashlib.sha256(f"{SdfGrid.VERSION}|{shape.geometry.to_json()}|{step}".encode())
     for f in (shape.mesh_path, *shape.collision_paths):
         if f is not None:
@@ -187,7 +187,7 @@ def object_sdf(shape: ObjectShape, step: float) -> TorchSdf:
         path = default_cache_dir().parent / "sdf" / f"{key}.npz"
         grid = SdfGrid.load(path) if path.exists() else None
         if grid is None:
-            grid = SdfGrid.build(shape, step=step)
+            grid = SdfGrid.build(shape, step=step, progress=progress)
             grid.save(path)
         _SDF_CACHE[key] = grid
     return _SDF_CACHE[key].torch()
@@ -363,6 +363,8 @@ def _retarget_demo(
     prepared = prepare_demo(demo, fps=cfg.fps, side=side, object_dirs=object_dirs, crop=cfg.crop)
     shape = prepared.shape(object_dirs)
     analysis = analyse_contacts(prepared, shape)
+    if progress and shape is not None and cfg.contact:
+        object_sdf(shape, cfg.sdf_step, progress=True)  # built (or read) here, with its bar, once
     bar = None
     if progress:
         from tqdm import tqdm
@@ -376,7 +378,7 @@ def _retarget_demo(
             r = roles or LoopRoles()
             loop = run_loop(
                 prepared, track.side, hand, shape, cfg, analysis.contact[track.side], analysis.held[track.side],
-                r.mapper, r.validator, r.judge, cfg.max_rounds,
+                r.mapper, r.validator, r.judge, cfg.max_rounds, progress=progress,
             )  # fmt: skip
             mappings[track.side] = loop.mapping
         p, rot, q, mapping, scale, targets, raw = retarget_track(
