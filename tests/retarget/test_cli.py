@@ -81,3 +81,13 @@ def test_bad_inputs_exit_with_a_message(demo_file: Path, tmp_path: Path, capsys)
     with pytest.raises(SystemExit):
         main(["retarget", "--demo", str(demo_file), "--hand", "no_such_hand", "--no-cache"])
     assert "no_such_hand" in capsys.readouterr().err
+
+
+def test_the_waits_say_what_they_are_doing(demo_file: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    """Without `--json` the mapping rounds, the distance grid's build and the frames each have a bar."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))  # no distance grid on disk yet
+    monkeypatch.setattr("unibyd.retarget.pipeline._SDF_CACHE", {})  # nor in memory
+    main(["retarget", "--demo", str(demo_file), "--hand", "three_finger", "--fps", "20", "--no-cache"])
+    err = capsys.readouterr().err
+    assert "mapping three_finger_right" in err and "round" in err
+    assert "distance grid of" in err and "retarget" in err and "frame" in err
