@@ -66,3 +66,20 @@ def test_the_help_says_what_a_user_needs(cmd: list[str], wanted: list[str], unwa
     text = " ".join(capsys.readouterr().out.replace("│", " ").split())
     assert exc.value.code == 0
     assert [w for w in wanted if w not in text] == [] and [u for u in unwanted if u in text] == []
+
+
+def test_a_setting_has_one_flag_across_commands() -> None:
+    """`unibyd train` takes `--max-epochs`, `--max-minutes` and `--sim` as `bench`, `eval` and `replay`
+    spell them, beside its own `--train.` names."""
+    import tyro
+
+    from unibyd.bench.cli import Bench
+    from unibyd.rl.cli import Train
+
+    short = tyro.cli(Train, args=["--demo", "d.npz", "--max-epochs", "3", "--max-minutes", "2.5", "--sim", "warp"])
+    long = tyro.cli(Train, args=["--demo", "d.npz", "--train.max-epochs", "3", "--train.max-minutes", "2.5",
+                                 "--train.sim", "warp"])  # fmt: skip
+    assert (short.train.max_epochs, short.train.max_minutes, short.train.sim) == (3, 2.5, "warp")
+    assert short == long
+    bench = tyro.cli(Bench, args=["--max-epochs", "3", "--max-minutes", "2.5"])
+    assert (bench.max_epochs, bench.max_minutes) == (3, 2.5)

@@ -26,9 +26,10 @@ import io
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import torch
+import tyro
 
 from unibyd.config_io import from_dict
 from unibyd.fileio import atomic_write
@@ -65,9 +66,9 @@ class TrainConfig:
     early_stop: EarlyStopConfig = EarlyStopConfig()
     num_envs: int = 64
     """Envs per task."""
-    max_epochs: int = 500
+    max_epochs: Annotated[int, tyro.conf.arg(aliases=("--max-epochs",))] = 500
     """Training epochs at most (one rollout of `ppo.horizon` steps per env and its updates each)."""
-    max_minutes: float | None = None
+    max_minutes: Annotated[float | None, tyro.conf.arg(aliases=("--max-minutes",))] = None
     """Stop after this much training time [min] (`time/elapsed`: training and periodic evaluation,
     summed over resumes), whichever of it and `max_epochs` comes first; None: epochs only."""
     seed: int = 0
@@ -80,7 +81,7 @@ class TrainConfig:
     """ManipTrans's second stage: the checkpoint of a hand-only imitator (trained on the task without
     its object, `unibyd train --hand-only`) that the policy learns a residual on
     (`networks.ResidualActorCritic`); None: a plain policy."""
-    sim: SimName = "cpu"
+    sim: Annotated[SimName, tyro.conf.arg(aliases=("--sim",))] = "cpu"
     """Simulation backend: `cpu` (native MuJoCo) or `warp` (MuJoCo Warp, the `warp` extra; a GPU when
     there is one)."""
     torch_threads: int | None = None
