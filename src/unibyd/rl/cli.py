@@ -65,8 +65,9 @@ class Train(_Inputs):
 
     The options most runs need: `--demo FILE --hand HAND` (a built-in name, a URDF / MJCF path or
     `menagerie:NAME`), `--objects DIR` (object meshes), `--run DIR`, `--method METHOD` (`unibyd bench
-    methods`), `--train.max-epochs N`, `--train.max-minutes M`, `--train.num-envs N`, `--train.seed S`,
-    `--train.sim cpu|warp`, `--resume`. The rest tune the method (docs/train.md)."""
+    methods`), `--max-epochs N`, `--max-minutes M`, `--sim cpu|warp` (as `unibyd bench` and `eval` spell
+    them; also `--train.max-epochs` ...), `--train.num-envs N`, `--train.seed S`, `--resume`. The rest
+    tune the method (docs/train.md)."""
 
     run_dir: Annotated[Path, tyro.conf.arg(name="run")] = Path("runs/train")
     """Run folder: config.json, metrics.jsonl, checkpoint.pt."""
