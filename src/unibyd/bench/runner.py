@@ -124,7 +124,12 @@ EXTENSIBLE = ("max_epochs", "max_minutes")
 
 def _training_stage(method: str, budget: Budget) -> Budget:
     """The budget of the run whose checkpoint an entry resumes (ManipTrans-style: its residual stage)."""
-    return _imitator_budget(budget, 2 / 3) if METHODS[method].imitator else budget
+    if not METHODS[method].imitator:
+        return budget
+    from unibyd.rl.cli import budget_share
+
+    rest = budget_share(budget_config(0, budget), 2 / 3)
+    return dataclasses.replace(budget, max_epochs=rest.max_epochs, max_minutes=rest.max_minutes)
 
 
 def extends(row: dict[str, Any], budget: Budget) -> bool:
@@ -177,6 +182,14 @@ def _hand_source(task: TaskSpec, paths: Paths, hand: str | None = None) -> str:
 
 def train_config(method: str, seed: int, budget: Budget) -> TrainConfig:
     """The method's training configuration under `budget`."""
+    make = METHODS[method].config
+    assert make is not None
+    return make(budget_config(seed, budget))
+
+
+def budget_config(seed: int, budget: Budget) -> TrainConfig:
+    """The training configuration of `budget` (its epochs, minutes, envs, schedules, ...) before a
+    method makes it its own (`train_config`; `unibyd train --method`)."""
     cfg = TrainConfig()
     cur = cfg.curriculum
     if budget.t_decay is not None:
@@ -187,9 +200,7 @@ def train_config(method: str, seed: int, budget: Budget) -> TrainConfig:
         num_envs=budget.num_envs, eval_every=budget.eval_every, torch_threads=budget.torch_threads,
         nthread=budget.nthread, snapshot_epochs=budget.snapshots, select_trials=budget.select_trials,
     )  # fmt: skip
-    make = METHODS[method].config
-    assert make is not None
-    return make(cfg)
+    return cfg
 
 
 def task_budget(budget: Budget, task: TaskSpec, max_minutes: float | None = None,
@@ -199,12 +210,6 @@ def task_budget(budget: Budget, task: TaskSpec, max_minutes: float | None = None
     minutes = next((m for m in (max_minutes, task.max_minutes) if m is not None), budget.max_minutes)
     epochs = next((e for e in (max_epochs, task.max_epochs) if e is not None), budget.max_epochs)
     return dataclasses.replace(budget, max_minutes=minutes, max_epochs=epochs)
-
-
-def _imitator_budget(budget: Budget, share: float) -> Budget:
-    """`share` of the budget's epochs and minutes (at least one epoch)."""
-    minutes = None if budget.max_minutes is None else budget.max_minutes * share
-    return dataclasses.replace(budget, max_epochs=max(1, round(budget.max_epochs * share)), max_minutes=minutes)
 
 
 def time_to_goal(metrics: list[dict[str, Any]], goal: float = SR_GOAL) -> dict[str, float | None]:
@@ -256,20 +261,10 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
                                    "minutes_to_sr": None}  # fmt: skip
         summary = {"tasks": [{"task": t.name, **r} for t, r in zip(tasks, results, strict=True)]}  # as eval.json
     else:
-        cfg = train_config(method, seed, budget)
-        if METHODS[method].imitator:  # ManipTrans: a hand-only imitator first, a third of the budget
-            stage = _imitator_budget(budget, 1 / 3)
-            imitator = run_dir / "imitator"
-            if not (imitator / "done").exists():
-                first = dataclasses.replace(train, run_dir=imitator, hand_only=True, train=train_config("base", seed, stage),  # noqa: E501
-                                            resume=(imitator / CHECKPOINT).exists())  # fmt: skip
-                with contextlib.redirect_stdout(io.StringIO()):
-                    first.run()
-                atomic_write(imitator / "done", b"")
-            base = imitator / BEST if (imitator / BEST).exists() else imitator / CHECKPOINT
-            rest = _imitator_budget(budget, 2 / 3)
-            cfg = dataclasses.replace(cfg, base_policy=base, max_epochs=rest.max_epochs, max_minutes=rest.max_minutes)
-        train = dataclasses.replace(train, train=cfg, resume=(run_dir / CHECKPOINT).exists())
+        # the method's own config is made by `Train` (`--method`), which also trains a two-stage
+        # method's imitator first (ManipTrans-style: a third of the budget, hand only)
+        train = dataclasses.replace(train, train=budget_config(seed, budget), method=method,
+                                    resume=(run_dir / CHECKPOINT).exists())  # fmt: skip
         with contextlib.redirect_stdout(io.StringIO()):
             train.run()
             Eval(run_dir=run_dir, eval=evaluation).run()  # the policy training ended with: the entry's SR

@@ -44,11 +44,10 @@ def method_config(cfg: TrainConfig, method: str, off: tuple[str, ...] = ()) -> T
     from unibyd.rl.extensions import EXTENSIONS, without
 
     m = METHODS.get(method)
-    if m is None or m.config is None or m.imitator:
-        trainable = [k for k, v in METHODS.items() if v.config is not None and not v.imitator]
-        why = "trains nothing" if m is not None and m.config is None else "needs its imitator stage (unibyd bench)"
-        raise UniBYDError(f"method {method!r} {why if m is not None else 'is unknown'}; "
-                          f"`unibyd train --method` takes: {', '.join(trainable)}")  # fmt: skip
+    if m is None or m.config is None:
+        trainable = [k for k, v in METHODS.items() if v.config is not None]
+        why = "trains nothing (it replays the expert: `unibyd replay`)" if m is not None else "is unknown"
+        raise UniBYDError(f"method {method!r} {why}; `unibyd train --method` takes: {', '.join(trainable)}")
     unknown = [n for n in off if n not in EXTENSIONS]
     if unknown:
         raise UniBYDError(f"unknown extensions {unknown} in --without; known: {', '.join(EXTENSIONS)}")
@@ -57,6 +56,15 @@ def method_config(cfg: TrainConfig, method: str, off: tuple[str, ...] = ()) -> T
 
 INPUTS = "inputs"
 """A run folder's copies of its demonstrations (`Train.relocatable`)."""
+
+IMITATOR = "imitator"
+"""The folder, inside a two-stage method's run (ManipTrans-style), of its hand-only imitator."""
+
+
+def budget_share(cfg: TrainConfig, share: float) -> TrainConfig:
+    """`cfg` with `share` of its epochs (at least one) and of its minutes."""
+    minutes = None if cfg.max_minutes is None else cfg.max_minutes * share
+    return dataclasses.replace(cfg, max_epochs=max(1, round(cfg.max_epochs * share)), max_minutes=minutes)
 
 
 @dataclasses.dataclass
@@ -154,13 +162,40 @@ class Train(_Inputs):
             cache_dir=None if self.cache_dir is None else self.cache_dir.resolve(),
         )  # fmt: skip
 
+    def _imitator_first(self, cfg: TrainConfig) -> TrainConfig:
+        """A two-stage method (ManipTrans-style): its hand-only imitator (`base`, the hand without the
+        object) trained first in `RUN/imitator` on a third of the budget (read back once done), then
+        `cfg` on the other two thirds as a residual policy on the imitator's."""
+        import contextlib
+        import io
+
+        from unibyd.fileio import atomic_write
+        from unibyd.rl.runner import BEST
+
+        imitator = self.run_dir / IMITATOR
+        if not (imitator / "done").exists():
+            first = dataclasses.replace(self, run_dir=imitator, hand_only=True, method="base", without=(),
+                                        train=budget_share(self.train, 1 / 3),
+                                        resume=(imitator / CHECKPOINT).exists())  # fmt: skip
+            if not self.quiet:
+                print(f"stage 1 of 2: the hand-only imitator -> {imitator}")
+            with contextlib.redirect_stdout(io.StringIO()) if self.quiet else contextlib.nullcontext():
+                first.run()
+            atomic_write(imitator / "done", b"")
+        rest = budget_share(self.train, 2 / 3)
+        base = imitator / BEST if (imitator / BEST).exists() else imitator / CHECKPOINT
+        return dataclasses.replace(cfg, base_policy=base, max_epochs=rest.max_epochs, max_minutes=rest.max_minutes)
+
     def run(self) -> None:
+        from unibyd.bench.methods import METHODS
         from unibyd.fileio import atomic_write
         from unibyd.rl.distributed import from_environment
         from unibyd.rl.runner import Trainer
 
-        comm = from_environment()  # data-parallel when started by torchrun with several processes
         cfg = method_config(self.train, self.method, self.without)
+        if METHODS[self.method].imitator:
+            cfg = self._imitator_first(cfg)
+        comm = from_environment()  # data-parallel when started by torchrun with several processes
         tasks = self.run_tasks()
         trainer = Trainer(tasks, cfg, self.run_dir, comm=comm)
         if self.resume:
