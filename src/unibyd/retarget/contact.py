@@ -62,9 +62,9 @@ class SdfGrid:
             from tqdm import tqdm
 
             slabs = tqdm(slabs, desc=f"distance grid of {shape.geometry.name}", unit="slab", leave=False)
-        values = np.stack([collision_distance(shape, grid[i].reshape(-1, 3), exact_within).reshape(n[1], n[2])
-                           for i in slabs])  # fmt: skip
-        gradient = np.stack(np.gradient(values, step), axis=-1)
+        rows = [collision_distance(shape, grid[i].reshape(-1, 3), exact_within).reshape(n[1], n[2]) for i in slabs]
+        values = np.stack(rows)
+        gradient = np.stack(list(np.gradient(values, step)), axis=-1)
         return cls(lo, step, values, gradient)
 
     VERSION = 1
