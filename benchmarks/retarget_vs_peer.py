@@ -30,12 +30,12 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = Path(os.environ.get("UNIBYD_SHARED", ROOT.parent / "shared"))
-HANDS = {
-    "shadow": "shadow_hand/shadow_hand_right.urdf",
-    "allegro": "allegro_hand/allegro_hand_right.urdf",
-    "inspire": "inspire_hand/inspire_hand_right.urdf",
-}
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from retarget_speed import HANDS as SHARED_HANDS  # noqa: E402
+from retarget_speed import SHARED  # noqa: E402
+
+HANDS = {name: SHARED_HANDS[name] for name in ("shadow", "allegro", "inspire")}
+"""The hands both sides retarget to (dex-retargeting has no Barrett or Panda config)."""
 PEER_LINE = re.compile(r"(\S+)\.npz (\w+): frames=(\d+) fps=(\d+) tip_err_mm mean=([\d.]+)")
 
 
