@@ -9,8 +9,13 @@ Definitions (the same for every hand, no per-hand tables):
   WRJ1/WRJ2) are redundant with the 6-DoF floating wrist and are locked at zero by the loader, so
   their links join the root group.
 - *Palm*: the group where the fingers branch (the root itself for most hands).
-- *Finger*: a chain palm -> leaf of moving groups; chains that share a group or are closed by an
-  equality constraint (four-bar linkages) are one finger.
+- *Palm segment*: a moving group hanging from the palm (through single-child groups) below which two
+  or more chains of at least two moving groups each branch off, not tied by an equality constraint:
+  a jointed palm part that carries fingers (e.g. a metacarpal arch carrying the ring and little
+  fingers, on a joint coupled to the thumb). Its joints are *palm joints*; each chain below it is a
+  finger of its own.
+- *Finger*: a chain palm (or palm segment) -> leaf of moving groups; chains that share a group or
+  are closed by an equality constraint (four-bar linkages) are one finger.
 - *Fingertip*: the far end of the leaf group's collision geometry along the finger's distal
   direction (finger base -> leaf geometry centroid); the mean of the surface points within a thin band
   of that extreme.
@@ -18,8 +23,8 @@ Definitions (the same for every hand, no per-hand tables):
   otherwise from geometry: the thumb is the finger whose closing direction (home fingertip -> centre
   of the hand's fingertip workspace) opposes the others most; the rest are ordered along the line of
   their fingertips starting at the thumb's end: index, middle, ring, little.
-- *D_h*: actuated finger joints: joints driven by an actuator of the source model if it has any,
-  otherwise every hinge/slide joint that is neither in the trunk nor a mimic follower.
+- *D_h*: actuated finger and palm joints: joints driven by an actuator of the source model if it has
+  any, otherwise every hinge/slide joint that is neither in the trunk nor a mimic follower.
 - *N_body*: rigid bodies (weld groups) of the hand other than the root group. Shadow: 22, Allegro:
   16, Inspire: 12, Barrett: 8, Panda gripper: 2.
 - Descriptor `v_morph = [N_finger, D_h, N_body]` (paper, Sec. "Unified Morphological Representation").
@@ -88,6 +93,8 @@ class Morphology:
     actuated_joints: tuple[str, ...]
     mimic: tuple[MimicJoint, ...]
     n_bodies: int
+    palm_joints: tuple[str, ...] = ()
+    """Joints of the palm segments (jointed palm parts that carry fingers; see the module docstring)."""
 
     @property
     def n_fingers(self) -> int:
@@ -169,6 +176,44 @@ def trunk_joints(model: mujoco.MjModel) -> list[str]:
         g = tree.children[g][0]
         out.extend(model.joint(j).name for j in tree.joints(g))
     return out
+
+
+def _finger_chains(model: mujoco.MjModel, tree: _Tree, palm: int) -> tuple[list[list[int]], list[int]]:
+    """The chains (palm -> leaf groups) that fingers are made of, and the palm segments' groups:
+    below a palm segment each branch is a chain of its own (see the module docstring)."""
+    tied = set()
+    for e in range(model.neq):
+        if (
+            model.eq_type[e] in (int(mujoco.mjtEq.mjEQ_CONNECT), int(mujoco.mjtEq.mjEQ_WELD))
+            and model.eq_objtype[e] == mujoco.mjtObj.mjOBJ_BODY
+        ):
+            tied |= {tree.group_of[int(model.eq_obj1id[e])], tree.group_of[max(int(model.eq_obj2id[e]), 0)]}
+
+    def segment(g: int) -> list[int] | None:
+        """The groups of a palm segment starting at `g` (down to where it branches), or None."""
+        groups = [g]
+        while len(tree.children[groups[-1]]) == 1:
+            groups.append(tree.children[groups[-1]][0])
+        below = tree.children[groups[-1]]
+        fingers = [k for k in below if max(len(p) for p in tree.paths(k)) >= 2]
+        closed = any(x in tied for k in below for p in tree.paths(k) for x in p)
+        return groups if len(fingers) >= 2 and not closed else None
+
+    chains: list[list[int]] = []
+    segments: list[int] = []
+
+    def add(g: int) -> None:
+        seg = segment(g)
+        if seg is None:
+            chains.extend(tree.paths(g))
+            return
+        segments.extend(seg)
+        for k in tree.children[seg[-1]]:
+            add(k)
+
+    for k in tree.children[palm]:
+        add(k)
+    return chains, segments
 
 
 def _palm(tree: _Tree) -> int:
@@ -331,7 +376,7 @@ def analyse(model: mujoco.MjModel, name: str = "hand") -> Morphology:
             )
     tree = _tree(model)
     palm = _palm(tree)
-    chains = [p for k in tree.children[palm] for p in tree.paths(k)]
+    chains, segments = _finger_chains(model, tree, palm)
     if not chains:
         raise HandError(f"hand {name!r}: no moving link hangs from the palm; no finger can be found")
     data = mujoco.MjData(model)
@@ -407,19 +452,21 @@ def analyse(model: mujoco.MjModel, name: str = "hand") -> Morphology:
 
     mimic = mimic_joints(model)
     followers = {m.follower for m in mimic}
-    finger_joints = {j for f in fingers for j in f.joints}
+    palm_joints = [model.joint(j).name for g in segments for j in tree.joints(g)]
+    finger_joints = {j for f in fingers for j in f.joints} | set(palm_joints)
     driven = [
         model.joint(int(model.actuator_trnid[a, 0])).name
         for a in range(model.nu)
         if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
     ]
     if model.nu:
-        actuated = [j for f in fingers for j in f.joints if j in driven]
+        actuated = [j for f in fingers for j in f.joints if j in driven] + [j for j in palm_joints if j in driven]
         actuated += [
             model.actuator(a).name for a in range(model.nu) if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT
         ]
     else:
         actuated = [j for f in fingers for j in f.joints if j not in followers]
+        actuated += [j for j in palm_joints if j not in followers]
     extra = sorted(set(model.joint(j).name for j in range(model.njnt)) - finger_joints)
     if extra:
         raise HandError(f"hand {name!r}: joints {extra} belong to no finger below the palm {model.body(palm).name!r}")
@@ -433,4 +480,5 @@ def analyse(model: mujoco.MjModel, name: str = "hand") -> Morphology:
         actuated_joints=tuple(actuated),
         mimic=tuple(mimic),
         n_bodies=n_bodies,
+        palm_joints=tuple(palm_joints),
     )

@@ -96,6 +96,7 @@ class HandModel:
             "n_bodies": morph.n_bodies,
             "descriptor": [int(x) for x in morph.descriptor],
             "palm": morph.palm,
+            "palm_joints": list(morph.palm_joints),
             "actuated_joints": list(morph.actuated_joints),
             "mimic_joints": [dataclasses.asdict(mj) for mj in morph.mimic],
             "locked_wrist_joints": list(self.locked_joints),
