@@ -22,7 +22,11 @@ of its much larger epochs); everything else is the default.
 from __future__ import annotations
 
 import json
+import os
+import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import mujoco
 import numpy as np
@@ -32,6 +36,8 @@ from unibyd.fileio import atomic_write
 from unibyd.hands import builtin
 from unibyd.hands.load import load_hand
 from unibyd.viz.render import render_views, save_contact_sheet, save_hand_picture
+
+T = TypeVar("T")
 
 DEMO_TASKS = ("pour", "handover_r2l")
 """The synthetic demonstrations made by the demo: one hand and two hands."""
@@ -46,14 +52,29 @@ def run_demo(out: Path, run: Path = Path("runs/demo"), train: bool = True) -> di
     synthetic demonstrations `DEMO_TASKS` into `out/human`, retarget, replay and run them as tasks;
     then (`train`) train and evaluate a policy in the run folder `run` (started over each time).
     Returns the hands' summary it writes."""
-    summary = _hands(out)
-    _demonstrations(out / "human")
-    _retargeting(out / "human", out / "retarget")
-    _replays(out / "human", out / "retarget", out / "replay")
-    _task_episodes(out / "human", out / "retarget")
+    seconds: dict[str, float] = {}
+
+    def timed(stage: str, fn: Callable[[], T]) -> T:
+        start = time.perf_counter()
+        result = fn()
+        seconds[stage] = time.perf_counter() - start
+        return result
+
+    summary = timed("hands", lambda: _hands(out))
+    timed("demonstrations", lambda: _demonstrations(out / "human"))
+    timed("retargeting", lambda: _retargeting(out / "human", out / "retarget"))
+    timed("replays", lambda: _replays(out / "human", out / "retarget", out / "replay"))
+    timed("task episodes", lambda: _task_episodes(out / "human", out / "retarget"))
     if train:
-        _training(out / "human", run)
+        timed("training + evaluation", lambda: _training(out / "human", run))
+    print(f"\n{stage_times(seconds)}")
     return summary
+
+
+def stage_times(seconds: dict[str, float]) -> str:
+    """One line: the demo's minutes in all and each stage's seconds (stage -> seconds)."""
+    parts = ", ".join(f"{stage} {s:.0f} s" for stage, s in seconds.items())
+    return f"demo done in {sum(seconds.values()) / 60:.1f} min ({parts}; {os.cpu_count()} cores)"
 
 
 def _training(demos: Path, run: Path) -> None:

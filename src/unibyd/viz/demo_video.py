@@ -21,6 +21,7 @@ from unibyd.human.demo import HumanDemo, Side
 from unibyd.human.objects import ObjectShape
 from unibyd.human.skeleton import BONES, TIPS
 from unibyd.sim.compile import compile_spec
+from unibyd.viz.renderer import offscreen_renderer
 
 HAND_COLOURS = {"right": (0.95, 0.55, 0.2, 1.0), "left": (0.25, 0.55, 0.95, 1.0)}
 CONTACT_COLOUR = (0.2, 0.85, 0.3, 1.0)
@@ -108,16 +109,6 @@ def path_camera(path: np.ndarray, azimuth: float, elevation: float, distance: fl
     cam.distance = distance or 0.75 + 1.2 * float(np.linalg.norm(path.max(axis=0) - path.min(axis=0)))
     cam.azimuth, cam.elevation = azimuth, elevation
     return cam
-
-
-def offscreen_renderer(model: mujoco.MjModel, size: tuple[int, int]) -> mujoco.Renderer:
-    """A `mujoco.Renderer` of `size` (width, height), or a `RenderError` saying how to get one."""
-    try:
-        return mujoco.Renderer(model, size[1], size[0])
-    except mujoco.FatalError as e:
-        raise RenderError(
-            f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before importing mujoco"
-        ) from None
 
 
 def _draw_skeleton(

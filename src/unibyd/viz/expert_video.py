@@ -16,7 +16,8 @@ from unibyd.human.objects import ObjectShape
 from unibyd.retarget.expert import ExpertTrajectory
 from unibyd.sim.scene import build_scene
 from unibyd.sim.table import Table, table_of
-from unibyd.viz.demo_video import offscreen_renderer, path_camera, render_demo_frames, sampled_frames, write_media
+from unibyd.viz.demo_video import path_camera, render_demo_frames, sampled_frames, write_media
+from unibyd.viz.renderer import offscreen_renderer
 
 
 def render_expert_frames(

@@ -10,11 +10,11 @@ import numpy as np
 import numpy.typing as npt
 from PIL import Image, ImageDraw
 
-from unibyd.errors import RenderError
 from unibyd.fileio import atomic_write
 from unibyd.hands.build import ROLE_COLOURS
 from unibyd.hands.spec import HandModel
 from unibyd.sim.compile import compile_spec
+from unibyd.viz.renderer import offscreen_renderer
 
 VIEWS: dict[str, tuple[float, float]] = {
     "front": (0.0, -20.0),
@@ -59,13 +59,7 @@ def render_views(
     centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
     radius = float(np.linalg.norm(points.max(axis=0) - points.min(axis=0))) / 2 + 0.03
     images = {}
-    try:
-        renderer = mujoco.Renderer(model, size, size)
-    except mujoco.FatalError as e:
-        raise RenderError(
-            f"offscreen rendering failed ({e}); set MUJOCO_GL=egl (or osmesa) before mujoco is imported"
-        ) from None
-    with renderer:
+    with offscreen_renderer(model, (size, size)) as renderer:
         for view, (azimuth, elevation) in VIEWS.items():
             cam = mujoco.MjvCamera()
             cam.lookat[:] = centre

@@ -13,8 +13,9 @@ from unibyd.human.objects import ObjectShape
 from unibyd.retarget.expert import ExpertTrajectory
 from unibyd.sim.scene import Scene
 from unibyd.sim.table import Table
-from unibyd.viz.demo_video import offscreen_renderer, path_camera, sampled_frames, write_media
+from unibyd.viz.demo_video import path_camera, sampled_frames, write_media
 from unibyd.viz.expert_video import render_expert_frames
+from unibyd.viz.renderer import offscreen_renderer
 
 
 def save_replay_media(

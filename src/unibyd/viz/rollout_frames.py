@@ -8,7 +8,8 @@ import numpy as np
 import numpy.typing as npt
 
 from unibyd.mdp.task import Task
-from unibyd.viz.demo_video import offscreen_renderer, path_camera
+from unibyd.viz.demo_video import path_camera
+from unibyd.viz.renderer import offscreen_renderer
 
 
 def task_camera(task: Task) -> mujoco.MjvCamera:

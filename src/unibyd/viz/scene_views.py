@@ -7,8 +7,8 @@ import numpy as np
 import numpy.typing as npt
 
 from unibyd.sim.scene import Scene
-from unibyd.viz.demo_video import offscreen_renderer
 from unibyd.viz.render import VIEWS
+from unibyd.viz.renderer import offscreen_renderer
 
 
 def render_scene_views(
