@@ -2,7 +2,9 @@
 
 Per hand, fingertip and frame: the signed distance of the fingertip keypoint to the object surface
 (negative inside) and a contact label. A hand *holds* the object where at least `grasp_fingers`
-fingertips touch it for `stable_s` seconds or more. The manipulation window runs from the first
+fingertips touch it for `stable_s` seconds or more, or where it *carries* it: the object off the
+table, the hand near it, and the object still in the hand's wrist frame (a power grasp on a handle
+or in the palm, whichever links touch it) for `stable_s` or more. The manipulation window runs from the first
 stable grasp during which the object moves to the release that ends the last one, widened by
 margins. Frames where the object is off the table with no hand near it are
 physically impossible for the hands in the data (GRAB `offhand`/`pass`: the object was handed to a
@@ -22,7 +24,7 @@ from unibyd.errors import DemoError
 from unibyd.human.demo import HumanDemo, Side
 from unibyd.human.kinematics import angular_velocity, linear_velocity
 from unibyd.human.objects import ObjectShape
-from unibyd.human.rotations import matrices, to_local
+from unibyd.human.rotations import from_matrices, matrices, to_local
 from unibyd.human.skeleton import FINGERS, TIPS
 
 FloatArray = npt.NDArray[np.float64]
@@ -58,6 +60,13 @@ class ContactConfig:
     """Frames kept after the release [s]."""
     exact_within: float = 0.02
     """Fingertip distances are exact up to this distance from the surface [m]; beyond, within ~1 mm."""
+    carry: bool = True
+    """Count as held the frames where the hand carries the object (see the module docstring), not
+    only those where `grasp_fingers` fingertips touch it."""
+    carry_speed: float = 0.03
+    """The object is still in the wrist frame below this speed in it [m/s] ..."""
+    carry_ang_speed: float = 0.3
+    """... and this angular speed relative to the wrist [rad/s]."""
 
 
 @dataclasses.dataclass
@@ -102,23 +111,40 @@ def analyse_contacts(
     fps = demo.fps
     distance, contact, held = {}, {}, {}
     near = np.zeros(demo.num_frames, dtype=bool)
+    height = object_height(demo, shape)
     for hand in demo.hands:
         local = to_local(hand.joints, demo.obj_pos, demo.obj_quat)  # (T, 21, 3)
         distance[hand.side] = shape.signed_distance(local[:, list(TIPS)], cfg.exact_within)
         touching = _bridge(distance[hand.side] < cfg.contact_dist, round(cfg.gap_s * fps))
         contact[hand.side] = touching
         grasp = touching.sum(axis=1) >= cfg.grasp_fingers
+        hand_near = shape.approximate_distance(local).min(axis=1) < cfg.near_dist
+        if cfg.carry:
+            grasp |= carried(demo, hand.side, height, cfg) & hand_near
         held[hand.side] = _drop_short(_bridge(grasp, round(cfg.gap_s * fps)), round(cfg.stable_s * fps))
-        near |= shape.approximate_distance(local).min(axis=1) < cfg.near_dist
+        near |= hand_near
     speed = np.linalg.norm(linear_velocity(demo.obj_pos, fps), axis=1)
     ang_speed = np.linalg.norm(angular_velocity(demo.obj_quat, fps), axis=1)
     moving = (speed > cfg.moving_speed) | (ang_speed > cfg.moving_ang_speed)
-    height = object_height(demo, shape)
     unsupported = (height > cfg.lifted_height) & ~near
     impossible = _runs(_drop_short(unsupported, round(cfg.impossible_s * fps)))
     held_any = np.logical_or.reduce(list(held.values()))
     window = _window(held_any, moving | (height > cfg.lifted_height), cfg, fps)
     return ContactAnalysis(fps, distance, contact, held, near, moving, height, impossible, window)
+
+
+def carried(demo: HumanDemo, side: Side, height: FloatArray, config: ContactConfig | None = None) -> BoolArray:
+    """Frames (T,) where the object is off the table (`height` (T,) [m] above `lifted_height`) and
+    still in the wrist frame of hand `side`: its position and orientation relative to the wrist
+    change slower than `carry_speed` / `carry_ang_speed` (velocities smoothed as `linear_velocity`)."""
+    cfg = config or ContactConfig()
+    hand = demo.hand(side)
+    wrist = matrices(hand.wrist_quat)  # (T, 3, 3)
+    rel_pos = np.einsum("tji,tj->ti", wrist, demo.obj_pos - hand.wrist_pos)
+    rel_rot = np.einsum("tji,tjk->tik", wrist, matrices(demo.obj_quat))
+    speed = np.linalg.norm(linear_velocity(rel_pos, demo.fps), axis=1)
+    ang_speed = np.linalg.norm(angular_velocity(from_matrices(rel_rot), demo.fps), axis=1)
+    return (height > cfg.lifted_height) & (speed < cfg.carry_speed) & (ang_speed < cfg.carry_ang_speed)
 
 
 def object_height(demo: HumanDemo, shape: ObjectShape, table_tolerance: float = 0.02) -> FloatArray:
