@@ -92,3 +92,34 @@ def test_full_support_holds_a_free_object_on_a_moving_target(gripper: HandModel,
     assert max(errors[30:]) < 0.005  # within 5 mm of a target moving at 0.31 m/s
     assert float(quat_angle(ten.obj_quat[:1].double(), quat)[0]) < np.deg2rad(2)
     assert float(ten.obj_pos[1, 2]) < 0.3 - 0.5 * 9.81 * 1.9**2 * 0.9  # beta = 0: free fall
+
+
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        SupportConfig(),
+        SupportConfig.paper(),
+        SupportConfig(max_force=50.0, rot_scale=0.5),
+        SupportConfig(implicit=True, gravity_compensation=False),
+    ],  # fmt: skip
+)
+def test_the_cpu_backends_numpy_wrench_is_the_torch_formula(cfg: SupportConfig) -> None:
+    """`support_wrench_numpy` (what the CPU backend evaluates each substep) equals `support_wrench`
+    on random states, targets, betas (0 included) and a rotated principal frame."""
+    from unibyd.sim.support_numpy import support_wrench_numpy
+
+    rng = np.random.default_rng(0)
+    n = 33
+    unit = lambda: (q := rng.normal(size=(n, 4))) / np.linalg.norm(q, axis=1, keepdims=True)
+    arrays = [rng.normal(size=(n, 3)), unit(), rng.normal(size=(n, 3)), rng.normal(size=(n, 3)),
+              rng.normal(size=(n, 3)), unit(), rng.normal(size=(n, 3)), rng.normal(size=(n, 3))]  # fmt: skip
+    arrays[5][0] = arrays[1][0]  # on target: the rotation vector's small-angle branch
+    beta = rng.uniform(size=n)
+    beta[1] = 0.0
+    iquat = np.array([np.cos(0.3), 0.0, np.sin(0.3), 0.0])
+    inertia = ObjectInertia(0.3, np.array([1e-3, 2e-3, 5e-4]), iquat)
+    dt = 0.004
+    ref = support_wrench(torch.from_numpy(beta), *map(torch.from_numpy, arrays), inertia, cfg, 9.81, dt).numpy()
+    got = support_wrench_numpy(beta, *arrays, inertia, cfg, 9.81, dt)
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
+    assert not got[1].any()  # beta = 0: no wrench

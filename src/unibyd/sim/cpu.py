@@ -21,6 +21,7 @@ from unibyd.sim.backend import MAX_QVEL, Backend
 from unibyd.sim.scene import Scene
 from unibyd.sim.state import default_state
 from unibyd.sim.support import SupportConfig
+from unibyd.sim.support_numpy import object_wrench_numpy
 from unibyd.sim.tensors import SimTensors
 
 _CONTROL = int(mujoco.mjtState.mjSTATE_CTRL) | int(mujoco.mjtState.mjSTATE_XFRC_APPLIED)
@@ -135,7 +136,7 @@ class CpuBackend(Backend):
         assert self._wrench is not None
         state = self._state
         for k in range(self.substeps):
-            self._wrench[:, 0] = self._external + self._support_wrench(torch.from_numpy(state)).numpy()
+            self._wrench[:, 0] = self._external + self._support_wrench_numpy(state)
             self._pool.rollout(
                 self._models, self._datas, state, self._control[:, :1].copy(), control_spec=_CONTROL,
                 skip_checks=True, nstep=1, state=self._one_state, sensordata=self._one_sens,
@@ -144,6 +145,11 @@ class CpuBackend(Backend):
             self._out_state[:, k], self._out_sens[:, k] = self._one_state[:, 0], self._one_sens[:, 0]
             state = self._out_state[:, k].copy()
         self._wrench[:] = self._external[:, None, :]
+
+    def _support_wrench_numpy(self, state: np.ndarray) -> np.ndarray:
+        """`_support_wrench` in numpy (`sim.support_numpy`: the same formula, a fraction of the cost)."""
+        assert self.support is not None and self._target is not None
+        return object_wrench_numpy(self.support, state, self._target, self._beta)
 
     def step(self) -> torch.Tensor:
         t0 = self._state[:, 0].copy()
