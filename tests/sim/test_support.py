@@ -101,7 +101,7 @@ def test_full_support_holds_a_free_object_on_a_moving_target(gripper: HandModel,
         SupportConfig.paper(),
         SupportConfig(max_force=50.0, rot_scale=0.5),
         SupportConfig(implicit=True, gravity_compensation=False),
-    ],  # fmt: skip
+    ],
 )
 def test_the_cpu_backends_numpy_wrench_is_the_torch_formula(cfg: SupportConfig) -> None:
     """`support_wrench_numpy` (what the CPU backend evaluates each substep) equals `support_wrench`
