@@ -2,7 +2,7 @@
 
 Positions (keypoints, wrist, object) are interpolated linearly, orientations by spherical linear
 interpolation (SciPy's `Slerp`). Velocities are Savitzky-Golay derivatives (a local quadratic fit
-over a short window), angular velocities the smoothed central differences of the rotation.
+over a short window, `human.savgol`), angular velocities the smoothed central differences of the rotation.
 """
 
 from __future__ import annotations
@@ -11,12 +11,12 @@ import dataclasses
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import savgol_filter
 from scipy.spatial.transform import Slerp
 
 from unibyd.errors import DemoError
 from unibyd.human.demo import HandTrack, HumanDemo
 from unibyd.human.rotations import quat_wxyz, rotation
+from unibyd.human.savgol import savgol
 
 FloatArray = npt.NDArray[np.float64]
 SMOOTHING_WINDOW_S = 0.05
@@ -33,7 +33,7 @@ def linear_velocity(pos: FloatArray, fps: float, window_s: float = SMOOTHING_WIN
     if len(pos) < 3:
         return np.asarray(np.gradient(pos, 1.0 / fps, axis=0)) if len(pos) > 1 else np.zeros_like(pos)
     w = _window(len(pos), fps, window_s)
-    return np.asarray(savgol_filter(pos, w, polyorder=min(2, w - 1), deriv=1, delta=1.0 / fps, axis=0, mode="interp"))
+    return savgol(pos, w, polyorder=min(2, w - 1), deriv=1, delta=1.0 / fps)
 
 
 def angular_velocity(quat: FloatArray, fps: float, window_s: float = SMOOTHING_WINDOW_S) -> FloatArray:
@@ -48,7 +48,7 @@ def angular_velocity(quat: FloatArray, fps: float, window_s: float = SMOOTHING_W
     if n < 5:
         return omega
     w = _window(n, fps, window_s)
-    return np.asarray(savgol_filter(omega, w, polyorder=min(2, w - 1), axis=0, mode="interp"))
+    return savgol(omega, w, polyorder=min(2, w - 1))
 
 
 def resample(demo: HumanDemo, fps: float) -> HumanDemo:
