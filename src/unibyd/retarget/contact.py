@@ -234,16 +234,23 @@ def _hull_surface(points: np.ndarray, spacing: float) -> np.ndarray:
         hull = ConvexHull(points)
     except (QhullError, ValueError):  # flat or degenerate meshes
         return points
-    out = [points[hull.vertices]]
-    for tri in points[hull.simplices]:
-        n = int(np.ceil(max(np.linalg.norm(tri[1] - tri[0]), np.linalg.norm(tri[2] - tri[0])) / spacing))
-        if n < 2:
-            continue
+    tris = points[hull.simplices]  # (F, 3, 3)
+    edges = np.maximum(np.linalg.norm(tris[:, 1] - tris[:, 0], axis=1), np.linalg.norm(tris[:, 2] - tris[:, 0], axis=1))
+    steps = np.ceil(edges / spacing).astype(np.int64)
+    chunks, owner = [], []  # each face's grid, in face order (as a loop over the faces would give)
+    for n in np.unique(steps[steps >= 2]):
+        faces = np.flatnonzero(steps == n)
         i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
         keep = i + j <= n
-        a, b = i[keep] / n, j[keep] / n
-        out.append(tri[0] + a[:, None] * (tri[1] - tri[0]) + b[:, None] * (tri[2] - tri[0]))
-    return np.concatenate(out)
+        a, b = (i[keep] / n)[None, :, None], (j[keep] / n)[None, :, None]
+        t = tris[faces]
+        grid = t[:, None, 0] + a * (t[:, None, 1] - t[:, None, 0]) + b * (t[:, None, 2] - t[:, None, 0])
+        chunks.append(grid.reshape(-1, 3))
+        owner.append(np.repeat(faces, grid.shape[1]))
+    if not chunks:
+        return points[hull.vertices]
+    order = np.argsort(np.concatenate(owner), kind="stable")
+    return np.concatenate([points[hull.vertices], np.concatenate(chunks)[order]])
 
 
 def hand_surface_points(hand: HandModel, per_body: int = 24, spacing: float = 0.007) -> tuple[np.ndarray, np.ndarray]:
