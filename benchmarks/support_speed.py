@@ -38,10 +38,14 @@ def main() -> None:
     beta = rng.uniform(size=n)
     inertia = ObjectInertia(0.3, np.array([1e-3, 2e-3, 5e-4]), np.array([1.0, 0, 0, 0]))
     cfg = SupportConfig()
-    tensors = [torch.from_numpy(a) for a in arrays]
+    p, q, v, w, tp, tq, tv, tw = arrays
+    t = [torch.from_numpy(a) for a in arrays]
     tb = torch.from_numpy(beta)
-    t_torch = per_call_us(lambda: support_wrench(tb, *tensors, inertia, cfg, 9.81, 0.0), args.calls)
-    t_numpy = per_call_us(lambda: support_wrench_numpy(beta, *arrays, inertia, cfg, 9.81, 0.0), args.calls)
+    torch_call = lambda: support_wrench(tb, t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], inertia, cfg, 9.81, 0.0)
+    t_torch = per_call_us(torch_call, args.calls)
+    t_numpy = per_call_us(
+        lambda: support_wrench_numpy(beta, p, q, v, w, tp, tq, tv, tw, inertia, cfg, 9.81, 0.0), args.calls
+    )
     print(f"{n} envs, torch {torch.get_num_threads()} threads: support wrench per call torch {t_torch:.0f} us, "
           f"numpy {t_numpy:.0f} us ({t_torch / t_numpy:.1f}x)")  # fmt: skip
 

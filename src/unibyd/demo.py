@@ -12,7 +12,7 @@ finally each becomes a task of the training MDP, whose episodes are run from sta
 trajectory at the start of training (beta = 1: the shadow engine executes the expert's actions and
 supports the object) and by an untrained policy alone (zero actions, beta = 0).
 
-Finally a policy is trained end to end (`TRAIN_TASK` retargeted to `TRAIN_HAND`, `unibyd train`, ~2
+Finally a policy is trained end to end (`TRAIN_TASK` retargeted to `TRAIN_HAND`, `unibyd train`, ~6
 minutes on a 2-core CPU), evaluated on 100 perturbed trials from frame 0 (`unibyd eval`) and
 reported in `runs/demo/report.md` with the training curves and a rollout GIF. To fit those minutes
 the shadow engine fades over 60 epochs and the goal reward may start at 40 (the paper: 150 and 100

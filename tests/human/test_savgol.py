@@ -14,7 +14,7 @@ from unibyd.human.savgol import savgol
 )
 def test_equals_scipy_on_noisy_signals(window: int, polyorder: int, deriv: int) -> None:
     x = np.random.default_rng(window + deriv).normal(size=(40, 5, 3)).cumsum(axis=0)
-    ref = savgol_filter(x, window, polyorder, deriv=deriv, delta=0.25, axis=0, mode="interp")
+    ref = np.asarray(savgol_filter(x, window, polyorder, deriv=deriv, delta=0.25, axis=0, mode="interp"))
     np.testing.assert_allclose(savgol(x, window, polyorder, deriv, 0.25), ref, rtol=1e-10, atol=1e-10)
 
 

@@ -119,7 +119,9 @@ def test_the_cpu_backends_numpy_wrench_is_the_torch_formula(cfg: SupportConfig) 
     iquat = np.array([np.cos(0.3), 0.0, np.sin(0.3), 0.0])
     inertia = ObjectInertia(0.3, np.array([1e-3, 2e-3, 5e-4]), iquat)
     dt = 0.004
-    ref = support_wrench(torch.from_numpy(beta), *map(torch.from_numpy, arrays), inertia, cfg, 9.81, dt).numpy()
-    got = support_wrench_numpy(beta, *arrays, inertia, cfg, 9.81, dt)
-    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
+    p, q, v, w, tp, tq, tv, tw = arrays
+    t = [torch.from_numpy(a) for a in arrays]
+    ref = support_wrench(torch.from_numpy(beta), t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], inertia, cfg, 9.81, dt)
+    got = support_wrench_numpy(beta, p, q, v, w, tp, tq, tv, tw, inertia, cfg, 9.81, dt)
+    np.testing.assert_allclose(got, ref.numpy(), rtol=1e-12, atol=1e-12)
     assert not got[1].any()  # beta = 0: no wrench
