@@ -8,9 +8,10 @@ the mean over the group's tasks of a seed, then mean +- std over seeds, plus env
 (`results.csv`); per task the same over seeds (`results_tasks.csv`); every seed's SR and first
 epoch at 80 % (`results_seeds.csv`, `bench.seeds`), with the sweep's summed training time; for the
 entries that train one policy across several hands, each hand apart (`results_hands.csv`,
-`bench.per_hand`). Written with `results.md` and, per task, its training curves (`bench.curves`:
-periodic evaluation SR and training episode length over env steps and minutes, per method and per
-seed).
+`bench.per_hand`); one row per entry (`results_entries.csv`) and UniBYD, Retarget and base per
+hand group beside the paper's SR (`results_paper_sr.csv`, `bench.full_tier`). Written with
+`results.md` and, per task, its training curves (`bench.curves`: periodic evaluation SR and training
+episode length over env steps and minutes, per method and per seed).
 AS (`unibyd score` on an entry's run folder, `OUT/runs/<task>/<method>/seed<k>/`) where it was
 computed, `—` where not.
 """
@@ -259,6 +260,13 @@ def write_report(out: Path, videos: bool = False) -> Path:
             f"{markdown(gh, gb)}\n## By task\n\n{markdown(th, tb)}\n"
             f"## Per seed: SR [%] (at 2 cm), first epoch whose periodic SR reached 80 %\n\n"
             f"{markdown(sh, sb)}")  # fmt: skip
+    from unibyd.bench.full_tier import entry_table, paper_sr_table
+
+    atomic_write(out / "results_entries.csv", _csv(*entry_table(rows)))
+    if (beside := paper_sr_table(rows)) is not None:
+        atomic_write(out / "results_paper_sr.csv", _csv(*beside))
+        text += ("\n## SR [%] per hand group beside the paper's (Table 1; base: Table 2); bar: UniBYD (ours) at or "
+                 f"above the paper's and above Retarget and base\n\n{markdown(*beside)}")  # fmt: skip
     eh, eb = selected_table(rows)
     if eb:
         atomic_write(out / "results_selected.csv", _csv(eh, eb))
