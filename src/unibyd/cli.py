@@ -46,6 +46,7 @@ SUBCOMMANDS: dict[tuple[str, str], tuple[str, str]] = {
     ("retarget", "show"): ("unibyd.retarget.cli", "RetargetShow"),
     ("bench", "methods"): ("unibyd.bench.cli", "BenchMethods"),
     ("bench", "report"): ("unibyd.bench.cli", "BenchReport"),
+    ("bench", "experts"): ("unibyd.bench.cli", "BenchExperts"),
 }
 """Commands whose config is not a subcommand of the first word's (`retarget` and `bench` take
 options themselves), dispatched on their first two words."""

@@ -15,7 +15,8 @@ from unibyd.bench.suite import DEV_METHODS, SMOKE_METHODS, TaskSpec, Tier
 class Bench:
     """Run a benchmark tier: every (task, method, seed) trained, evaluated, one JSON each; resumable.
     Also: `unibyd bench report DIR` (tables, CSVs, plots of a sweep's folder) and `unibyd bench
-    methods [METHOD ...] [--json]` (what each method switches on)."""
+    methods [METHOD ...] [--json]` (what each method switches on) and `unibyd bench experts` (whether
+    each task's expert passes its own tests at β = 1)."""
 
     tier: Tier = "smoke"
     """`smoke` (synthetic, minutes), `dev` (GRAB lifts per hand group, hours), `full` (cluster / GPU)."""
@@ -160,3 +161,66 @@ class BenchMethods:
             raise BenchError(f"unknown methods {unknown}; valid: {', '.join(METHODS)}")
         rows = method_rows(list(self.methods) or None)
         print(json.dumps(rows, indent=1) if self.json else text_table(rows))
+
+
+@dataclasses.dataclass
+class BenchExperts:
+    """Whether each task's expert passes its own tests (`bench.experts`): the training test at β = 1,
+    the success test with full support, the unsupported replay; a task whose expert fails its
+    training test at β = 1 is not learnable as set up. Writes OUT/experts.csv and OUT/experts.md; a
+    JSON per task in OUT/experts/ (a rerun skips the tasks done)."""
+
+    tier: Tier = "dev"
+    """The tier whose tasks are checked."""
+    out: Path = Path("runs/bench")
+    """Output folder (the sweep's, or any)."""
+    hands: tuple[str, ...] = ()
+    """Only tasks whose hand contains one of these strings."""
+    groups: tuple[str, ...] = ()
+    """Only these hand groups."""
+    data: Path | None = None
+    """GRAB data folder (`<sequence>.npz`), needed by GRAB tasks."""
+    hands_dir: Path | None = None
+    """Folder of the robot hands named by path (e.g. ../shared/assets/hands)."""
+    objects: tuple[Path, ...] = ()
+    """Extra object mesh folders."""
+    method: str = "unibyd"
+    """The method whose environment and first-epoch schedule the training test uses."""
+    stride: int = 6
+    """Every `stride`-th frame up to the training's last start frame is a start."""
+
+    def run(self) -> None:
+        import json
+
+        from tqdm import tqdm
+
+        from unibyd.bench.experts import check_table, check_task, summary_line
+        from unibyd.bench.report import _csv, markdown
+        from unibyd.bench.runner import Budget, Paths, _demo_file, _hand_source, train_config
+        from unibyd.bench.suite import select, tier_tasks
+        from unibyd.fileio import atomic_write
+        from unibyd.rl.cli import Train
+
+        tasks = select(tier_tasks(self.tier), self.hands, self.groups)
+        if not tasks:
+            raise SystemExit(f"error: no task of tier {self.tier} matches --hands {self.hands} --groups {self.groups}")
+        cfg = train_config(self.method, 0, Budget())
+        paths = Paths(self.data, self.hands_dir, self.objects)
+        rows = []
+        for spec in tqdm(tasks, desc="expert checks", unit="task"):
+            path = self.out / "experts" / f"{spec.name.replace('/', '__')}.json"
+            if path.exists():  # a list: one row per hand of the task
+                rows += json.loads(path.read_text())
+                continue
+            first, *more = (_hand_source(spec, paths, h) for h in spec.hands)
+            train = Train(demo=_demo_file(self.out, spec, paths), hand=first, also=tuple(more), objects=paths.objects,
+                          fps=30.0, quiet=True)  # fmt: skip
+            mine = [check_task(t, cfg, self.stride) | {"group": spec.group} for t in train.run_tasks()]
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write(path, json.dumps(mine, indent=1).encode())
+            rows += mine
+        header, body = check_table(rows)
+        atomic_write(self.out / "experts.csv", _csv(header, body))
+        text = f"# Expert checks ({self.tier} tier, method {self.method})\n\n{summary_line(rows)}\n\n"
+        atomic_write(self.out / "experts.md", (text + markdown(header, body)).encode())
+        print(text + markdown(header, body))
