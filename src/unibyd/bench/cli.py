@@ -188,6 +188,8 @@ class BenchExperts:
     """The method whose environment and first-epoch schedule the training test uses."""
     stride: int = 6
     """Every `stride`-th frame up to the training's last start frame is a start."""
+    max_starts: int = 48
+    """At most this many starts per task (a long window's stride widens)."""
 
     def run(self) -> None:
         import json
@@ -215,7 +217,7 @@ class BenchExperts:
             first, *more = (_hand_source(spec, paths, h) for h in spec.hands)
             train = Train(demo=_demo_file(self.out, spec, paths), hand=first, also=tuple(more), objects=paths.objects,
                           fps=30.0, quiet=True)  # fmt: skip
-            mine = [check_task(t, cfg, self.stride) | {"group": spec.group} for t in train.run_tasks()]
+            mine = [check_task(t, cfg, self.stride, self.max_starts) | {"group": spec.group} for t in train.run_tasks()]
             path.parent.mkdir(parents=True, exist_ok=True)
             atomic_write(path, json.dumps(mine, indent=1).encode())
             rows += mine

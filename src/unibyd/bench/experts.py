@@ -9,9 +9,9 @@ frames (every `stride`-th frame up to the training's last start, `_Group.last_st
   zero policy actions (at β = 1 the expert's own are applied); the share of episodes that reach the
   window's end, the median share of its remaining window an episode lasts, and the share of episodes
   each failure criterion ends (several may end one);
-- `supported`: the expert with full support (β = 1) under the goal phase's training test at `S = 1`
-  (the evaluation schedule neither blends nor supports), counted a success only where PE <= 3 cm and
-  OE <= 30 deg held at every step: the paper's success test with the shadow engine on;
+- `goal`: the expert with full support (β = 1) under the goal phase's training test at `S = 1` (the
+  object test and the contact count; the evaluation schedule neither blends nor supports), counted a
+  success only where PE <= 3 cm and OE <= 30 deg also held at every step; and what ends its episodes;
 - `replay`: the evaluation's test on the expert's actions without support (the Retarget baseline's
   physics replay).
 
@@ -62,9 +62,10 @@ def _episodes(env: Any, starts: torch.Tensor, schedule: Any, expert: bool) -> di
             "failures": {k: v / n for k, v in sorted(failures.items(), key=lambda kv: -kv[1]) if v}}  # fmt: skip
 
 
-def check_task(task: Any, cfg: Any, stride: int = 6) -> dict[str, Any]:
+def check_task(task: Any, cfg: Any, stride: int = 6, max_starts: int = 48) -> dict[str, Any]:
     """The three checks of the module docstring on one `Task` under the training config `cfg`
-    (`TrainConfig`: its env and curriculum); a JSON-ready dict (shares in [0, 1])."""
+    (`TrainConfig`: its env and curriculum), from every `stride`-th frame, the stride widened to keep
+    at most `max_starts` starts; a JSON-ready dict (shares in [0, 1])."""
     from unibyd.mdp.curriculum import Curriculum, Schedule
     from unibyd.mdp.env import TaskVecEnv
 
@@ -73,6 +74,7 @@ def check_task(task: Any, cfg: Any, stride: int = 6) -> dict[str, Any]:
     probe = TaskVecEnv([task], 1, cfg.env, nthread=1)
     last = probe.groups[0].last_start
     probe.close()
+    stride = max(stride, -(-(last + 1) // max_starts))
     starts = torch.arange(0, last + 1, stride)
     env = TaskVecEnv([task], len(starts), cfg.env, nthread=cfg.nthread)
     try:
@@ -80,26 +82,32 @@ def check_task(task: Any, cfg: Any, stride: int = 6) -> dict[str, Any]:
         train = _episodes(env, starts, first, expert=False)
         # the evaluation schedule neither blends nor supports: the goal phase's training test at S = 1,
         # with the paper's 3 cm / 30 deg test at every step on top
-        supported = _episodes(env, starts, dataclasses.replace(first, strict=False, scale=1.0), expert=False)
+        goal = _episodes(env, starts, dataclasses.replace(first, strict=False, scale=1.0), expert=False)
         replay = _episodes(env, starts, Schedule.evaluation(), expert=True)
     finally:
         env.close()
-    return {"task": task.name, "frames": task.num_frames, "starts": len(starts), "train": train,
-            "supported": supported["within"], "replay": replay["success"],
+    return {"task": task.name, "frames": task.num_frames, "starts": len(starts), "stride": stride, "train": train,
+            "goal": goal, "replay": replay,
             "verdict": "ok" if train["success"] >= LEARNABLE else "expert fails its training test"}  # fmt: skip
 
 
 def check_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     """Header and lines (percentages) of the checks' table; the two most frequent failure causes."""
     header = ["task", "group", "frames", "starts", "train β=1 succeed [%]", "train lasted [% of window]",
-              "what ends them [% of episodes]", "supported β=1 [%]", "replay [%]", "verdict"]  # fmt: skip
+              "what ends them [% of episodes]", "goal phase β=1 within 3 cm/30° [%]", "what ends those",
+              "replay [%]", "verdict"]  # fmt: skip
     body = []
     for r in rows:
-        causes = ", ".join(f"{k} {100 * v:.0f}" for k, v in list(r["train"]["failures"].items())[:2]) or "—"
         body.append([r["task"], r.get("group", ""), str(r["frames"]), str(r["starts"]),
-                     f"{100 * r['train']['success']:.0f}", f"{100 * r['train']['lasted']:.0f}", causes,
-                     f"{100 * r['supported']:.0f}", f"{100 * r['replay']:.0f}", r["verdict"]])  # fmt: skip
+                     f"{100 * r['train']['success']:.0f}", f"{100 * r['train']['lasted']:.0f}", _causes(r["train"]),
+                     f"{100 * r['goal']['within']:.0f}", _causes(r["goal"]), f"{100 * r['replay']['success']:.0f}",
+                     r["verdict"]])  # fmt: skip
     return header, body
+
+
+def _causes(check: dict[str, Any]) -> str:
+    """The two most frequent failure criteria of a check and their shares of its episodes [%]."""
+    return ", ".join(f"{k} {100 * v:.0f}" for k, v in list(check["failures"].items())[:2]) or "—"
 
 
 def summary_line(rows: list[dict[str, Any]]) -> str:
