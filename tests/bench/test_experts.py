@@ -71,7 +71,7 @@ def test_the_table_and_summary_read_the_rows() -> None:
     assert body[0][4:] == ["80", "95", "fingertip 20", "90", "object 10", "25", "ok"]
     assert body[1][8] == "too_few_contacts 100"
     assert body[1][6] == "object 75, fingertip 50"  # the two most frequent causes
-    assert summary_line(rows) == (
+    assert summary_line([*rows, rows[1] | {"group": "mixed hands"}]) == (
         "1 of 2 tasks: the expert fails its own training test at β = 1 (mean success 40 %): b/y"
     )
     assert np.isclose(float(body[1][4]), 0.0)

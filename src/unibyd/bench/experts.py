@@ -111,7 +111,10 @@ def _causes(check: dict[str, Any]) -> str:
 
 
 def summary_line(rows: list[dict[str, Any]]) -> str:
-    """`k of n tasks: the expert fails its training test at β = 1 (...)`."""
+    """`k of n tasks: the expert fails its training test at β = 1 (...)`; a task met twice (a hand of
+    a mixed-hand entry is also a task of its own group) counts once."""
+    seen: set[str] = set()
+    rows = [r for r in rows if not (r["task"] in seen or seen.add(r["task"]))]  # the first of each name
     bad = [r["task"] for r in rows if r["verdict"] != "ok"]
     share = np.mean([r["train"]["success"] for r in rows]) if rows else 0.0
     return (f"{len(bad)} of {len(rows)} tasks: the expert fails its own training test at β = 1 "
