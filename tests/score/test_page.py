@@ -64,15 +64,24 @@ def browser(tmp_path):
 
 
 def _submit(browser, button_id: str) -> None:
-    """Click a submit button and wait until the next page has replaced this one."""
+    """Click a submit button and wait until the next page has replaced this one: a mark set on this
+    page's `window` is gone and the new document has loaded. (Waiting for an element of this page to
+    go stale raced the navigation in CI: chromedriver answered "Node with given id does not belong to
+    the document" instead of a stale element.)"""
+    from selenium.common.exceptions import WebDriverException
     from selenium.webdriver.common.by import By
-    from selenium.webdriver.support import expected_conditions as ec
     from selenium.webdriver.support.ui import WebDriverWait
 
-    old = browser.find_element(By.TAG_NAME, "h1")
+    browser.execute_script("window.__unibydOldPage = true")
     browser.find_element(By.ID, button_id).click()
-    WebDriverWait(browser, 60).until(ec.staleness_of(old))
-    WebDriverWait(browser, 60).until(lambda b: b.execute_script("return document.readyState") == "complete")
+
+    def replaced(b) -> bool:
+        try:
+            return bool(b.execute_script("return !window.__unibydOldPage && document.readyState === 'complete'"))
+        except WebDriverException:  # mid-navigation
+            return False
+
+    WebDriverWait(browser, 60).until(replaced)
 
 
 def test_a_rater_scores_every_sequence_blind(site, browser) -> None:
