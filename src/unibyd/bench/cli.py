@@ -166,9 +166,10 @@ class BenchMethods:
 @dataclasses.dataclass
 class BenchExperts:
     """Whether each task's expert passes its own tests (`bench.experts`): the training test at β = 1,
-    the success test with full support, the unsupported replay; a task whose expert fails its
-    training test at β = 1 is not learnable as set up. Writes OUT/experts.csv and OUT/experts.md; a
-    JSON per task in OUT/experts/ (a rerun skips the tasks done)."""
+    the goal phase's test with full support (and 3 cm / 30 deg at every step), the unsupported
+    replay; a task whose expert fails its training test at β = 1 is not learnable as set up. Writes
+    OUT/experts.csv and OUT/experts.md; a JSON per task in OUT/experts/ (a rerun skips the tasks
+    done)."""
 
     tier: Tier = "dev"
     """The tier whose tasks are checked."""
@@ -198,10 +199,9 @@ class BenchExperts:
 
         from unibyd.bench.experts import check_table, check_task, summary_line
         from unibyd.bench.report import _csv, markdown
-        from unibyd.bench.runner import Budget, Paths, _demo_file, _hand_source, train_config
+        from unibyd.bench.runner import Budget, Paths, task_train, train_config
         from unibyd.bench.suite import select, tier_tasks
         from unibyd.fileio import atomic_write
-        from unibyd.rl.cli import Train
 
         tasks = select(tier_tasks(self.tier), self.hands, self.groups)
         if not tasks:
@@ -214,10 +214,8 @@ class BenchExperts:
             if path.exists():  # a list: one row per hand of the task
                 rows += json.loads(path.read_text())
                 continue
-            first, *more = (_hand_source(spec, paths, h) for h in spec.hands)
-            train = Train(demo=_demo_file(self.out, spec, paths), hand=first, also=tuple(more), objects=paths.objects,
-                          fps=30.0, quiet=True)  # fmt: skip
-            mine = [check_task(t, cfg, self.stride, self.max_starts) | {"group": spec.group} for t in train.run_tasks()]
+            mine = [check_task(t, cfg, self.stride, self.max_starts) | {"group": spec.group}
+                    for t in task_train(spec, self.out, paths, path.with_suffix("")).run_tasks()]  # fmt: skip
             path.parent.mkdir(parents=True, exist_ok=True)
             atomic_write(path, json.dumps(mine, indent=1).encode())
             rows += mine

@@ -37,25 +37,19 @@ def _episodes(env: Any, starts: torch.Tensor, schedule: Any, expert: bool) -> di
     step (`within`), the median share of the remaining window the episodes last, and per failure
     criterion the share of episodes it ended."""
     from unibyd.bench.metrics import POS_TOL_M, ROT_TOL_RAD
+    from unibyd.mdp.env import first_episodes
 
     env.schedule = schedule
     env.reset_at(starts)
     n = len(starts)
-    alive, ok, within = (
-        torch.ones(n, dtype=torch.bool),
-        torch.zeros(n, dtype=torch.bool),
-        torch.ones(n, dtype=torch.bool),
-    )
-    length = torch.zeros(n, dtype=torch.long)
+    within = torch.ones(n, dtype=torch.bool)
+
+    def track(out: Any, alive: torch.Tensor) -> None:
+        within.logical_and_(~alive | ((out.pe <= POS_TOL_M) & (out.oe <= ROT_TOL_RAD)))
+
     failures: dict[str, int] = {}
-    while alive.any():
-        out = env.step(env.expert_action() if expert else torch.zeros(n, env.action_size))
-        for k, v in out.failures.items():
-            failures[k] = failures.get(k, 0) + int((v & alive & out.terminated).sum())
-        within &= ~alive | ((out.pe <= POS_TOL_M) & (out.oe <= ROT_TOL_RAD))
-        ok |= out.success & alive
-        length += alive.long()
-        alive &= ~out.done
+    act = (lambda e: e.expert_action()) if expert else None
+    ok, _, length = first_episodes(env, act, failures=failures, on_step=track)
     window = (env.groups[0].t_max - 1 - starts).clamp_min(1).double()
     return {"success": float(ok.double().mean()), "within": float((ok & within).double().mean()),
             "lasted": float((length.double() / window).clamp(max=1.0).median()),
@@ -113,8 +107,10 @@ def _causes(check: dict[str, Any]) -> str:
 def summary_line(rows: list[dict[str, Any]]) -> str:
     """`k of n tasks: the expert fails its training test at β = 1 (...)`; a task met twice (a hand of
     a mixed-hand entry is also a task of its own group) counts once."""
-    seen: set[str] = set()
-    rows = [r for r in rows if not (r["task"] in seen or seen.add(r["task"]))]  # the first of each name
+    first: dict[str, dict[str, Any]] = {}
+    for r in rows:
+        first.setdefault(r["task"], r)
+    rows = list(first.values())
     bad = [r["task"] for r in rows if r["verdict"] != "ok"]
     share = np.mean([r["train"]["success"] for r in rows]) if rows else 0.0
     return (f"{len(bad)} of {len(rows)} tasks: the expert fails its own training test at β = 1 "

@@ -21,7 +21,7 @@ import socket
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from unibyd.bench.methods import METHODS
 from unibyd.bench.metrics import SR_GOAL, first_at_goal
@@ -30,6 +30,9 @@ from unibyd.bench.suite import TaskSpec
 from unibyd.errors import BenchError
 from unibyd.fileio import atomic_write
 from unibyd.rl.runner import TrainConfig
+
+if TYPE_CHECKING:
+    from unibyd.rl.cli import Train
 
 
 @dataclasses.dataclass(frozen=True)
@@ -180,6 +183,17 @@ def _hand_source(task: TaskSpec, paths: Paths, hand: str | None = None) -> str:
     return str(paths.hands / hand)
 
 
+def task_train(task: TaskSpec, out: Path, paths: Paths, run_dir: Path) -> Train:
+    """The `unibyd train` inputs of a benchmark task (its demo, its hands: several train one policy
+    across them, the object folders; 30 fps), quiet, its run in `run_dir` (`Train.run_tasks` alone
+    writes nothing there)."""
+    from unibyd.rl.cli import Train
+
+    first, *more = (_hand_source(task, paths, h) for h in task.hands)
+    return Train(demo=_demo_file(out, task, paths), hand=first, also=tuple(more), objects=paths.objects,
+                 fps=30.0, run_dir=run_dir, quiet=True)  # fmt: skip
+
+
 def train_config(method: str, seed: int, budget: Budget) -> TrainConfig:
     """The method's training configuration under `budget`."""
     make = METHODS[method].config
@@ -224,7 +238,7 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
               extend: bool = False) -> dict[str, Any]:  # fmt: skip
     """Train and evaluate one entry (or load its JSON when it exists, unless `extend` and it `extends`
     to `budget`: then it trains on from its checkpoint); returns the JSON's content."""
-    from unibyd.rl.cli import Eval, Train
+    from unibyd.rl.cli import Eval
     from unibyd.rl.evaluate import SUMMARY_KEYS, EvalConfig
     from unibyd.rl.report import read_metrics
     from unibyd.rl.runner import BEST, CHECKPOINT
@@ -240,9 +254,7 @@ def run_entry(task: TaskSpec, method: str, seed: int, out: Path, budget: Budget,
     if before is not None and not (run_dir / CHECKPOINT).exists():
         raise BenchError(f"cannot extend {path}: its run folder has no {CHECKPOINT} to train on from")
     t0 = time.perf_counter()
-    first, *more = (_hand_source(task, paths, h) for h in task.hands)  # several: one policy across them
-    train = Train(demo=_demo_file(out, task, paths), hand=first, also=tuple(more), objects=paths.objects,
-                  fps=30.0, run_dir=run_dir, quiet=True)  # fmt: skip
+    train = task_train(task, out, paths, run_dir)
     row: dict[str, Any] = {"protocol": PROTOCOL, "task": task.name, "category": task.category, "group": task.group,
                            "hand": task.hand, "demo": task.demo, "method": method,
                            "mechanism": METHODS[method].mechanism, "seed": seed,

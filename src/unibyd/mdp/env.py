@@ -363,12 +363,13 @@ def _cat_dicts(parts: list[dict[str, Tensor]], sizes: list[int], dtype: torch.dt
 
 def first_episodes(
     env: TaskVecEnv, act: Callable[[TaskVecEnv], Tensor] | None = None, max_steps: int | None = None,
-    failures: dict[str, int] | None = None,
+    failures: dict[str, int] | None = None, on_step: Callable[[StepResult, Tensor], None] | None = None,
 ) -> tuple[Tensor, Tensor, Tensor]:  # fmt: skip
     """Step until every env's current episode has ended (or `max_steps`), with actions `act(env)`
     (N, A) (default: zero actions); the (N,) success and ended masks and lengths [steps] of those
     episodes (later episodes of an env are ignored). With `failures`, each failure criterion's name
-    is counted there once per episode it ended (several may end one)."""
+    is counted there once per episode it ended (several may end one). `on_step(step_result, alive)`
+    sees each step, `alive` (N,) the envs whose first episode it still belongs to."""
     n = env.num_envs
     alive, success = torch.ones(n, dtype=torch.bool), torch.zeros(n, dtype=torch.bool)
     length = torch.zeros(n, dtype=torch.long)
@@ -378,6 +379,8 @@ def first_episodes(
         if failures is not None:
             for k, v in out.failures.items():
                 failures[k] = failures.get(k, 0) + int((v & alive & out.terminated).sum())
+        if on_step is not None:
+            on_step(out, alive)
         success |= out.success & alive
         length += alive.long()
         alive &= ~out.done
