@@ -34,5 +34,5 @@ def test_registry_runs_a_converter_after_the_mano_check(tmp_path: Path, monkeypa
     for name in ("MANO_RIGHT.pkl", "MANO_LEFT.pkl"):
         (tmp_path / name).write_bytes(b"")
     assert convert("toy", tmp_path, tmp_path / "out", tmp_path) == [tmp_path / "out" / "a.npz"]
-    with pytest.raises(DemoError, match="no converter for dataset 'oakink2'; available: toy"):
+    with pytest.raises(DemoError, match="no converter for dataset 'oakink2'; available: arctic, toy"):
         convert("oakink2", tmp_path, tmp_path)

@@ -155,14 +155,49 @@ class HumanShow:
 
 
 @dataclasses.dataclass
+class HumanConvert:
+    """Convert a dataset you hold into UniBYD demo files: `arctic` (ARCTIC's two-hand sequences with
+    articulated objects, in the layout ArtiGrasp publishes; no MANO model needed)."""
+
+    dataset: tyro.conf.Positional[Literal["arctic"]]
+    """The dataset's layout."""
+    source: tyro.conf.Positional[Path]
+    """Its folder (for `arctic`: the one holding mano_double/ and arctic/)."""
+    out: Path = Path("out/human/arctic")
+    """Folder for the demos (<subject>_<sequence>.npz), the objects' meshes and arctic_report.json."""
+    only: tuple[str, ...] = ()
+    """Only the sequences whose <subject>/<sequence> contains one of these (e.g. s1/box_use laptop)."""
+    fps: float | None = None
+    """The frame rate [Hz]; default the dataset's (ARCTIC: 30, see `human.convert.arctic.ARCTIC_FPS`)."""
+
+    def run(self) -> None:
+        from unibyd.human.convert.arctic import ARCTIC_FPS, convert_arctic
+
+        rows = convert_arctic(self.source, self.out, self.only, self.fps or ARCTIC_FPS)
+        print(f"{'sequence':34s} {'frames':>11s} {'cut':>7s} {'angle [rad]':>11s}  file or reason")
+        for r in rows:
+            if "skipped" in r:
+                print(f"{r['sequence']:34s} {'':>11s} {'':>7s} {'':>11s}  skipped: {r['skipped']}")
+                continue
+            cut = r["placeholders_cut"]
+            frames = f"{r['frames']}/{r['frames_raw']}"
+            angle = "{:.2f}-{:.2f}".format(*r["angle_range_rad"])
+            print(f"{r['sequence']:34s} {frames:>11s} {cut['start']:>3d}+{cut['end']:<3d} {angle:>11s}  {r['file']}")
+        done = sum("file" in r for r in rows)
+        print(f"\n{done} converted, {len(rows) - done} skipped; report: {self.out / 'arctic_report.json'}")
+        print(f"check them: unibyd human inspect {self.out}")
+
+
+@dataclasses.dataclass
 class Human:
     """Human demonstrations: inspect a file (exit status 1 when it has errors), make synthetic ones,
-    render one."""
+    render one, convert a dataset (ARCTIC)."""
 
     cmd: (
         Annotated[HumanInspect, tyro.conf.subcommand("inspect")]
         | Annotated[HumanSynth, tyro.conf.subcommand("synth")]
         | Annotated[HumanShow, tyro.conf.subcommand("show")]
+        | Annotated[HumanConvert, tyro.conf.subcommand("convert")]
     )
 
     def run(self) -> None:

@@ -63,6 +63,8 @@ class HumanDemo:
     """Free-form JSON-able provenance details (synthetic task, grasping fingers, crop, ...)."""
     path: Path | None = None
     """The file this demo was loaded from (its folder is on the mesh search path)."""
+    obj_angle: FloatArray | None = None
+    """The joint angle of an articulated object (T,) [rad] (`obj.joint`: a lid's opening); None for a rigid one."""
 
     def __post_init__(self) -> None:
         check_structure(self)
@@ -98,6 +100,7 @@ class HumanDemo:
             hands=tuple(h.frames(index) for h in self.hands),
             obj_pos=self.obj_pos[index],
             obj_quat=self.obj_quat[index],
+            obj_angle=None if self.obj_angle is None else self.obj_angle[index],
             meta={**self.meta, **meta},
         )
 
@@ -116,6 +119,8 @@ class HumanDemo:
             "meta": np.array(json.dumps(self.meta)),
             "format_version": np.array(FORMAT_VERSION),
         }
+        if self.obj_angle is not None:
+            arrays["obj_angle"] = self.obj_angle.astype(np.float32)
         single = len(self.hands) == 1  # GRAB's keys for one hand, `<side>_` keys for two
         if single:
             arrays["side"] = np.array(self.hands[0].side)
@@ -171,6 +176,7 @@ def load_demo(path: Path | str) -> HumanDemo:
         source=str(data.get("source", "")),
         meta=meta,
         path=path,
+        obj_angle=_f64(data["obj_angle"]) if "obj_angle" in data else None,
     )
 
 
@@ -179,6 +185,15 @@ def check_structure(demo: HumanDemo) -> None:
     t = demo.obj_pos.shape[0] if demo.obj_pos.ndim == 2 else -1
     expected: dict[str, tuple[int, ...]] = {"obj_pos": (t, 3), "obj_quat": (t, 4)}
     arrays: dict[str, np.ndarray] = {"obj_pos": demo.obj_pos, "obj_quat": demo.obj_quat}
+    if (demo.obj_angle is None) != (demo.obj.joint is None):
+        has = "has no" if demo.obj_angle is None else "has an"
+        what = "an articulated" if demo.obj.joint is not None else "a rigid"
+        raise DemoError(
+            f"the demo {has} obj_angle (joint angle per frame) but its object {demo.obj.name!r} is {what} one"
+        )
+    if demo.obj_angle is not None:
+        arrays["obj_angle"] = demo.obj_angle
+        expected["obj_angle"] = (t,)
     if not 1 <= len(demo.hands) <= 2:
         raise DemoError(f"a demo has one or two hands, not {len(demo.hands)}")
     if len(set(demo.sides)) != len(demo.sides):

@@ -74,6 +74,7 @@ def resample(demo: HumanDemo, fps: float) -> HumanDemo:
         hands=hands,
         obj_pos=_interp(t_old, demo.obj_pos, t_new),
         obj_quat=_slerp(t_old, demo.obj_quat, t_new),
+        obj_angle=None if demo.obj_angle is None else _interp(t_old, demo.obj_angle, t_new),
         fps=float(fps),
         meta={**demo.meta, "resampled_from_fps": demo.meta.get("resampled_from_fps", demo.fps)},
     )

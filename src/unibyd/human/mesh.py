@@ -121,6 +121,12 @@ class TriMesh:
         if len(todo):  # exactly the triangles that may be closer: centroids within the best distance + _MAX_EDGE
             balls = self._tree.query_ball_point(flat[todo], np.abs(dist[todo]) + _MAX_EDGE)
             dist[todo] = self._nearest_ragged(flat[todo], balls)
+        # The sign of an approximate (farther) distance comes from a triangle that may not be the nearest:
+        # beside a thin part (a laptop's lid) it can read "inside" 20 cm away. Check those by winding number.
+        suspect = np.flatnonzero(dist < -exact_within)
+        if len(suspect):
+            outside = np.abs(winding_numbers(flat[suspect], self._triangles)) < 0.5
+            dist[suspect[outside]] *= -1.0
         return dist.reshape(pts.shape[:-1])
 
     def _nearest_ragged(self, flat: FloatArray, candidates: Sequence[list[int]]) -> FloatArray:
@@ -155,6 +161,27 @@ class TriMesh:
         pick = np.argmax(np.where(tied, np.abs(facing), -1.0), axis=1)
         sign = np.where(facing[rows, pick] < 0.0, -1.0, 1.0)
         return sign * dist[rows, best]
+
+
+def winding_numbers(points: FloatArray, tri: FloatArray, chunk: int = 2_000_000) -> FloatArray:
+    """Generalised winding numbers (P,) of points (P, 3) w.r.t. triangles (F, 3, 3): the solid angles the
+    triangles subtend, summed, over 4 pi (Van Oosterom & Strackee's formula); about 1 inside a closed
+    outward-oriented surface, 0 outside."""
+    out = np.empty(len(points))
+    step = max(1, chunk // max(len(tri), 1))
+    for k in range(0, len(points), step):
+        r = tri[None, :, :, :] - points[k : k + step, None, None, :]  # (p, F, 3, 3)
+        n = np.linalg.norm(r, axis=-1)
+        a, b, c = r[..., 0, :], r[..., 1, :], r[..., 2, :]
+        det = np.einsum("pfi,pfi->pf", a, np.cross(b, c))
+        den = (
+            n[..., 0] * n[..., 1] * n[..., 2]
+            + np.einsum("pfi,pfi->pf", a, b) * n[..., 2]
+            + np.einsum("pfi,pfi->pf", b, c) * n[..., 0]
+            + np.einsum("pfi,pfi->pf", c, a) * n[..., 1]
+        )
+        out[k : k + step] = 2.0 * np.arctan2(det, den).sum(axis=1) / (4.0 * np.pi)
+    return out
 
 
 def _unit_normals(tri: FloatArray) -> FloatArray:

@@ -24,6 +24,7 @@ import dataclasses
 import numpy as np
 import numpy.typing as npt
 
+from unibyd.errors import DemoError
 from unibyd.human.demo import HandTrack, HumanDemo, Side
 from unibyd.human.rotations import matrices
 
@@ -80,6 +81,11 @@ def mirror_demo(demo: HumanDemo, axis: int = 0, origin: float | None = None) -> 
         axis: the world axis the plane is normal to (0 = x, GRAB's left-right direction).
         origin: the plane's position along `axis` [m]; default the object's position at frame 0.
     """
+    if demo.obj.joint is not None:
+        raise DemoError(
+            f"{demo.source or 'the demo'}: mirroring a demo of an articulated object ({demo.obj.name}) is not "
+            "supported yet; use a demo with both hands, or one of the hand it was recorded with"
+        )
     c = float(demo.obj_pos[0, axis]) if origin is None else origin
     hands = tuple(
         HandTrack(

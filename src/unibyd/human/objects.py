@@ -19,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from unibyd.errors import DemoError
+from unibyd.human.articulation import ObjectJoint
 from unibyd.human.mesh import TriMesh, read_mesh
 
 FloatArray = npt.NDArray[np.float64]
@@ -55,6 +56,9 @@ class ObjectGeometry:
     """Mass hint [kg]; when None the simulator uses `density`."""
     density: float = 1000.0
     """Density hint [kg/m^3]."""
+    joint: ObjectJoint | None = None
+    """For an articulated object (ARCTIC's box, laptop, ...): the revolute joint to its moving part and
+    that part; the fields above then describe the base part (see `human.articulation`)."""
 
     def __post_init__(self) -> None:
         if self.kind != "mesh":
@@ -69,6 +73,12 @@ class ObjectGeometry:
                 )
         if self.mass is not None and not self.mass > 0:
             raise DemoError(f"object {self.name!r}: mass must be positive, got {self.mass}")
+        if self.joint is not None and self.kind != "mesh":
+            raise DemoError(f"object {self.name!r}: an articulated object is made of meshes, not a {self.kind}")
+        if self.joint is not None and tuple(self.scale) != (1.0, 1.0, 1.0):
+            raise DemoError(
+                f"object {self.name!r}: an articulated object cannot be scaled or mirrored yet (scale {self.scale})"
+            )
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self))
@@ -78,6 +88,8 @@ class ObjectGeometry:
         raw = json.loads(text)
         for key in ("size", "collision", "scale"):
             raw[key] = tuple(raw.get(key, ()))
+        if raw.get("joint") is not None:
+            raw["joint"] = ObjectJoint.from_dict(raw["joint"])
         return cls(**raw)
 
 
@@ -95,10 +107,18 @@ def search_dirs(extra: Sequence[Path | str] = (), demo_dir: Path | None = None) 
 class ObjectShape:
     """A resolved object: mesh files found (for meshes) and a signed distance in the object frame."""
 
-    def __init__(self, geometry: ObjectGeometry, mesh_path: Path | None = None, collision: Sequence[Path] = ()):
+    def __init__(
+        self,
+        geometry: ObjectGeometry,
+        mesh_path: Path | None = None,
+        collision: Sequence[Path] = (),
+        child: ObjectShape | None = None,
+    ):
         self.geometry = geometry
         self.mesh_path = mesh_path
         self.collision_paths = tuple(collision)
+        self.child = child
+        """The moving part of an articulated object (its own frame; see `human.articulation`), else None."""
 
     @classmethod
     def resolve(cls, geometry: ObjectGeometry, dirs: Sequence[Path]) -> ObjectShape:
@@ -110,7 +130,17 @@ class ObjectShape:
             pieces = [_find_relative(mesh_path.parent, c, geometry.name) for c in geometry.collision]
         else:
             pieces = sorted(mesh_path.parent.glob("contact*.stl")) if mesh_path.parent.name == geometry.name else []
-        return cls(geometry, mesh_path, pieces or [mesh_path])
+        child = None
+        if geometry.joint is not None:
+            j = geometry.joint
+            part = ObjectGeometry(
+                geometry.name, mesh=j.mesh, collision=j.collision, scale=geometry.scale, mass=j.mass,
+                density=geometry.density,
+            )  # fmt: skip
+            child_path = _find_mesh(part, dirs)
+            child_pieces = [_find_relative(child_path.parent, c, geometry.name) for c in j.collision]
+            child = cls(part, child_path, child_pieces or [child_path])
+        return cls(geometry, mesh_path, pieces or [mesh_path], child)
 
     @cached_property
     def mesh(self) -> TriMesh:

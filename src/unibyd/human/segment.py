@@ -21,6 +21,12 @@ import numpy as np
 import numpy.typing as npt
 
 from unibyd.errors import DemoError
+from unibyd.human.articulation import (
+    hull_vertices,
+    part_approximate_distance,
+    part_signed_distance,
+    posed_surface_points,
+)
 from unibyd.human.demo import HumanDemo, Side
 from unibyd.human.kinematics import angular_velocity, linear_velocity
 from unibyd.human.objects import ObjectShape
@@ -114,11 +120,12 @@ def analyse_contacts(
     height = object_height(demo, shape)
     for hand in demo.hands:
         local = to_local(hand.joints, demo.obj_pos, demo.obj_quat)  # (T, 21, 3)
-        distance[hand.side] = shape.signed_distance(local[:, list(TIPS)], cfg.exact_within)
+        tips = local[:, list(TIPS)]
+        distance[hand.side] = part_signed_distance(shape, tips, demo.obj_angle, cfg.exact_within)
         touching = _bridge(distance[hand.side] < cfg.contact_dist, round(cfg.gap_s * fps))
         contact[hand.side] = touching
         grasp = touching.sum(axis=1) >= cfg.grasp_fingers
-        hand_near = shape.approximate_distance(local).min(axis=1) < cfg.near_dist
+        hand_near = part_approximate_distance(shape, local, demo.obj_angle).min(axis=1) < cfg.near_dist
         if cfg.carry:
             grasp |= carried(demo, hand.side, height, cfg) & hand_near
         held[hand.side] = _drop_short(_bridge(grasp, round(cfg.gap_s * fps)), round(cfg.stable_s * fps))
@@ -148,18 +155,19 @@ def carried(demo: HumanDemo, side: Side, height: FloatArray, config: ContactConf
 
 
 def object_height(demo: HumanDemo, shape: ObjectShape, table_tolerance: float = 0.02) -> FloatArray:
-    """Height of the object's lowest surface point above the table top (T,) [m].
+    """Height of the object's lowest surface point above the table top (T,) [m] (of either part of an
+    articulated object).
 
     The table top is the object's lowest point at frame 0 when that is within `table_tolerance` of
     `table_pos` (the object starts resting on the table: in GRAB this is more accurate than
     `table_pos`, which lies ~5 mm lower), else `table_pos`'s height.
     """
-    pts = shape.surface_points
-    if len(pts) > 400:
-        from scipy.spatial import ConvexHull
-
-        pts = pts[ConvexHull(pts).vertices]
-    z = np.einsum("tj,kj->tk", matrices(demo.obj_quat)[:, 2, :], pts) + demo.obj_pos[:, 2:3]
+    if demo.obj_angle is not None:
+        posed = posed_surface_points(shape, demo.obj_angle, hull=True)  # (T, P, 3)
+        z = np.einsum("tj,tkj->tk", matrices(demo.obj_quat)[:, 2, :], posed) + demo.obj_pos[:, 2:3]
+    else:
+        pts = hull_vertices(shape.surface_points)
+        z = np.einsum("tj,kj->tk", matrices(demo.obj_quat)[:, 2, :], pts) + demo.obj_pos[:, 2:3]
     lowest = z.min(axis=1)
     table = float(demo.table_pos[2])
     if abs(lowest[0] - table) < table_tolerance:

@@ -8,6 +8,7 @@ Checks (`error`s make `check_demo` raise; `warning`s are reported):
 - bone lengths constant over time (`skeleton.BONE_TOLERANCE`);
 - impossible speeds (a keypoint or the object jumping);
 - the object's geometry can be found;
+- an articulated object's joint angle within its limits (a warning) and not jumping;
 - the wrist frame follows UniBYD's convention for the tagged side (a mislabelled side shows here);
 - the object moving off the table with no hand near it (a warning: `segment.crop_to_window` cuts it).
 """
@@ -61,6 +62,9 @@ class ValidationConfig:
     """An object moving this fast [m/s] within `carry_reach` of a wrist is taken as carried by that hand."""
     carry_reach: float = 0.2
     """Largest wrist-object distance [m] of a carried object."""
+    max_joint_speed: float = 60.0
+    """Fastest plausible articulation (a lid's joint) from one frame to the next [rad/s] (ARCTIC's 65
+    sequences peak at 4.3 rad/s in the median, 25.5 at most)."""
     rotation_order_ratio: float = 1.3
     """obj_quat is flagged as x, y, z, w when, read that way, it follows the carrying wrist's rotation this many
     times better (GRAB s1: the true order is never worse than 1.05 times; a swapped order is caught in 91%)."""
@@ -97,6 +101,7 @@ def validate_demo(
     rot = rotation(demo.obj_quat)
     ang = (rot[1:] * rot[:-1].inv()).magnitude() * demo.fps
     problems += _too_fast(ang, cfg.max_object_ang_speed, "object_speed", "the object's rotation", "rad/s")
+    problems += _joint_problems(demo, cfg)
     try:
         shape = demo.shape(object_dirs)
         _ = shape.surface_points
@@ -183,6 +188,25 @@ def _wrist_convention(hand: HandTrack) -> list[Problem]:
         "a wrong 'side' tag shows this way"
     )
     return [Problem("wrist_convention", "warning", msg)]
+
+
+def _joint_problems(demo: HumanDemo, cfg: ValidationConfig) -> list[Problem]:
+    """An articulated object's angle beyond its joint's limits (a warning: the simulated joint is widened to
+    the demo's range) or jumping (an error)."""
+    joint, angle = demo.obj.joint, demo.obj_angle
+    if joint is None or angle is None:
+        return []
+    speed = np.abs(np.diff(angle)) * demo.fps
+    problems = _too_fast(speed, cfg.max_joint_speed, "joint_speed", "the object's joint", "rad/s")
+    beyond = (angle > joint.upper + 1e-6) | (angle < joint.lower - 1e-6)
+    if beyond.any():
+        lo, hi = float(angle.min()), float(angle.max())
+        msg = (
+            f"the object's joint angle spans {lo:.2f}-{hi:.2f} rad, beyond its limits "
+            f"{joint.lower:.2f}-{joint.upper:.2f} in {beyond.mean():.0%} of the frames"
+        )
+        problems.append(Problem("joint_limit", "warning", msg))
+    return problems
 
 
 def _quat_norm(quat: FloatArray, name: str, cfg: ValidationConfig) -> list[Problem]:

@@ -22,6 +22,7 @@ from typing import Any, Literal
 import numpy as np
 import torch
 
+from unibyd.errors import DemoError
 from unibyd.hands.spec import HandModel
 from unibyd.human.demo import HandTrack, HumanDemo, Side
 from unibyd.human.kinematics import angular_velocity, linear_velocity
@@ -327,6 +328,12 @@ def retarget_demo(
     `cache_dir`, a trajectory computed before with the same inputs is read back instead."""
     from unibyd.threads import torch_threads
 
+    if demo.obj.joint is not None:
+        raise DemoError(
+            f"{demo.source or 'the demo'}: its object {demo.obj.name!r} is articulated "
+            f"(a {demo.obj.joint.name} joint); `unibyd human inspect` reads it, retargeting and "
+            "simulation do not yet (issue 43)"
+        )
     with torch_threads(threads):
         return _retarget_demo(demo, hands, config, object_dirs, mappings, cache_dir, progress, roles)
 

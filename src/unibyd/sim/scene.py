@@ -106,6 +106,8 @@ class Scene:
 
 def _add_object(spec: mujoco.MjSpec, shape: ObjectShape, pos: np.ndarray, physics: PhysicsConfig | None) -> None:
     geom = shape.geometry
+    if geom.joint is not None:
+        raise SceneError(f"object {geom.name!r} is articulated: the scene does not simulate its joint yet (issue 43)")
     density = geom.density if physics is None or physics.object_density is None else physics.object_density
     contact = {} if physics is None else {"friction": list(physics.object_friction), "condim": physics.object_condim}
     body = spec.worldbody.add_body(name="object", pos=list(pos))

@@ -1,4 +1,7 @@
-"""Converters from raw datasets to `HumanDemo` files: the place for those that need the MANO model.
+"""Converters from raw datasets to `HumanDemo` files.
+
+`arctic` (`human.convert.arctic`) reads ARCTIC's two-hand sequences with articulated objects in the layout
+ArtiGrasp publishes (keypoints already computed: no MANO model needed).
 
 Raw OakInk-V2 and GRAB store MANO parameters (pose, shape, translation), not keypoints: turning them
 into the 21 keypoints needs the MANO hand model, whose files each user downloads under MANO's own
@@ -7,8 +10,8 @@ licence (https://mano.is.tue.mpg.de) and which UniBYD can neither ship nor fetch
 `smplx`, to be declared as the `mano` extra with the first converter) only when it runs, and checks
 the user's MANO folder first (`check_mano_dir`).
 
-None is registered yet: no raw dataset or MANO files are available where UniBYD is built and
-tested, and a converter that was never run against real data is not offered. The GRAB layout of
+No MANO converter is registered yet: no raw dataset or MANO files are available where UniBYD is built
+and tested, and a converter that was never run against real data is not offered. The GRAB layout of
 `human.demo` (keypoints already computed) loads without any converter.
 """
 
@@ -34,7 +37,15 @@ class Converter:
     run: Callable[[Path, Path, Path | None], list[Path]]
 
 
-CONVERTERS: dict[str, Converter] = {}
+def _arctic(source: Path, out_dir: Path, mano_dir: Path | None) -> list[Path]:
+    from unibyd.human.convert.arctic import convert_arctic
+
+    return [Path(row["file"]) for row in convert_arctic(source, out_dir) if "file" in row]
+
+
+CONVERTERS: dict[str, Converter] = {
+    "arctic": Converter("arctic", "ARCTIC two-hand, articulated objects (ArtiGrasp's layout)", False, _arctic),
+}
 
 
 def check_mano_dir(mano_dir: Path | None) -> Path:
