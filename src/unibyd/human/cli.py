@@ -169,11 +169,14 @@ class HumanConvert:
     """Only the sequences whose <subject>/<sequence> contains one of these (e.g. s1/box_use laptop)."""
     fps: float | None = None
     """The frame rate [Hz]; default the dataset's (ARCTIC: 30, see `human.convert.arctic.ARCTIC_FPS`)."""
+    decompose: bool | None = None
+    """Give each object part convex collision pieces by CoACD (cached; seconds to a minute a part, once).
+    Default: when the `coacd` extra is installed; without pieces MuJoCo collides each part's convex hull."""
 
     def run(self) -> None:
         from unibyd.human.convert.arctic import ARCTIC_FPS, convert_arctic
 
-        rows = convert_arctic(self.source, self.out, self.only, self.fps or ARCTIC_FPS)
+        rows = convert_arctic(self.source, self.out, self.only, self.fps or ARCTIC_FPS, decompose=self.decompose)
         print(f"{'sequence':34s} {'frames':>11s} {'cut':>7s} {'angle [rad]':>11s}  file or reason")
         for r in rows:
             if "skipped" in r:

@@ -24,13 +24,21 @@ Tensor = torch.Tensor
 
 class MjContacts:
     """Contacts of one hand of `scene` (side `side`) posed by `kin`'s poses, with the object at
-    `obj_pos` (T, 3) [m] / `obj_quat` (T, 4) (wxyz) at frame t; reported below `margin` [m]."""
+    `obj_pos` (T, 3) [m] / `obj_quat` (T, 4) (wxyz) and joint angle `obj_angle` (T,) [rad] (articulated
+    objects) at frame t; reported below `margin` [m]."""
 
     def __init__(
-        self, scene: Scene, side: str, kin: HandKinematics, obj_pos: np.ndarray, obj_quat: np.ndarray, margin: float
+        self,
+        scene: Scene,
+        side: str,
+        kin: HandKinematics,
+        obj_pos: np.ndarray,
+        obj_quat: np.ndarray,
+        margin: float,
+        obj_angle: np.ndarray | None = None,
     ):
         self.scene, self.side, self.kin, self.margin = scene, side, kin, margin
-        self.obj_pos, self.obj_quat = obj_pos, obj_quat
+        self.obj_pos, self.obj_quat, self.obj_angle = obj_pos, obj_quat, obj_angle
         m = scene.model
         geoms = scene.hand_geoms[side]
         m.geom_margin[geoms] = margin  # MuJoCo reports pairs closer than the larger of their margins
@@ -53,7 +61,8 @@ class MjContacts:
         m, d = self.scene.model, self.data
         qpos = self.kin.pose_qpos(pose)
         for b, t in enumerate(frames.tolist()):
-            self.scene.set_pose(d, {self.side: qpos[b]}, self.obj_pos[t], self.obj_quat[t])
+            angle = None if self.obj_angle is None else self.obj_angle[t]
+            self.scene.set_pose(d, {self.side: qpos[b]}, self.obj_pos[t], self.obj_quat[t], angle)
             mujoco.mj_kinematics(m, d)
             mujoco.mj_collision(m, d)
             n = d.ncon

@@ -52,6 +52,7 @@ class ExpertTrajectory:
     obj_linvel: np.ndarray  # (T, 3) [m/s]
     obj_angvel: np.ndarray  # (T, 3) [rad/s], world frame
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
+    obj_angle: np.ndarray | None = None  # (T,) [rad] an articulated object's joint angle; None for a rigid one
 
     @property
     def num_steps(self) -> int:
@@ -68,6 +69,8 @@ class ExpertTrajectory:
             "t": self.t, "obj_pos": self.obj_pos, "obj_quat": self.obj_quat,
             "obj_linvel": self.obj_linvel, "obj_angvel": self.obj_angvel,
         }  # fmt: skip
+        if self.obj_angle is not None:
+            arrays["obj_angle"] = self.obj_angle
         hands = []
         for h in self.hands:
             for f in dataclasses.fields(ExpertHand):
@@ -119,5 +122,6 @@ def load_expert(path: Path | str) -> ExpertTrajectory:
     fps = float(meta.pop("fps"))
     meta.pop("format")
     return ExpertTrajectory(
-        fps, data["t"], tuple(hands), data["obj_pos"], data["obj_quat"], data["obj_linvel"], data["obj_angvel"], meta
-    )
+        fps, data["t"], tuple(hands), data["obj_pos"], data["obj_quat"], data["obj_linvel"], data["obj_angvel"], meta,
+        data.get("obj_angle"),
+    )  # fmt: skip

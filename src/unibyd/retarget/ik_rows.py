@@ -27,6 +27,16 @@ edge between two points."""
 
 
 @dataclasses.dataclass
+class PartTrack:
+    """A further rigid part of the object (an articulated object's moving part) over the sequence."""
+
+    sdf: TorchSdf  # its signed distance in its own frame
+    pos: Tensor  # (T, 3) its frame's origin [m], world
+    rot: Tensor  # (T, 3, 3) its frame's orientation, world
+    radius: float  # its bounding radius about its origin [m]
+
+
+@dataclasses.dataclass
 class Contact:
     """What the hand must not penetrate, per frame of the sequence."""
 
@@ -39,6 +49,12 @@ class Contact:
     radius: float  # object bounding radius [m] (cull points farther than this from its origin)
     attract: Tensor | None = None  # (T, L) bool: body l should touch the object at frame t
     collide: MjContacts | None = None  # MuJoCo's contacts, for the repair stage (`IKConfig.repair_iters`)
+    parts: tuple[PartTrack, ...] = ()  # further rigid parts (an articulated object's lid), posed per frame
+
+    def surfaces(self) -> list[tuple[TorchSdf, Tensor, Tensor, float]]:
+        """Every part's (distance grid, position (T, 3), rotation (T, 3, 3), bounding radius [m])."""
+        base = [(self.sdf, self.obj_pos, self.obj_rot, self.radius)] if self.sdf is not None else []
+        return base + [(p.sdf, p.pos, p.rot, p.radius) for p in self.parts]
 
     def __post_init__(self) -> None:
         """Layout for culling: the points of each body split into spatially compact chunks of at
@@ -128,40 +144,49 @@ def penetration(prob: Problem, pose: Pose, frames: Tensor) -> Pen:
         return torch.baddbmm(t[:, None, :], c.group_padded[ki], r.transpose(1, 2))
 
     mujoco_rows = prob.collide and c.collide is not None  # they replace the distance-field rows
-    sdf = c.sdf
-    obj, obj_rot = c.obj_pos[frames], c.obj_rot[frames]  # (B, 3), (B, 3, 3)
-    if sdf is not None and not mujoco_rows:
-        # the sphere test on the object's distance field (1-Lipschitz; slack for the interpolation
+    surfaces = c.surfaces()
+    for sdf, part_pos, part_rot, radius in surfaces if not mujoco_rows else []:
+        obj, obj_rot = part_pos[frames], part_rot[frames]  # (B, 3), (B, 3, 3)
+        # the sphere test on the part's distance field (1-Lipschitz; slack for the interpolation
         # and for the grid's far values, upper bounds within about a millimetre), or on its
         # bounding sphere where the centre is off the grid
-        # (the grid is queried only for the chunks within reach of the object's bounding sphere: a
+        # (the grid is queried only for the chunks within reach of the part's bounding sphere: a
         # chunk whose centre is farther than that from the surface has no point within the margin)
         slack = sdf.step + CULL_SLACK
         dist_o = torch.linalg.norm(centre - obj[:, None], dim=-1)
-        cb, ck = torch.nonzero(dist_o < reach + c.radius + slack, as_tuple=True)
+        cb, ck = torch.nonzero(dist_o < reach + radius + slack, as_tuple=True)
         dc = sdf.distance(torch.einsum("nji,nj->ni", obj_rot[cb], centre[cb, ck] - obj[cb]))
-        near = torch.where(torch.isfinite(dc), dc < reach[ck] + slack, dist_o[cb, ck] < reach[ck] + c.radius)
+        near = torch.where(torch.isfinite(dc), dc < reach[ck] + slack, dist_o[cb, ck] < reach[ck] + radius)
         bi, ki = cb[near], ck[near]
         if len(bi):
-            ro = obj_rot[bi].transpose(1, 2)  # world -> object frame
+            ro = obj_rot[bi].transpose(1, 2)  # world -> part frame
             r = ro @ rot[bi, ki]
             t = torch.einsum("nij,nj->ni", ro, pos[bi, ki] - obj[bi])
             local_pts = moved(bi, ki, r, t)
             d = sdf.distance(local_pts)  # (N, CHUNK); the gradient only where a row is emitted
 
             def object_normal(pair: Tensor, slot: Tensor) -> Tensor:
-                nw = torch.einsum("aij,aj->ai", obj_rot[bi[pair]], sdf.gradient(local_pts[pair, slot]))
+                nw = torch.einsum("aij,aj->ai", obj_rot[bi[pair]], sdf.gradient(local_pts[pair, slot]))  # noqa: B023
                 return nw / torch.linalg.norm(nw, dim=-1, keepdim=True).clamp_min(1e-9)
 
-            emit(bi, ki, d, object_normal)
-    if sdf is not None and c.attract is not None and prob.cfg.attract_weight > 0:
-        grid = sdf
+            emit(bi, ki, d, object_normal)  # `emit` calls `object_normal` at once
+    if surfaces and c.attract is not None and prob.cfg.attract_weight > 0:
 
         def object_depth(fb: Tensor, x: Tensor) -> tuple[Tensor, Tensor]:
-            r = obj_rot[fb]  # (Q, 3, 3)
-            d, grad = grid.query(torch.einsum("qji,qj->qi", r, x - obj[fb]))
-            n = torch.einsum("qij,qj->qi", r, grad)
-            return d, n / torch.linalg.norm(n, dim=-1, keepdim=True).clamp_min(1e-9)
+            """The nearest part's distance (Q,) and world outward normal (Q, 3) at points `x` (Q, 3)."""
+            best_d, best_n = None, None
+            for grid, part_pos, part_rot, _ in surfaces:
+                r = part_rot[frames][fb]  # (Q, 3, 3)
+                d, grad = grid.query(torch.einsum("qji,qj->qi", r, x - part_pos[frames][fb]))
+                n = torch.einsum("qij,qj->qi", r, grad)
+                n = n / torch.linalg.norm(n, dim=-1, keepdim=True).clamp_min(1e-9)
+                if best_d is None or best_n is None:
+                    best_d, best_n = d, n
+                else:
+                    closer = d < best_d
+                    best_d, best_n = torch.where(closer, d, best_d), torch.where(closer[:, None], n, best_n)
+            assert best_d is not None and best_n is not None
+            return best_d, best_n
 
         attraction(prob, pose, frames, object_depth, (out_b, out_k, out_local, out_depth, out_n))
     if c.table is not None and not mujoco_rows:
@@ -240,9 +265,9 @@ def penetration_depth(prob: Problem, x: Tensor, frames: Tensor) -> Tensor:
     assert c is not None
     margin = prob.cfg.penetration_margin
     depth = x.new_zeros(x.shape[0])
-    if c.sdf is not None:
-        local = torch.einsum("aji,aj->ai", c.obj_rot[frames], x - c.obj_pos[frames])
-        d, _ = c.sdf.query(local)
+    for sdf, part_pos, part_rot, _ in c.surfaces():
+        local = torch.einsum("aji,aj->ai", part_rot[frames], x - part_pos[frames])
+        d, _ = sdf.query(local)
         depth = torch.maximum(depth, torch.where(torch.isfinite(d), margin - d, depth))
     if c.table is not None:
         depth = torch.maximum(depth, margin - table_distance(x, c.table))

@@ -36,7 +36,7 @@ import torch
 from unibyd.hands.spec import HandModel
 from unibyd.human.demo import HumanDemo
 from unibyd.human.objects import ObjectShape
-from unibyd.human.rotations import matrices, to_local
+from unibyd.human.rotations import matrices
 from unibyd.human.skeleton import FINGER_KEYPOINTS, FINGERS
 from unibyd.retarget.mapping import Link, Mapping, check_dof, check_kinematic, default_mapping
 
@@ -269,11 +269,12 @@ def sample_frames(held: np.ndarray, n: int) -> np.ndarray:
 
 
 def tip_link_distance(
-    hand: HandModel, qpos: np.ndarray, sdf: Any, obj_pos: np.ndarray, obj_quat: np.ndarray
+    hand: HandModel, qpos: np.ndarray, sdf: Any, obj_pos: np.ndarray, obj_quat: np.ndarray, parts: Sequence[Any] = ()
 ) -> tuple[np.ndarray, np.ndarray]:
     """Signed distance (S, F) [m] from each fingertip's link (its collision surface points) to the
     object, and the object's outward normal (S, F, 3) (world) at the nearest point, for hand-model
-    configurations (S, nq), object poses (S, 3) and (S, 4) (w, x, y, z), the object's `TorchSdf`.
+    configurations (S, nq), object poses (S, 3) and (S, 4) (w, x, y, z), the object's `TorchSdf`
+    and its further parts (`ik_rows.PartTrack`s over the same S frames: an articulated object's lid).
     The link, not the tip site: a gripper's tip site sits at the jaw's end, 10-12 mm from the face
     that holds the object (Panda on GRAB `cubesmall_lift`)."""
     from unibyd.retarget.contact import hand_surface_points
@@ -284,6 +285,8 @@ def tip_link_distance(
     data = mujoco.MjData(m)
     dist = np.full((len(qpos), len(tip_bodies)), np.inf)
     normal = np.zeros((len(qpos), len(tip_bodies), 3))
+    base_rot = matrices(obj_quat)
+    surfaces = [(sdf, obj_pos, base_rot)] + [(p.sdf, p.pos.numpy(), p.rot.numpy()) for p in parts]
     for t, q in enumerate(qpos):
         data.qpos[:] = q
         mujoco.mj_kinematics(m, data)
@@ -292,12 +295,13 @@ def tip_link_distance(
             if len(pts) == 0:
                 continue
             world = data.xpos[b] + pts @ data.xmat[b].reshape(3, 3).T
-            obj = to_local(world[None], obj_pos[t : t + 1], obj_quat[t : t + 1])[0]
-            d, g = sdf.query(torch.as_tensor(obj))
-            k = int(torch.argmin(d))
-            dist[t, f] = float(d[k])
-            n = matrices(obj_quat[t : t + 1])[0] @ g[k].numpy()
-            normal[t, f] = n / max(float(np.linalg.norm(n)), 1e-9)
+            for grid, pos, rot in surfaces:
+                d, g = grid.query(torch.as_tensor((world - pos[t]) @ rot[t]))
+                k = int(torch.argmin(d))
+                if float(d[k]) < dist[t, f]:
+                    dist[t, f] = float(d[k])
+                    n = rot[t] @ g[k].numpy()
+                    normal[t, f] = n / max(float(np.linalg.norm(n)), 1e-9)
     return dist, normal
 
 
@@ -350,7 +354,7 @@ def solve_trial(
     """The IK of `frames` of `demo` with `mapping`, smoothing off (each frame on its own)."""
     from unibyd.retarget.ik import IKConfig
     from unibyd.retarget.outputs import hand_outputs
-    from unibyd.retarget.pipeline import object_sdf, retarget_track
+    from unibyd.retarget.pipeline import moving_parts, object_sdf, retarget_track
     from unibyd.sim.scene import build_scene
     from unibyd.sim.table import table_of
 
@@ -362,7 +366,9 @@ def solve_trial(
     )
     eh = hand_outputs(hand, side, p, rot, q, mapping, raw, human_contact[frames], None, sub)
     if shape is not None:  # distance and outward normal at each fingertip link's surface, from the object's grid
-        dist, normal = tip_link_distance(hand, eh.qpos, object_sdf(shape, config.sdf_step), sub.obj_pos, sub.obj_quat)
+        parts = moving_parts(sub, shape, config.sdf_step)
+        sdf = object_sdf(shape, config.sdf_step)
+        dist, normal = tip_link_distance(hand, eh.qpos, sdf, sub.obj_pos, sub.obj_quat, parts)
     else:
         dist, normal = eh.tip_distance, np.zeros((*eh.contacts.shape, 3))
     scene = build_scene({side: hand}, shape, table_of(demo, shape), demo.obj_pos[0])

@@ -7,6 +7,7 @@ import mujoco
 import numpy as np
 
 from unibyd.hands.spec import HandModel
+from unibyd.human.articulation import part_signed_distance
 from unibyd.human.demo import HumanDemo
 from unibyd.human.objects import ObjectShape
 from unibyd.human.rotations import from_matrices, to_local
@@ -51,7 +52,7 @@ def hand_outputs(
     groups = human_groups(hand)
     contacts = np.stack([human_contact[:, [FINGERS.index(g) for g in groups[r]]].any(axis=1) for r in roles], axis=1)
     if shape is not None:
-        dist = shape.signed_distance(to_local(tips, demo.obj_pos, demo.obj_quat), exact_within=0.02)
+        dist = part_signed_distance(shape, to_local(tips, demo.obj_pos, demo.obj_quat), demo.obj_angle, 0.02)
     else:
         dist = np.full(contacts.shape, np.inf)
     return ExpertHand(
@@ -74,4 +75,4 @@ def measure_penetration(
     collision detection on the task scene (the object's convex collision pieces)."""
     scene = build_scene(hands, shape, table, expert.obj_pos[0])
     qpos = {h.side: h.qpos for h in expert.hands}
-    return scene.worst_penetration(mujoco.MjData(scene.model), qpos, expert.obj_pos, expert.obj_quat)
+    return scene.worst_penetration(mujoco.MjData(scene.model), qpos, expert.obj_pos, expert.obj_quat, expert.obj_angle)

@@ -24,6 +24,7 @@ import torch
 
 from unibyd.errors import DemoError
 from unibyd.hands.spec import HandModel
+from unibyd.human.articulation import part_signed_distance
 from unibyd.human.demo import HandTrack, HumanDemo, Side
 from unibyd.human.kinematics import angular_velocity, linear_velocity
 from unibyd.human.objects import ObjectShape
@@ -35,6 +36,7 @@ from unibyd.retarget.collide import MjContacts
 from unibyd.retarget.contact import SdfGrid, TorchSdf, hand_surface_points
 from unibyd.retarget.expert import ExpertTrajectory
 from unibyd.retarget.ik import Contact, IKConfig, solve
+from unibyd.retarget.ik_rows import PartTrack
 from unibyd.retarget.kinematics import HandKinematics
 from unibyd.retarget.loop import Judge, Mapper, Validator, run_loop
 from unibyd.retarget.mapping import (
@@ -194,6 +196,18 @@ def object_sdf(shape: ObjectShape, step: float, progress: bool = False) -> Torch
     return _SDF_CACHE[key].torch()
 
 
+def moving_parts(demo: HumanDemo, shape: ObjectShape, step: float) -> tuple[PartTrack, ...]:
+    """An articulated object's moving part posed over the demo's frames (its distance grid, world pose
+    from the base's pose and the joint angle); () for a rigid object."""
+    joint, child = shape.geometry.joint, shape.child
+    if joint is None or child is None or demo.obj_angle is None:
+        return ()
+    base = matrices(demo.obj_quat)  # (T, 3, 3)
+    pos = demo.obj_pos + np.einsum("tij,j->ti", base, np.asarray(joint.pos))
+    rot = base @ joint.child_rotation(demo.obj_angle)
+    return (PartTrack(object_sdf(child, step), torch.as_tensor(pos), torch.as_tensor(rot), child.radius),)
+
+
 def retarget_track(
     demo: HumanDemo,
     track: HandTrack,
@@ -222,13 +236,16 @@ def retarget_track(
     # the object's distance grid, built (or read from its cache) only where something reads it
     wanted = config.contact or config.surface_tips or config.vf_opposition > 0
     sdf = object_sdf(shape, config.sdf_step) if shape is not None and wanted else None
+    articulated = shape is not None and shape.child is not None
+    if articulated and config.surface_tips:
+        raise DemoError("surface_tips projects onto one rigid surface; it is not available for articulated objects")
     if config.virtual_finger != "contact" or shape is None:
         tip_distance = None  # plain means
     elif any(len(lk.human) > 1 for lk in mapping.links):
         local = to_local(track.joints[:, list(TIPS)], demo.obj_pos, demo.obj_quat)
         if tip_distance is None:
-            tip_distance = shape.signed_distance(local, exact_within=0.02)
-        if sdf is not None:
+            tip_distance = part_signed_distance(shape, local, demo.obj_angle, 0.02)
+        if sdf is not None and not articulated:  # the thumb-opposition term reads one rigid distance grid
             tip_distance = grasp_distance(sdf, local, tip_distance, config)
     targets, raw = human_targets(mapping, track.joints, scale, config.scale_about, tip_distance, config.vf_temperature)
     if config.surface_tips and sdf is not None:
@@ -254,8 +271,9 @@ def retarget_track(
             attract=attract_bodies(hand, mapping, human_contact) if human_contact is not None else None,
             collide=MjContacts(
                 build_scene({"right": hand}, shape, table, demo.obj_pos[0]),
-                "right", kin, demo.obj_pos, demo.obj_quat, config.ik.penetration_margin,
+                "right", kin, demo.obj_pos, demo.obj_quat, config.ik.penetration_margin, demo.obj_angle,
             ) if config.ik.repair_iters > 0 and config.ik.solver == "lm" else None,  # only the repair stage reads it
+            parts=moving_parts(demo, shape, config.sdf_step) if shape is not None and sdf is not None else (),
         )  # fmt: skip
     res = solve(
         kin, m.site_bodyid[sid], m.site_pos[sid], mapping.weights(), targets, init_w, config.ik, contact, progress
@@ -286,6 +304,7 @@ def cache_key(
         demo.obj_quat,
         demo.table_pos,
         *(x for t in demo.hands for x in (t.joints, t.wrist_pos, t.wrist_quat)),
+        *(() if demo.obj_angle is None else (demo.obj_angle,)),
     ):
         h.update(np.ascontiguousarray(arr, dtype=np.float64).tobytes())
     h.update(demo.obj.to_json().encode() + f"{demo.fps}".encode())
@@ -328,12 +347,6 @@ def retarget_demo(
     `cache_dir`, a trajectory computed before with the same inputs is read back instead."""
     from unibyd.threads import torch_threads
 
-    if demo.obj.joint is not None:
-        raise DemoError(
-            f"{demo.source or 'the demo'}: its object {demo.obj.name!r} is articulated "
-            f"(a {demo.obj.joint.name} joint); `unibyd human inspect` reads it, retargeting and "
-            "simulation do not yet (issue 43)"
-        )
     with torch_threads(threads):
         return _retarget_demo(demo, hands, config, object_dirs, mappings, cache_dir, progress, roles)
 
@@ -427,7 +440,7 @@ def _retarget_demo(
     expert = ExpertTrajectory(
         fps=fps, t=np.arange(prepared.num_frames) / fps, hands=tuple(out_hands), obj_pos=prepared.obj_pos,
         obj_quat=prepared.obj_quat, obj_linvel=linear_velocity(prepared.obj_pos, fps),
-        obj_angvel=angular_velocity(prepared.obj_quat, fps),
+        obj_angvel=angular_velocity(prepared.obj_quat, fps), obj_angle=prepared.obj_angle,
     )  # fmt: skip
     table = table_of(prepared, shape)
     chosen: list[dict[str, Any]] = []

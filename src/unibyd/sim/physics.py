@@ -42,7 +42,14 @@ class PhysicsConfig:
     object_density: float | None = None
     """Object density [kg/m^3] overriding the demo's (`ObjectGeometry.density`); None keeps it."""
     object_mass: float | None = None
-    """Object mass [kg] overriding everything else; None keeps the demo's mass or density."""
+    """Object mass [kg] overriding everything else (an articulated object's parts share it as their
+    hints do); None keeps the demo's mass or density."""
+    hinge_damping: float | None = None
+    """An articulated object's joint damping [N m s/rad]; None keeps the object's (ARCTIC: its URDF's,
+    0-0.5)."""
+    hinge_friction: float | None = None
+    """An articulated object's joint dry friction [N m] (MuJoCo's `frictionloss`); None keeps the
+    object's (ARCTIC: its URDF's, 0-1)."""
 
     def __post_init__(self) -> None:
         if not self.control_hz > 0 or self.substeps < 1:

@@ -3,6 +3,8 @@
 - Table: a box whose top is at the table's height, over its footprint (`sim.table.Table`).
 - Object: body `object` with a free joint; the visual mesh (no collisions, group 1) and its convex
   collision pieces (group 3), or a primitive. Mass from `ObjectGeometry.mass`, else its density.
+  An articulated object's moving part is the child body `object_part` on the hinge `object_hinge`
+  (axis, limits, damping and friction of `ObjectGeometry.joint`), with its own mesh and pieces.
 - Hands: each `HandModel`'s spec attached under the prefix `<side>/` (`right/wrist_tx`, ...).
 
 Retargeting uses it to measure penetration with MuJoCo's own collision detection. Given a
@@ -33,6 +35,10 @@ _PRIMITIVES = {
     "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
 }
 OBJECT_COLOUR = (0.75, 0.75, 0.8, 1.0)
+PART_BODY = "object_part"
+"""The moving part of an articulated object: a child body of `object`."""
+HINGE = "object_hinge"
+"""Its revolute joint."""
 
 
 class SceneError(UniBYDError, ValueError):
@@ -53,6 +59,8 @@ class Scene:
     table_geom: int  # -1 without a table
     physics: PhysicsConfig | None = None  # None: a kinematic scene (no task sensors)
     sensors: SensorMap | None = None
+    hinge_qpos: int = -1  # address of an articulated object's hinge (its angle [rad]); -1 for a rigid one
+    hinge_dof: int = -1  # its address in qvel; -1 for a rigid object
 
     @property
     def object_body(self) -> int:
@@ -64,13 +72,18 @@ class Scene:
         """Address of the object's free joint in qvel (linear, then body-frame angular velocity); -1 without one."""
         return int(self.model.jnt_dofadr[self.model.joint("object_free").id]) if self.object_qpos >= 0 else -1
 
-    def set_pose(self, data: mujoco.MjData, hand_qpos: dict[str, np.ndarray], obj_pos=None, obj_quat=None) -> None:
-        """Write hand configurations (side -> hand-model qpos) and the object pose into `data`."""
+    def set_pose(
+        self, data: mujoco.MjData, hand_qpos: dict[str, np.ndarray], obj_pos=None, obj_quat=None, obj_angle=None
+    ) -> None:
+        """Write hand configurations (side -> hand-model qpos), the object pose and (articulated objects)
+        its joint angle [rad] into `data`."""
         for side, q in hand_qpos.items():
             data.qpos[self.hand_qpos[side]] = q
         if self.object_qpos >= 0 and obj_pos is not None:
             data.qpos[self.object_qpos : self.object_qpos + 3] = obj_pos
             data.qpos[self.object_qpos + 3 : self.object_qpos + 7] = obj_quat
+        if self.hinge_qpos >= 0 and obj_angle is not None:
+            data.qpos[self.hinge_qpos] = obj_angle
 
     def penetration(self, data: mujoco.MjData) -> dict[str, tuple[float, float]]:
         """Deepest hand-object and hand-table penetration per hand side [m] (0 when none), after
@@ -90,13 +103,19 @@ class Scene:
         return {side: (v[0], v[1]) for side, v in out.items()}
 
     def worst_penetration(
-        self, data: mujoco.MjData, hand_qpos: dict[str, np.ndarray], obj_pos: np.ndarray, obj_quat: np.ndarray
+        self,
+        data: mujoco.MjData,
+        hand_qpos: dict[str, np.ndarray],
+        obj_pos: np.ndarray,
+        obj_quat: np.ndarray,
+        obj_angle: np.ndarray | None = None,
     ) -> dict[str, tuple[float, float]]:
         """`penetration` maximised over frames: hand-model qpos (T, nq) per side, object pose (T, 3),
-        (T, 4); leaves `data` at the last frame."""
+        (T, 4) and joint angle (T,) [rad] (articulated objects); leaves `data` at the last frame."""
         worst = {side: (0.0, 0.0) for side in self.hands}
         for t in range(len(obj_pos)):
-            self.set_pose(data, {side: q[t] for side, q in hand_qpos.items()}, obj_pos[t], obj_quat[t])
+            angle = None if obj_angle is None else obj_angle[t]
+            self.set_pose(data, {side: q[t] for side, q in hand_qpos.items()}, obj_pos[t], obj_quat[t], angle)
             mujoco.mj_kinematics(self.model, data)
             mujoco.mj_collision(self.model, data)
             for side, (obj, top) in self.penetration(data).items():
@@ -106,32 +125,63 @@ class Scene:
 
 def _add_object(spec: mujoco.MjSpec, shape: ObjectShape, pos: np.ndarray, physics: PhysicsConfig | None) -> None:
     geom = shape.geometry
-    if geom.joint is not None:
-        raise SceneError(f"object {geom.name!r} is articulated: the scene does not simulate its joint yet (issue 43)")
     density = geom.density if physics is None or physics.object_density is None else physics.object_density
     contact = {} if physics is None else {"friction": list(physics.object_friction), "condim": physics.object_condim}
     body = spec.worldbody.add_body(name="object", pos=list(pos))
     body.add_freejoint(name="object_free")
-    if geom.kind == "mesh":
-        assert shape.mesh_path is not None
-        scale = list(geom.scale)
-        spec.add_mesh(name="object_visual", file=str(shape.mesh_path), scale=scale)
-        body.add_geom(
-            name="object_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="object_visual",
-            contype=0, conaffinity=0, group=1, density=0, rgba=list(OBJECT_COLOUR),
-        )  # fmt: skip
-        for i, piece in enumerate(shape.collision_paths):
-            spec.add_mesh(name=f"object_piece{i}", file=str(piece), scale=scale)
-            body.add_geom(
-                name=f"object_collision{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"object_piece{i}",
-                group=3, density=density, rgba=[0.4, 0.6, 0.9, 0.4], **contact,
-            )  # fmt: skip
-    else:
+    if geom.kind != "mesh":
         size = [*geom.size, 0.0, 0.0][:3]
         body.add_geom(
             name="object_collision0", type=_PRIMITIVES[geom.kind], size=size, density=density,
             rgba=list(OBJECT_COLOUR), **contact,
         )  # fmt: skip
+        return
+    _add_mesh_geoms(spec, body, shape, "object", density, contact)
+    joint, child = geom.joint, shape.child
+    if joint is None or child is None:
+        return
+    part = body.add_body(name=PART_BODY, pos=list(joint.pos), quat=list(joint.quat))
+    damping = joint.damping if physics is None or physics.hinge_damping is None else physics.hinge_damping
+    friction = joint.friction if physics is None or physics.hinge_friction is None else physics.hinge_friction
+    limited = bool(np.isfinite(joint.lower) and np.isfinite(joint.upper))
+    part.add_joint(
+        name=HINGE, type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(joint.axis), damping=[damping], frictionloss=friction,
+        range=[joint.lower, joint.upper] if limited else [0.0, 0.0],
+        limited=mujoco.mjtLimited.mjLIMITED_TRUE if limited else mujoco.mjtLimited.mjLIMITED_FALSE,
+    )  # fmt: skip
+    _add_mesh_geoms(spec, part, child, PART_BODY, density, contact)
+
+
+def _add_mesh_geoms(
+    spec: mujoco.MjSpec, body: mujoco.MjsBody, shape: ObjectShape, name: str, density: float, contact: dict
+) -> None:
+    """A part's visual mesh (`<name>_visual`, no collisions) and its convex pieces (`<name>_collision<k>`)."""
+    assert shape.mesh_path is not None
+    scale = list(shape.geometry.scale)
+    spec.add_mesh(name=f"{name}_visual", file=str(shape.mesh_path), scale=scale)
+    body.add_geom(
+        name=f"{name}_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"{name}_visual",
+        contype=0, conaffinity=0, group=1, density=0, rgba=list(OBJECT_COLOUR),
+    )  # fmt: skip
+    for i, piece in enumerate(shape.collision_paths):
+        spec.add_mesh(name=f"{name}_piece{i}", file=str(piece), scale=scale)
+        body.add_geom(
+            name=f"{name}_collision{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"{name}_piece{i}",
+            group=3, density=density, rgba=[0.4, 0.6, 0.9, 0.4], **contact,
+        )  # fmt: skip
+
+
+def _part_masses(shape: ObjectShape, physics: PhysicsConfig | None) -> dict[str, float]:
+    """Body name -> the mass it must have [kg] (parts without a mass hint keep their density's)."""
+    joint = shape.geometry.joint
+    masses = {"object": shape.geometry.mass} | ({PART_BODY: joint.mass} if joint is not None else {})
+    known = {k: v for k, v in masses.items() if v is not None}
+    if physics is not None and physics.object_mass is not None:  # the whole object's mass, shared as the hints
+        if len(known) == len(masses):
+            total = sum(known.values())
+            return {k: v * physics.object_mass / total for k, v in known.items()}
+        return {"object": physics.object_mass} if joint is None else {}
+    return known
 
 
 def build_scene(
@@ -171,15 +221,13 @@ def build_scene(
         model = compile_spec(spec)
     except ValueError as e:
         raise SceneError(f"cannot build the scene: {e}") from None
-    mass = shape.geometry.mass if shape is not None else None
-    if physics is not None and physics.object_mass is not None:
-        mass = physics.object_mass
-    if shape is not None and mass is not None:
-        body = model.body("object").id
-        factor = mass / float(model.body_mass[body])
-        for g in spec.geoms:
-            if g.name.startswith("object_collision"):
-                g.density = g.density * factor
+    masses = _part_masses(shape, physics) if shape is not None else {}
+    if masses:
+        for name, mass in masses.items():
+            factor = mass / float(model.body_mass[model.body(name).id])
+            for g in spec.geoms:
+                if g.name.startswith(f"{name}_collision"):
+                    g.density = g.density * factor
         model = compile_spec(spec)
     hand_qpos, hand_geoms = {}, {}
     for side, hand in hands.items():
@@ -194,7 +242,13 @@ def build_scene(
             [g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name.startswith(f"{side}/")]
         )
     obj_q = int(model.jnt_qposadr[model.joint("object_free").id]) if shape is not None else -1
-    obj_geoms = np.array([g for g in range(model.ngeom) if model.geom(g).name.startswith("object_collision")])
+    obj_geoms = np.array(
+        [g for g in range(model.ngeom) if model.geom(g).name.startswith(("object_collision", f"{PART_BODY}_collision"))]
+    )
     table_geom = model.geom("table").id if table is not None else -1
     sensors = SensorMap.of(model) if physics is not None else None
-    return Scene(model, spec, dict(hands), hand_qpos, hand_geoms, obj_q, obj_geoms, table_geom, physics, sensors)
+    hinge = model.joint(HINGE).id if shape is not None and shape.geometry.joint is not None else -1
+    return Scene(
+        model, spec, dict(hands), hand_qpos, hand_geoms, obj_q, obj_geoms, table_geom, physics, sensors,
+        int(model.jnt_qposadr[hinge]) if hinge >= 0 else -1, int(model.jnt_dofadr[hinge]) if hinge >= 0 else -1,
+    )  # fmt: skip

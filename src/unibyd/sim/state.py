@@ -53,7 +53,8 @@ def _velocity(x: np.ndarray, dt: float, t: int) -> np.ndarray:
 
 def expert_state(scene: Scene, expert: ExpertTrajectory, t: int) -> np.ndarray:
     """The scene posed and moving as the expert at frame `t`: hand joints and their rates from the
-    expert's qpos, object pose and velocities from the demo. (nstate,)"""
+    expert's qpos, object pose and velocities (and an articulated object's joint angle and its rate)
+    from the demo. (nstate,)"""
     model = scene.model
     data = mujoco.MjData(model)
     dt = 1.0 / expert.fps
@@ -67,6 +68,9 @@ def expert_state(scene: Scene, expert: ExpertTrajectory, t: int) -> np.ndarray:
         data.qpos[a + 3 : a + 7] = expert.obj_quat[t]
         dof = scene.object_dof
         data.qvel[dof : dof + 6] = free_joint_qvel(expert.obj_quat[t], expert.obj_linvel[t], expert.obj_angvel[t])
+    if scene.hinge_qpos >= 0 and expert.obj_angle is not None:
+        data.qpos[scene.hinge_qpos] = expert.obj_angle[t]
+        data.qvel[scene.hinge_dof] = _velocity(expert.obj_angle, dt, t)
     out = np.empty(mujoco.mj_stateSize(model, FULLPHYSICS))
     mujoco.mj_getState(model, data, out, FULLPHYSICS)
     return out

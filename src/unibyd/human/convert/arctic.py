@@ -62,6 +62,9 @@ percentile 1.3 m/s, against 0.24 and 1.8 m/s in GRAB (120 Hz, approach and retre
 PLACEHOLDER_RADIUS = 0.3
 """A wrist closer than this to the world origin [m] is a placeholder frame (they sit near (±0.08, 0, 0); the
 recorded hands are over a table more than 1 m away)."""
+LIMIT_MARGIN = 0.05
+"""Where a sequence's angle passes its URDF's joint limits (ketchup, phone: by up to 0.68 rad), the demo's
+joint takes the sequence's range widened by this [rad]; the report keeps both."""
 SIDE_SUFFIX: dict[Side, str] = {"right": "r", "left": "l"}
 
 
@@ -167,6 +170,13 @@ def load_sequence(seq: ArcticSequence, fps: float = ARCTIC_FPS) -> tuple[HumanDe
         for side in ("right", "left")
     )
     obj = read_object_urdf(seq.urdf, name=seq.object)
+    assert obj.joint is not None
+    urdf_limits = [obj.joint.lower, obj.joint.upper]
+    angle = track[keep, 0]
+    low, high = float(angle.min()) - LIMIT_MARGIN, float(angle.max()) + LIMIT_MARGIN
+    if low < obj.joint.lower or high > obj.joint.upper:  # the human went past the URDF's limits: follow the human
+        wide = dataclasses.replace(obj.joint, lower=min(obj.joint.lower, low), upper=max(obj.joint.upper, high))
+        obj = dataclasses.replace(obj, joint=wide)
     table_z = float(lowest[start, 2])
     obj_pos = track[keep, 4:7] / 1000.0
     demo = HumanDemo(
@@ -180,9 +190,7 @@ def load_sequence(seq: ArcticSequence, fps: float = ARCTIC_FPS) -> tuple[HumanDe
         meta={"dataset": "arctic", "subject": seq.subject, "sequence": seq.name, "action": seq.action},
         obj_angle=track[keep, 0],
     )
-    angle = track[keep, 0]
     joint = obj.joint
-    assert joint is not None
     report = {
         "sequence": seq.label,
         "object": seq.object,
@@ -192,8 +200,9 @@ def load_sequence(seq: ArcticSequence, fps: float = ARCTIC_FPS) -> tuple[HumanDe
         "placeholders_cut": {"start": start, "end": t - end},
         "real_frames_dropped": int(real.sum()) - (end - start),
         "angle_range_rad": [round(float(angle.min()), 3), round(float(angle.max()), 3)],
-        "joint_limits_rad": [joint.lower, joint.upper],
-        "beyond_limits_rad": round(float(max(angle.max() - joint.upper, joint.lower - angle.min(), 0.0)), 3),
+        "urdf_limits_rad": urdf_limits,
+        "beyond_urdf_limits_rad": round(float(max(angle.max() - urdf_limits[1], urdf_limits[0] - angle.min(), 0.0)), 3),
+        "joint_limits_rad": [round(joint.lower, 4), round(joint.upper, 4)],
         "table_z": round(table_z, 4),
     }
     demo.meta["conversion"] = report
@@ -201,15 +210,27 @@ def load_sequence(seq: ArcticSequence, fps: float = ARCTIC_FPS) -> tuple[HumanDe
 
 
 def convert_arctic(
-    source: Path | str, out_dir: Path | str, only: Sequence[str] = (), fps: float = ARCTIC_FPS, progress: bool = True
+    source: Path | str,
+    out_dir: Path | str,
+    only: Sequence[str] = (),
+    fps: float = ARCTIC_FPS,
+    progress: bool = True,
+    decompose: bool | None = None,
 ) -> list[dict[str, Any]]:
     """Convert the sequences of `source` into `out_dir/<subject>_<seq>.npz`, copy each object's meshes
     into `out_dir/<object>/` (where the demos find them) and write `out_dir/arctic_report.json`: one
-    entry per sequence, `"file"` for those written, `"skipped"` with the reason for the others."""
+    entry per sequence, `"file"` for those written, `"skipped"` with the reason for the others.
+
+    `decompose` (default: when the `coacd` extra is installed) gives each part convex collision pieces
+    (`human.decompose`, cached); without them MuJoCo collides each part's convex hull."""
     from tqdm import tqdm
+
+    from unibyd.human.decompose import coacd_available
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    decompose = coacd_available() if decompose is None else decompose
+    pieces: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {}
     rows: list[dict[str, Any]] = []
     for seq in tqdm(find_sequences(source, only), desc="ARCTIC", unit="seq", disable=not progress):
         try:
@@ -218,6 +239,11 @@ def convert_arctic(
             rows.append({"sequence": seq.label, "object": seq.object, "skipped": str(err)})
             continue
         _copy_meshes(seq, demo, out)
+        if decompose:
+            if seq.object not in pieces:
+                pieces[seq.object] = _decompose(demo, out / seq.object)
+            demo = _with_pieces(demo, *pieces[seq.object])
+        report["collision_pieces"] = [len(demo.obj.collision), len(demo.obj.joint.collision) if demo.obj.joint else 0]
         report["file"] = str(demo.save(out / f"{seq.subject}_{seq.name}.npz"))
         rows.append(report)
     atomic_write(out / "arctic_report.json", json.dumps(rows, indent=2).encode())
@@ -232,6 +258,22 @@ def _copy_meshes(seq: ArcticSequence, demo: HumanDemo, out: Path) -> None:
     for file in files:
         if file and not (folder / file).is_file():
             shutil.copyfile(seq.urdf.parent / file, folder / file)
+
+
+def _decompose(demo: HumanDemo, folder: Path) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Convex pieces of the base and of the moving part (file names in `folder`)."""
+    from unibyd.human.decompose import convex_pieces
+
+    joint = demo.obj.joint
+    assert demo.obj.mesh is not None and joint is not None
+    return tuple(convex_pieces(folder / demo.obj.mesh, folder)), tuple(convex_pieces(folder / joint.mesh, folder))
+
+
+def _with_pieces(demo: HumanDemo, base: tuple[str, ...], moving: tuple[str, ...]) -> HumanDemo:
+    joint = demo.obj.joint
+    assert joint is not None
+    obj = dataclasses.replace(demo.obj, collision=base, joint=dataclasses.replace(joint, collision=moving))
+    return dataclasses.replace(demo, obj=obj)
 
 
 def _load(path: Path, seq: ArcticSequence, allow_pickle: bool = False) -> np.ndarray:
