@@ -20,6 +20,7 @@ from unibyd.human.convert.arctic import (
     convert_arctic,
     find_sequences,
     load_sequence,
+    table_footprint,
 )
 from unibyd.human.demo import Side, load_demo
 from unibyd.human.inspect import summarize
@@ -55,6 +56,19 @@ def test_converts_a_written_layout_exactly(tmp_path: Path) -> None:
     assert json.loads((out / "arctic_report.json").read_text())[0]["sequence"] == "s1/box_use_01"
 
 
+def test_the_table_stops_where_a_hand_goes_under_its_top(tmp_path: Path) -> None:
+    write_arctic(tmp_path / "a")
+    convert_arctic(tmp_path / "a", tmp_path / "out", progress=False, decompose=False)
+    demo = load_demo(tmp_path / "out" / "s1_box_use_01.npz")
+    lo, hi = table_footprint(demo, demo.shape())
+    assert demo.meta["table_half_extents"][:2] == pytest.approx([0.6, 0.45])  # no hand below the top: full reach
+    right = demo.hand("right")
+    right.joints[7, 8] = [0.5, 0.25, 0.9]  # beside the box (x), over its footprint's y, 5 cm under the top
+    right.joints[9, 8] = [0.05, 0.2, 0.9]  # under the box's own footprint: the box stood there, not cut
+    lo2, hi2 = table_footprint(demo, demo.shape())
+    assert hi2[0] == pytest.approx(0.5) and (lo2 == lo).all() and hi2[1] == hi[1]
+
+
 def test_the_registry_runs_the_converter_and_bad_folders_say_why(tmp_path: Path) -> None:
     write_arctic(tmp_path / "a")
     assert [p.name for p in convert("arctic", tmp_path / "a", tmp_path / "out")] == ["s1_box_use_01.npz"]
@@ -84,7 +98,7 @@ def arctic_dir(shared: Path) -> Path:
 @pytest.fixture(scope="module")
 def converted(arctic_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[dict]]:
     out = tmp_path_factory.mktemp("arctic")
-    return out, convert_arctic(arctic_dir, out, progress=False)
+    return out, convert_arctic(arctic_dir, out, progress=False, decompose=False)  # pieces: test_decompose
 
 
 def test_every_real_sequence_with_an_object_converts(converted: tuple[Path, list[dict]]) -> None:
@@ -94,6 +108,8 @@ def test_every_real_sequence_with_an_object_converts(converted: tuple[Path, list
     done = [r for r in rows if "file" in r]
     assert all(0.949 <= r["table_z"] <= 0.955 for r in done)  # the README's table top
     assert all(3 <= r["placeholders_cut"]["start"] + r["placeholders_cut"]["end"] <= 34 for r in done)
+    box = next(r for r in done if r["sequence"] == "s1/box_use_01")
+    assert box["table_xy_m"][1][1] < 0.05  # its hands hang past the table's front edge, by the box's front
     uses = [r for r in done if r["action"] == "use"]
     assert all(r["angle_range_rad"][1] > 1.0 for r in uses)  # `use` sequences open the object
 
@@ -143,5 +159,8 @@ def test_real_sequences_inspect_valid_with_a_window(converted: tuple[Path, list[
         info, _ = summarize(load_demo(out / f"{name}.npz"))
         assert info["valid"] and info["window"] is not None, info["problems"]
         assert min(info["held_fraction"].values()) > 0.5
-    info, _ = summarize(load_demo(out / "s2_ketchup_use_04.npz"))
-    assert info["valid"] and [p["code"] for p in info["problems"]] == ["joint_limit"]  # 3.18 rad, limit 2.5
+    ketchup = load_demo(out / "s2_ketchup_use_04.npz")  # opened to 3.18 rad, past its URDF's 2.5
+    assert ketchup.obj.joint is not None and ketchup.obj.joint.upper == pytest.approx(3.18 + 0.05, abs=0.01)
+    assert ketchup.obj.joint.lower == 0.0 and ketchup.meta["conversion"]["beyond_urdf_limits_rad"] > 0.6
+    info, _ = summarize(ketchup)
+    assert info["valid"] and not info["problems"]

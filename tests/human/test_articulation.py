@@ -130,3 +130,16 @@ def test_far_points_beside_a_thin_part_are_outside(tmp_path: Path) -> None:
     exact = mesh.signed_distance(pts, exact_within=np.inf)
     assert (exact > 0).all() and (approx > 0).all()
     np.testing.assert_allclose(winding_numbers(np.array([[0.0, 0.0, 0.0], [0.0, 0.2, 0.0]]), mesh.vertices[mesh.faces]), [1.0, 0.0], atol=1e-9)  # fmt: skip
+
+
+def test_an_angle_past_the_joints_limits_is_a_warning_and_a_jump_an_error(tmp_path: Path) -> None:
+    from unibyd.human.validate import validate_demo
+
+    demo = _demo(_object(tmp_path), tmp_path)
+    past = dataclasses.replace(demo, obj_angle=np.array([0.0, 1.0, 2.0, 2.6, 2.7]))  # the URDF's upper is 2.5
+    codes = {p.code: p.severity for p in validate_demo(past)[0]}
+    assert codes.get("joint_limit") == "warning" and "joint_speed" not in codes
+    jump = dataclasses.replace(demo, obj_angle=np.array([0.0, 0.0, 2.0, 0.0, 0.0]))  # 2 rad in 0.1 s: 20 rad/s
+    assert "joint_speed" not in {p.code for p in validate_demo(jump)[0]}
+    jump = dataclasses.replace(demo, obj_angle=np.array([0.0, 0.0, 2.4, 0.0, 0.0]), fps=30.0)  # 72 rad/s
+    assert {p.code: p.severity for p in validate_demo(jump)[0]}.get("joint_speed") == "error"

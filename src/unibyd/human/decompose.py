@@ -81,7 +81,10 @@ def _coacd(mesh: TriMesh, cfg: DecomposeConfig, path: Path) -> list[TriMesh]:
         ) from err
     coacd.set_log_level("error")
     parts = coacd.run_coacd(
-        coacd.Mesh(mesh.vertices, mesh.faces), threshold=cfg.threshold, max_convex_hull=cfg.max_pieces, seed=cfg.seed
+        coacd.Mesh(mesh.vertices, mesh.faces.astype(np.int32)),
+        threshold=cfg.threshold,
+        max_convex_hull=cfg.max_pieces,
+        seed=cfg.seed,
     )
     return [TriMesh(np.asarray(v, dtype=np.float64), np.asarray(f, dtype=np.int64)) for v, f in parts]
 

@@ -18,7 +18,6 @@ the mask of such envs (the task ends their episodes) and `diverged_count` counts
 from __future__ import annotations
 
 import abc
-import dataclasses
 from typing import Literal
 
 import numpy as np
@@ -66,14 +65,14 @@ class Backend(abc.ABC):
         (scalar or (N,) in [0, 1]) during the following steps; `beta = 0` switches it off."""
         if self.support is None:
             raise SimError("the scene has no object to support")
-        self._target = ObjectTarget(*(torch.as_tensor(x, dtype=torch.float64) for x in dataclasses.astuple(target)))
+        self._target = target.to(dtype=torch.float64)
         self._beta = torch.as_tensor(beta, dtype=torch.float64).expand(self.num_envs).clone()
 
     def _support_active(self) -> bool:
         return self._target is not None and bool((self._beta > 0).any())
 
     def _support_wrench(self, state: torch.Tensor) -> torch.Tensor:
-        """(N, 6) support wrench from full-physics states (N, nstate) float64."""
+        """(N, 6 `support.bodies`) support wrench from full-physics states (N, nstate) float64."""
         assert self.support is not None and self._target is not None
         return self.support.wrench(state, self._target, self._beta)
 

@@ -58,6 +58,9 @@ class Replay(_Inputs):
             "mean_tip_force_n": {s: float(f.sum(1).mean()) for s, f in result.tip_force.items()},
             "diverged_at_step": result.diverged_at, "object_mass_kg": float(scene.model.body_mass[scene.object_body]),
         }  # fmt: skip
+        if result.angle_error is not None:  # an articulated object: how well its joint followed the demo's
+            info["angle_error_deg"] = float(np.rad2deg(result.angle_error.mean())) if len(result.pe) else None
+            info["max_angle_error_deg"] = float(np.rad2deg(result.angle_error.max(initial=0)))
         if self.video is not None:
             from unibyd.viz.replay_video import save_replay_media
 
@@ -71,6 +74,11 @@ class Replay(_Inputs):
             f"  SR {info['SR']:.0%}  PE {info['PE_cm']:.2f} cm  OE {info['OE_deg']:.1f} deg  "
             f"(worst step: {info['max_pe_cm']:.2f} cm, {info['max_oe_deg']:.1f} deg)"
         )
+        if "angle_error_deg" in info:
+            print(
+                f"  articulation error {info['angle_error_deg']:.1f} deg on average, "
+                f"{info['max_angle_error_deg']:.1f} deg at worst"
+            )
         if result.diverged_at is not None:
             print(f"  the simulation diverged at step {result.diverged_at}: the episode ends there, as a failure")
         if "video" in info:

@@ -57,6 +57,9 @@ class CpuBackend(Backend):
         self._ctrl = self._control[:, :, : model.nu]
         body = scene.object_body
         self._wrench = self._control[:, :, model.nu + 6 * body : model.nu + 6 * body + 6] if body >= 0 else None
+        # an articulated object's moving part (the next body), which only the support pushes
+        parts = self.support.bodies if self.support is not None else 1
+        self._part = self._control[:, :, model.nu + 6 * body + 6 : model.nu + 6 * body + 12] if parts > 1 else None
         self._external = np.zeros((n, 6))  # the wrench set by the caller (the support is added to it)
         self._one_state, self._one_sens = np.zeros((n, 1, nstate)), np.zeros((n, 1, model.nsensordata))
         self._out_state = np.zeros((n, k, nstate))
@@ -136,7 +139,10 @@ class CpuBackend(Backend):
         assert self._wrench is not None
         state = self._state
         for k in range(self.substeps):
-            self._wrench[:, 0] = self._external + self._support_wrench_numpy(state)
+            wrench = self._support_wrench_numpy(state)
+            self._wrench[:, 0] = self._external + wrench[:, :6]
+            if self._part is not None:
+                self._part[:, 0] = wrench[:, 6:]
             self._pool.rollout(
                 self._models, self._datas, state, self._control[:, :1].copy(), control_spec=_CONTROL,
                 skip_checks=True, nstep=1, state=self._one_state, sensordata=self._one_sens,
@@ -145,6 +151,8 @@ class CpuBackend(Backend):
             self._out_state[:, k], self._out_sens[:, k] = self._one_state[:, 0], self._one_sens[:, 0]
             state = self._out_state[:, k].copy()
         self._wrench[:] = self._external[:, None, :]
+        if self._part is not None:
+            self._part[:] = 0.0
 
     def _support_wrench_numpy(self, state: np.ndarray) -> np.ndarray:
         """`_support_wrench` in numpy (`sim.support_numpy`: the same formula, a fraction of the cost)."""

@@ -16,6 +16,7 @@ import torch
 from tqdm import tqdm
 
 from unibyd.bench.metrics import Metrics, episode_success, orientation_error, position_error, summarise
+from unibyd.human.kinematics import linear_velocity
 from unibyd.human.objects import ObjectShape
 from unibyd.retarget.expert import ExpertTrajectory
 from unibyd.sim.backend import SimName, make_backend
@@ -40,6 +41,7 @@ class ReplayResult:
     tip_force: dict[str, np.ndarray]  # side -> (T-1, F) fingertip contact force magnitude [N]
     diverged_at: int | None  # the step at which the simulation diverged (the episode ends), else None
     beta: float
+    angle_error: np.ndarray | None = None  # (T-1,) [rad] an articulated object's |angle - the demo's|; else None
 
     @property
     def success(self) -> bool:
@@ -100,6 +102,11 @@ def replay(
     backend.reset(np.zeros(1, dtype=np.int64), expert_state(scene, expert, 0)[None])
     ctrl = expert_ctrl(scene, expert, shape, grip)
     target = {k: torch.as_tensor(getattr(expert, k)) for k in _TARGET}
+    hinged = expert.obj_angle is not None and scene.hinge_qpos >= 0
+    angle = angle_rate = None
+    if hinged and expert.obj_angle is not None:
+        angle = torch.as_tensor(expert.obj_angle)
+        angle_rate = torch.as_tensor(linear_velocity(expert.obj_angle, expert.fps))
     ten = backend.tensors
     steps = expert.num_steps - 1
     obj_pos, obj_quat, qpos = np.zeros((steps, 3)), np.zeros((steps, 4)), np.zeros((steps, scene.model.nq))
@@ -109,7 +116,13 @@ def replay(
     for k in tqdm(range(steps), desc="replay", disable=not progress, leave=False):
         backend.set_ctrl(ctrl[k + 1][None])
         if beta > 0:
-            backend.set_object_support(ObjectTarget(*(target[key][k + 1 : k + 2] for key in _TARGET)), beta)
+            at = slice(k + 1, k + 2)
+            pos, quat, linvel, angvel = (target[key][at] for key in _TARGET)
+            goal = ObjectTarget(
+                pos, quat, linvel, angvel,
+                None if angle is None else angle[at], None if angle_rate is None else angle_rate[at],
+            )  # fmt: skip
+            backend.set_object_support(goal, beta)
         if bool(backend.step()[0]):
             diverged_at, done = k, k
             break
@@ -120,4 +133,7 @@ def replay(
     pe = position_error(obj_pos[:done], expert.obj_pos[1 : done + 1])
     oe = orientation_error(obj_quat[:done], expert.obj_quat[1 : done + 1])
     forces = {side: f[:done] for side, f in forces.items()}
-    return ReplayResult(obj_pos[:done], obj_quat[:done], qpos[:done], pe, oe, forces, diverged_at, beta)
+    angle_error = None
+    if hinged and expert.obj_angle is not None:
+        angle_error = np.abs(qpos[:done, scene.hinge_qpos] - expert.obj_angle[1 : done + 1])
+    return ReplayResult(obj_pos[:done], obj_quat[:done], qpos[:done], pe, oe, forces, diverged_at, beta, angle_error)

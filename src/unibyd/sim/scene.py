@@ -146,7 +146,8 @@ def _add_object(spec: mujoco.MjSpec, shape: ObjectShape, pos: np.ndarray, physic
     limited = bool(np.isfinite(joint.lower) and np.isfinite(joint.upper))
     part.add_joint(
         name=HINGE, type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(joint.axis), damping=[damping], frictionloss=friction,
-        range=[joint.lower, joint.upper] if limited else [0.0, 0.0],
+        range=list(np.degrees([joint.lower, joint.upper]) if spec.compiler.degree else [joint.lower, joint.upper])
+        if limited else [0.0, 0.0],  # a spec's angles are in degrees unless its compiler says radians
         limited=mujoco.mjtLimited.mjLIMITED_TRUE if limited else mujoco.mjtLimited.mjLIMITED_FALSE,
     )  # fmt: skip
     _add_mesh_geoms(spec, part, child, PART_BODY, density, contact)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import mujoco
 import numpy as np
 import torch
 from torch import Tensor
@@ -65,16 +66,82 @@ class SupportConfig:
 @dataclasses.dataclass(frozen=True)
 class ObjectTarget:
     """Where the support pulls the object, (N, ...) world frame: position [m], orientation (w x y z),
-    linear [m/s] and angular [rad/s] velocity."""
+    linear [m/s] and angular [rad/s] velocity; for an articulated object also its joint angle (N,)
+    [rad] and rate (N,) [rad/s] (None: the hinge is not driven)."""
 
     pos: Tensor
     quat: Tensor
     linvel: Tensor
     angvel: Tensor
+    angle: Tensor | None = None
+    angle_vel: Tensor | None = None
 
     @classmethod
     def at_rest(cls, pos: Tensor, quat: Tensor) -> ObjectTarget:
         return cls(pos, quat, torch.zeros_like(pos), torch.zeros_like(pos))
+
+    def to(self, **kwargs) -> ObjectTarget:
+        """Every tensor `.to(**kwargs)` (a dtype, a device); None stays None."""
+
+        def move(x: Tensor) -> Tensor:
+            return torch.as_tensor(x).to(**kwargs)
+
+        return ObjectTarget(
+            move(self.pos), move(self.quat), move(self.linvel), move(self.angvel),
+            None if self.angle is None else move(self.angle), None if self.angle_vel is None else move(self.angle_vel),
+        )  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class HingeInertia:
+    """An articulated object's moving part, as the support drives its hinge (`hinge_wrench`)."""
+
+    body: int
+    """Its body id (the base's id + 1)."""
+    mass: float
+    """Its mass [kg]."""
+    inertia: float
+    """Its moment of inertia about the hinge's axis [kg m^2]."""
+    axis: np.ndarray
+    """The hinge's axis (3,) in the base body's frame (the same at every angle)."""
+
+    @classmethod
+    def of(cls, scene: Scene) -> HingeInertia | None:
+        """The scene's articulated part; None for a rigid object."""
+        if scene.hinge_qpos < 0:
+            return None
+        m = scene.model
+        j = int(np.flatnonzero(m.jnt_qposadr == scene.hinge_qpos)[0])
+        b = int(m.jnt_bodyid[j])
+        if b != scene.object_body + 1:
+            raise ValueError(f"the hinge's body {b} does not follow the object's body {scene.object_body}")
+        axis = np.asarray(m.jnt_axis[j], dtype=np.float64)  # the part's frame
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, m.body_iquat[b])
+        principal = rot.reshape(3, 3).T @ axis
+        arm = m.body_ipos[b] - m.jnt_pos[j]  # from the axis' point to the centre of mass
+        arm = arm - (arm @ axis) * axis
+        inertia = float(principal @ (m.body_inertia[b] * principal) + m.body_mass[b] * (arm @ arm))
+        mujoco.mju_quat2Mat(rot, m.body_quat[b])  # the part's frame in the base's (angle 0)
+        return cls(b, float(m.body_mass[b]), inertia, rot.reshape(3, 3) @ axis)
+
+
+def hinge_wrench(
+    beta: Tensor, base_quat: Tensor, angle: Tensor, angle_vel: Tensor, target_angle: Tensor, target_angle_vel: Tensor,
+    hinge: HingeInertia, cfg: SupportConfig, gravity: float = 9.81, dt: float = 0.0,
+) -> Tensor:  # fmt: skip
+    """World wrench (N, 6) on the moving part: `beta m g` up (its weight, with `gravity_compensation`)
+    and the hinge's PD torque `beta I (kp e + kd de)` about the world axis, `e` the angle error [rad]
+    (the support's acceleration gains, `I` the part's inertia about the axis). The base takes the
+    torque's reaction (`ObjectSupport.wrench`), so the pair moves the hinge only. `beta` (N, 1)."""
+    on = {"dtype": base_quat.dtype, "device": base_quat.device}
+    kp, kd = beta * (cfg.kp_cfg / cfg.m_ref), beta * (cfg.kd_cfg / cfg.m_ref)
+    acc = _spd((target_angle - angle).unsqueeze(-1), (target_angle_vel - angle_vel).unsqueeze(-1), kp, kd, dt)
+    axis = (quat_to_matrix(base_quat) @ torch.as_tensor(hinge.axis, **on)).reshape(-1, 3)
+    force = torch.zeros_like(axis)
+    if cfg.gravity_compensation:
+        force = force + beta * torch.tensor([0.0, 0.0, hinge.mass * gravity], **on)
+    return torch.cat([force, hinge.inertia * acc * axis], dim=-1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,12 +214,32 @@ class ObjectSupport:
         self.cfg = cfg
         self.gravity = float(-scene.model.opt.gravity[2])
         self.dt = float(scene.model.opt.timestep) if cfg.implicit else 0.0
+        self.hinge = HingeInertia.of(scene)
+        self.angle = lay.qpos.start + scene.hinge_qpos
+        self.angle_vel = lay.qvel.start + scene.hinge_dof
+        self.hinge_dt = float(scene.model.opt.timestep)
+        """The hinge's PD is always the stable (implicit) form: a lid's inertia is small, and the explicit PD at
+        the support's gains diverged on ARCTIC s1/box_use_01 (step 141) where the hinge has no damping."""
+        self.bodies = 1 if self.hinge is None else 2
+        """Bodies the wrench acts on: the object's, and an articulated object's moving part (the next body)."""
 
     def wrench(self, state: Tensor, target: ObjectTarget, beta: Tensor | float) -> Tensor:
-        """(N, 6) world force [N] and torque [N m] at the centre of mass, from states (N, nstate)."""
+        """(N, 6 `bodies`) world force [N] and torque [N m] at the centre of mass of the object's body (and
+        of its moving part, driven to `target.angle` when it has one), from states (N, nstate)."""
         quat = state[:, self.quat]
         angvel = (quat_to_matrix(quat) @ state[:, self.angvel].unsqueeze(-1)).squeeze(-1)  # free joint: body frame
-        return support_wrench(
+        base = support_wrench(
             beta, state[:, self.pos], quat, state[:, self.linvel], angvel,
             target.pos, target.quat, target.linvel, target.angvel, self.inertia, self.cfg, self.gravity, self.dt,
         )  # fmt: skip
+        if self.hinge is None:
+            return base
+        beta_t = torch.as_tensor(beta, dtype=quat.dtype, device=quat.device).reshape(-1, 1).expand(len(quat), 1)
+        angle, rate = state[:, self.angle], state[:, self.angle_vel]
+        goal = angle if target.angle is None else target.angle.expand_as(angle)
+        goal_rate = rate if target.angle_vel is None else target.angle_vel.expand_as(rate)
+        part = hinge_wrench(
+            beta_t, quat, angle, rate, goal, goal_rate, self.hinge, self.cfg, self.gravity, self.hinge_dt
+        )
+        base = torch.cat([base[:, :3], base[:, 3:] - part[:, 3:]], dim=-1)
+        return torch.cat([base, part], dim=-1)

@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 from torch import Tensor
 
-from unibyd.sim.support import ObjectInertia, ObjectSupport, ObjectTarget, SupportConfig
+from unibyd.sim.support import HingeInertia, ObjectInertia, ObjectSupport, ObjectTarget, SupportConfig
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -97,13 +97,38 @@ def support_wrench_numpy(
     return np.concatenate([force, np.einsum("nij,nj->ni", rot, local)], axis=1)
 
 
+def hinge_wrench_numpy(
+    beta: FloatArray, base_quat: FloatArray, angle: FloatArray, angle_vel: FloatArray, target_angle: FloatArray,
+    target_angle_vel: FloatArray, hinge: HingeInertia, cfg: SupportConfig, gravity: float, dt: float,
+) -> FloatArray:  # fmt: skip
+    """`sim.support.hinge_wrench` (N, 6) with `beta` (N, 1) and the angles (N,)."""
+    kp, kd = beta * (cfg.kp_cfg / cfg.m_ref), beta * (cfg.kd_cfg / cfg.m_ref)
+    acc = _spd((target_angle - angle)[:, None], (target_angle_vel - angle_vel)[:, None], kp, kd, dt)
+    axis = quat_to_matrix(base_quat) @ hinge.axis
+    force = np.zeros_like(axis)
+    if cfg.gravity_compensation:
+        force = force + beta * np.array([0.0, 0.0, hinge.mass * gravity])
+    return np.concatenate([force, hinge.inertia * acc * axis], axis=1)
+
+
 def object_wrench_numpy(support: ObjectSupport, state: FloatArray, target: ObjectTarget, beta: Tensor) -> FloatArray:
-    """`ObjectSupport.wrench` in numpy: (N, 6) from full-physics states (N, nstate) float64, the
+    """`ObjectSupport.wrench` in numpy: (N, 6 `bodies`) from full-physics states (N, nstate) float64, the
     target's and `beta`'s CPU float64 tensors read in place."""
     quat = state[:, support.quat]
     angvel = np.einsum("nij,nj->ni", quat_to_matrix(quat), state[:, support.angvel])  # free joint: body frame
-    return support_wrench_numpy(
+    base = support_wrench_numpy(
         beta.numpy(), state[:, support.pos], quat, state[:, support.linvel], angvel,
         target.pos.numpy(), target.quat.numpy(), target.linvel.numpy(), target.angvel.numpy(),
         support.inertia, support.cfg, support.gravity, support.dt,
     )  # fmt: skip
+    if support.hinge is None:
+        return base
+    b = np.broadcast_to(beta.numpy().reshape(-1, 1), (len(quat), 1))
+    angle, rate = state[:, support.angle], state[:, support.angle_vel]
+    goal = angle if target.angle is None else np.broadcast_to(target.angle.numpy(), angle.shape)
+    goal_rate = rate if target.angle_vel is None else np.broadcast_to(target.angle_vel.numpy(), rate.shape)
+    part = hinge_wrench_numpy(
+        b, quat, angle, rate, goal, goal_rate, support.hinge, support.cfg, support.gravity, support.hinge_dt
+    )
+    base[:, 3:] -= part[:, 3:]
+    return np.concatenate([base, part], axis=1)

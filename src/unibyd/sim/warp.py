@@ -26,7 +26,6 @@ whose accelerations MuJoCo Warp flags as bad (NaN, Inf, > 1e10) is reset like a 
 
 from __future__ import annotations
 
-import dataclasses
 import warnings
 from collections.abc import Callable
 
@@ -215,7 +214,7 @@ class WarpBackend(Backend):
     def set_object_support(self, target: ObjectTarget, beta: torch.Tensor | float) -> None:
         super().set_object_support(target, beta)
         assert self._target is not None
-        moved = ObjectTarget(*(x.to(self.torch_device) for x in dataclasses.astuple(self._target)))
+        moved = self._target.to(device=self.torch_device)
         self._on_device = (moved, self._beta.to(self.torch_device))
 
     def geom_friction(self, geoms: np.ndarray) -> np.ndarray:
@@ -250,8 +249,10 @@ class WarpBackend(Backend):
             for k in range(self.substeps):
                 if supported:  # on the Warp device: no host round trip per substep
                     assert self.support is not None and self._on_device is not None
-                    wrench = self.support.wrench(self._full_state(), *self._on_device)
-                    self._xfrc[:, self._body] = self._external + wrench.float()
+                    wrench = self.support.wrench(self._full_state(), *self._on_device).float()
+                    self._xfrc[:, self._body] = self._external + wrench[:, :6]
+                    if wrench.shape[1] > 6:  # an articulated object's moving part: the next body
+                        self._xfrc[:, self._body + 1] = wrench[:, 6:]
                 if k == self.substeps - 1:
                     self._gather_state(slice(None), self._full_state())
                 self.mjw.step(self.m, self.d)
@@ -260,6 +261,8 @@ class WarpBackend(Backend):
             flags = self._with_room(advance)
         if supported:
             self._xfrc[:, self._body] = self._external
+            if self.support is not None and self.support.bodies > 1:
+                self._xfrc[:, self._body + 1] = 0.0
         self._gather_sensors(slice(None))
         last = self._full_state()
         qvel = last[:, self.state_layout.qvel]

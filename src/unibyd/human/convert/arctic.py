@@ -39,6 +39,7 @@ from unibyd.errors import DemoError
 from unibyd.fileio import atomic_write
 from unibyd.human.demo import HandTrack, HumanDemo, Side
 from unibyd.human.object_urdf import read_object_urdf
+from unibyd.human.objects import ObjectShape
 from unibyd.human.rotations import quat_wxyz
 
 FloatArray = npt.NDArray[np.float64]
@@ -56,9 +57,9 @@ the palm keypoints of both subjects, these signed permutations are within 2.3 de
 rotation (`tests/human/test_arctic.py`)."""
 ARCTIC_FPS = 30.0
 """Frame rate [Hz]. Not stated by the source. 30 Hz is ARCTIC's image rate, and the wrist speeds agree
-(`benchmarks/arctic_fps.py`): read at 30 Hz, the median wrist speed is 0.15 m/s and its 99.5th
-percentile 1.3 m/s, against 0.24 and 1.8 m/s in GRAB (120 Hz, approach and retreat included); read at
-60 Hz, ARCTIC's hands would move 1.5 times faster than GRAB's fastest reaches."""
+(`benchmarks/arctic_fps.py`, both hands of the 71 sequences): read at 30 Hz, the median wrist speed is
+0.12 m/s and its 99.5th percentile 1.3 m/s, against 0.23 and 1.7 m/s in GRAB (120 Hz, approach and
+retreat included); read at 60 Hz, ARCTIC's hands would peak at 2.6 m/s, 1.5 times GRAB's fastest reaches."""
 PLACEHOLDER_RADIUS = 0.3
 """A wrist closer than this to the world origin [m] is a placeholder frame (they sit near (±0.08, 0, 0); the
 recorded hands are over a table more than 1 m away)."""
@@ -173,10 +174,12 @@ def load_sequence(seq: ArcticSequence, fps: float = ARCTIC_FPS) -> tuple[HumanDe
     assert obj.joint is not None
     urdf_limits = [obj.joint.lower, obj.joint.upper]
     angle = track[keep, 0]
-    low, high = float(angle.min()) - LIMIT_MARGIN, float(angle.max()) + LIMIT_MARGIN
-    if low < obj.joint.lower or high > obj.joint.upper:  # the human went past the URDF's limits: follow the human
-        wide = dataclasses.replace(obj.joint, lower=min(obj.joint.lower, low), upper=max(obj.joint.upper, high))
-        obj = dataclasses.replace(obj, joint=wide)
+    lower, upper = obj.joint.lower, obj.joint.upper
+    if angle.min() < lower:  # the human went past the URDF's limits: follow the human
+        lower = float(angle.min()) - LIMIT_MARGIN
+    if angle.max() > upper:
+        upper = float(angle.max()) + LIMIT_MARGIN
+    obj = dataclasses.replace(obj, joint=dataclasses.replace(obj.joint, lower=lower, upper=upper))
     table_z = float(lowest[start, 2])
     obj_pos = track[keep, 4:7] / 1000.0
     demo = HumanDemo(
@@ -191,6 +194,7 @@ def load_sequence(seq: ArcticSequence, fps: float = ARCTIC_FPS) -> tuple[HumanDe
         obj_angle=track[keep, 0],
     )
     joint = obj.joint
+    assert joint is not None
     report = {
         "sequence": seq.label,
         "object": seq.object,
@@ -205,8 +209,46 @@ def load_sequence(seq: ArcticSequence, fps: float = ARCTIC_FPS) -> tuple[HumanDe
         "joint_limits_rad": [round(joint.lower, 4), round(joint.upper, 4)],
         "table_z": round(table_z, 4),
     }
+    lo, hi = table_footprint(demo, ObjectShape.resolve(obj, [seq.urdf.parent.parent]))
+    demo.table_pos = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, table_z])
+    demo.meta["table_half_extents"] = [float(hi[0] - lo[0]) / 2, float(hi[1] - lo[1]) / 2, 0.0]
+    report["table_xy_m"] = [[round(float(v), 3) for v in lo], [round(float(v), 3) for v in hi]]
     demo.meta["conversion"] = report
     return demo, report
+
+
+def table_footprint(
+    demo: HumanDemo, shape: ObjectShape, reach: tuple[float, float] = (0.6, 0.45), below: float = 0.01
+) -> tuple[FloatArray, FloatArray]:
+    """The table's extent in x, y [m] as (low (2,), high (2,)): from the object's footprint at frame 0 out
+    to `reach` (half extents, as `sim.table.DEFAULT_HALF`) at most, each side stopped where a hand
+    keypoint goes `below` [m] under the table top: the table is not there (ARCTIC's hands hang past
+    its front edge a few cm from the object, and a table under them would push the robot's fingers into
+    the object). Keypoints over the object's own footprint do not cut it (the object stood there)."""
+    from unibyd.human.articulation import posed_surface_points
+    from unibyd.human.rotations import to_world
+
+    angle = np.zeros(1) if demo.obj_angle is None else demo.obj_angle[:1]
+    pts = posed_surface_points(shape, angle, hull=True)[0]
+    pts = to_world(pts, demo.obj_pos[:1], demo.obj_quat[:1])[0]
+    f_lo, f_hi = pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)
+    centre = (f_lo + f_hi) / 2
+    lo, hi = centre - np.asarray(reach), centre + np.asarray(reach)
+    kp = np.concatenate([h.joints.reshape(-1, 3) for h in demo.hands])
+    low = kp[kp[:, 2] < demo.table_pos[2] - below, :2]
+    low = low[~((low >= f_lo) & (low <= f_hi)).all(axis=1)]
+    for p in low[np.argsort(np.abs(low - centre).max(axis=1))]:  # nearest first
+        if not ((p > lo) & (p < hi)).all():
+            continue  # already off the table
+        # cut the side it is nearest to, of those it lies beyond the footprint on
+        cuts = [(hi[k] - p[k], k, True) for k in range(2) if p[k] > f_hi[k]]
+        cuts += [(p[k] - lo[k], k, False) for k in range(2) if p[k] < f_lo[k]]
+        _, k, upper = min(cuts)
+        if upper:
+            hi[k] = p[k]
+        else:
+            lo[k] = p[k]
+    return lo, hi
 
 
 def convert_arctic(
