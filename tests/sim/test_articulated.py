@@ -76,7 +76,7 @@ def test_full_support_opens_the_lid_and_holds_the_box(lidded: ObjectShape) -> No
         backend.set_object_support(goal, 1.0)
         backend.step()
     state = backend.get_state()[0]
-    assert float(state[lay.qpos.start + scene.hinge_qpos]) == pytest.approx(1.0, abs=0.01)
+    assert float(state[lay.qpos.start + scene.hinge_qpos]) == pytest.approx(1.0, abs=0.02)  # 1 deg
     assert float((state[lay.qpos.start : lay.qpos.start + 3] - pos[0]).norm()) < 2e-3  # the reaction held
     backend.reset(np.zeros(1, dtype=np.int64), _state(scene)[None])
     backend.set_object_support(goal, 0.0)

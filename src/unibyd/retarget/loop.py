@@ -333,13 +333,14 @@ class SolvedTrial:
         """The `Trial` of the solved frames `rows` (each frame is solved on its own: no smoothing)."""
         side, qpos = self.side, self.qpos[rows]
         obj_pos, obj_quat = self.sub.obj_pos[rows], self.sub.obj_quat[rows]
+        angle = None if self.sub.obj_angle is None else self.sub.obj_angle[rows]
         sdata = mujoco.MjData(self.scene.model)
-        pen, table = self.scene.worst_penetration(sdata, {side: qpos}, obj_pos, obj_quat)[side]
+        pen, table = self.scene.worst_penetration(sdata, {side: qpos}, obj_pos, obj_quat, angle)[side]
         image_views = None
         if views:
             from unibyd.viz.scene_views import render_scene_views
 
-            self.scene.set_pose(sdata, {side: qpos[0]}, obj_pos[0], obj_quat[0])
+            self.scene.set_pose(sdata, {side: qpos[0]}, obj_pos[0], obj_quat[0], None if angle is None else angle[0])
             mujoco.mj_forward(self.scene.model, sdata)
             image_views = render_scene_views(self.scene, sdata, centre=obj_pos[0])
         tip_err = np.linalg.norm(self.fingertips[rows] - self.human_tips[rows], axis=-1)

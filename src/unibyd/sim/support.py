@@ -52,6 +52,12 @@ class SupportConfig:
     implicit: bool = False
     """Evaluate the PD in its stable implicit form over each physics step (unconditionally stable,
     but softer: measured worse tracking than the explicit PD at these gains and 240 Hz)."""
+    hinge_kp: float = 900.0
+    """An articulated object's hinge: proportional acceleration gain [s^-2] (times the hinge's effective
+    inertia). Not the object's: a hinge between two free parts of like mass (a laptop) went unstable
+    at those (the angle spinning at 140 rad/s); critically damped with `hinge_kd`."""
+    hinge_kd: float = 60.0
+    """The hinge's derivative acceleration gain [s^-1] (`2 sqrt(hinge_kp)`: critically damped)."""
     max_force: float | None = None
     """Limit on the PD force's magnitude [N] before `beta` scales it (DexMachina's virtual controller:
     50 N); None: no limit. Gravity compensation is not limited."""
@@ -101,9 +107,12 @@ class HingeInertia:
     mass: float
     """Its mass [kg]."""
     inertia: float
-    """Its moment of inertia about the hinge's axis [kg m^2]."""
+    """The hinge's effective inertia [kg m^2]: the torque pair's acceleration of the angle is torque / this
+    (the base turns too), below the part's own inertia about the axis."""
     axis: np.ndarray
     """The hinge's axis (3,) in the base body's frame (the same at every angle)."""
+    own_inertia: float = 0.0
+    """The part's own moment of inertia about the axis [kg m^2]."""
 
     @classmethod
     def of(cls, scene: Scene) -> HingeInertia | None:
@@ -121,9 +130,18 @@ class HingeInertia:
         principal = rot.reshape(3, 3).T @ axis
         arm = m.body_ipos[b] - m.jnt_pos[j]  # from the axis' point to the centre of mass
         arm = arm - (arm @ axis) * axis
-        inertia = float(principal @ (m.body_inertia[b] * principal) + m.body_mass[b] * (arm @ arm))
+        own = float(principal @ (m.body_inertia[b] * principal) + m.body_mass[b] * (arm @ arm))
+        # the hinge's effective inertia: the base is free, so a torque pair turns both parts (ARCTIC's
+        # laptop: 0.85 of the screen's own inertia), 1 / (M^-1)_hh at the model's qpos0
+        data = mujoco.MjData(m)
+        mujoco.mj_forward(m, data)
+        unit = np.zeros(m.nv)
+        unit[scene.hinge_dof] = 1.0
+        solved = np.zeros(m.nv)
+        mujoco.mj_solveM(m, data, solved.reshape(1, -1), unit.reshape(1, -1))
+        inertia = float(1.0 / solved[scene.hinge_dof])
         mujoco.mju_quat2Mat(rot, m.body_quat[b])  # the part's frame in the base's (angle 0)
-        return cls(b, float(m.body_mass[b]), inertia, rot.reshape(3, 3) @ axis)
+        return cls(b, float(m.body_mass[b]), inertia, rot.reshape(3, 3) @ axis, own)
 
 
 def hinge_wrench(
@@ -132,10 +150,11 @@ def hinge_wrench(
 ) -> Tensor:  # fmt: skip
     """World wrench (N, 6) on the moving part: `beta m g` up (its weight, with `gravity_compensation`)
     and the hinge's PD torque `beta I (kp e + kd de)` about the world axis, `e` the angle error [rad]
-    (the support's acceleration gains, `I` the part's inertia about the axis). The base takes the
-    torque's reaction (`ObjectSupport.wrench`), so the pair moves the hinge only. `beta` (N, 1)."""
+    (`SupportConfig.hinge_kp`, `hinge_kd`; `I` the hinge's effective inertia, `HingeInertia.inertia`).
+    The base takes the torque's reaction (`ObjectSupport.wrench`), so the pair moves the hinge only.
+    `beta` (N, 1)."""
     on = {"dtype": base_quat.dtype, "device": base_quat.device}
-    kp, kd = beta * (cfg.kp_cfg / cfg.m_ref), beta * (cfg.kd_cfg / cfg.m_ref)
+    kp, kd = beta * cfg.hinge_kp, beta * cfg.hinge_kd
     acc = _spd((target_angle - angle).unsqueeze(-1), (target_angle_vel - angle_vel).unsqueeze(-1), kp, kd, dt)
     axis = (quat_to_matrix(base_quat) @ torch.as_tensor(hinge.axis, **on)).reshape(-1, 3)
     force = torch.zeros_like(axis)

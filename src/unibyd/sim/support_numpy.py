@@ -102,7 +102,7 @@ def hinge_wrench_numpy(
     target_angle_vel: FloatArray, hinge: HingeInertia, cfg: SupportConfig, gravity: float, dt: float,
 ) -> FloatArray:  # fmt: skip
     """`sim.support.hinge_wrench` (N, 6) with `beta` (N, 1) and the angles (N,)."""
-    kp, kd = beta * (cfg.kp_cfg / cfg.m_ref), beta * (cfg.kd_cfg / cfg.m_ref)
+    kp, kd = beta * cfg.hinge_kp, beta * cfg.hinge_kd
     acc = _spd((target_angle - angle)[:, None], (target_angle_vel - angle_vel)[:, None], kp, kd, dt)
     axis = quat_to_matrix(base_quat) @ hinge.axis
     force = np.zeros_like(axis)

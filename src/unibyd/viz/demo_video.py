@@ -19,6 +19,7 @@ from unibyd.errors import RenderError
 from unibyd.fileio import atomic_write
 from unibyd.human.demo import HumanDemo, Side
 from unibyd.human.objects import ObjectShape
+from unibyd.human.rotations import from_matrices, matrices
 from unibyd.human.skeleton import BONES, TIPS
 from unibyd.sim.compile import compile_spec
 from unibyd.viz.renderer import offscreen_renderer
@@ -57,6 +58,10 @@ def _scene(demo: HumanDemo, shape: ObjectShape, size: tuple[int, int]) -> mujoco
         assert shape.mesh_path is not None
         spec.add_mesh(name="object", file=str(shape.mesh_path), scale=list(geom.scale))
         body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="object", rgba=colour)
+        if shape.child is not None and shape.child.mesh_path is not None:  # an articulated object's moving part
+            spec.add_mesh(name="object_part", file=str(shape.child.mesh_path), scale=list(geom.scale))
+            part = world.add_body(name="object_part", mocap=True)
+            part.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="object_part", rgba=[0.7, 0.72, 0.85, 1.0])
     else:
         kinds = {
             "box": mujoco.mjtGeom.mjGEOM_BOX,
@@ -92,6 +97,8 @@ def render_demo_frames(
         for t in idx:
             data.mocap_pos[0] = demo.obj_pos[t]
             data.mocap_quat[0] = demo.obj_quat[t]
+            if model.nmocap > 1 and demo.obj_angle is not None and demo.obj.joint is not None:
+                data.mocap_pos[1], data.mocap_quat[1] = part_pose(demo, t)
             mujoco.mj_forward(model, data)
             renderer.update_scene(data, cam)
             for hand in demo.hands:
@@ -99,6 +106,15 @@ def render_demo_frames(
                 _draw_skeleton(renderer.scene, hand.joints[t], HAND_COLOURS[hand.side], touching)
             images.append(renderer.render().copy())
     return images
+
+
+def part_pose(demo: HumanDemo, t: int) -> tuple[np.ndarray, np.ndarray]:
+    """World position (3,) and orientation (4,) of an articulated object's moving part at frame `t`."""
+    joint = demo.obj.joint
+    assert joint is not None and demo.obj_angle is not None
+    base = matrices(demo.obj_quat[t])
+    rot = base @ joint.child_rotation(demo.obj_angle[t : t + 1])[0]
+    return demo.obj_pos[t] + base @ np.asarray(joint.pos), from_matrices(rot)
 
 
 def path_camera(path: np.ndarray, azimuth: float, elevation: float, distance: float | None = None) -> mujoco.MjvCamera:

@@ -42,7 +42,10 @@ def render_expert_frames(
     images = []
     with renderer:
         for t in idx:
-            scene.set_pose(data, {h.side: h.qpos[t] for h in expert.hands}, expert.obj_pos[t], expert.obj_quat[t])
+            angle = None if expert.obj_angle is None else expert.obj_angle[t]
+            scene.set_pose(
+                data, {h.side: h.qpos[t] for h in expert.hands}, expert.obj_pos[t], expert.obj_quat[t], angle
+            )
             mujoco.mj_kinematics(model, data)
             renderer.update_scene(data, cam)
             images.append(renderer.render().copy())
