@@ -108,6 +108,16 @@ def test_the_hinge_pair_moves_the_hinge_only_and_numpy_is_torch(lidded: ObjectSh
     along = extra[:, 9:12] @ axis
     assert bool((torch.sign(along) == torch.sign(1.2 - st[:, lay.qpos.start + scene.hinge_qpos])).all())
     np.testing.assert_allclose(object_wrench_numpy(support, states, driven, beta), w_driven.numpy(), atol=1e-10)
+    np.testing.assert_allclose(object_wrench_numpy(support, states, rest, beta), w_rest.numpy(), atol=1e-10)
+    np.testing.assert_allclose(w_rest[:, 9:12], 0.0, atol=1e-12)  # not driven: no torque, the weight carried
+    # by hand: beta (I (kp (e + dt de) + kd de) / (1 + kd dt + kp dt^2) + c w + f tanh(e / 0.02)), w the rate
+    h, cfg, dt = support.hinge, support.cfg, support.hinge_dt
+    assert h is not None and h.damping == pytest.approx(0.05) and h.friction == pytest.approx(0.0001)
+    a, w = st[:, lay.qpos.start + scene.hinge_qpos], st[:, lay.qvel.start + scene.hinge_dof]
+    kp, kd, e, de = 0.7 * cfg.hinge_kp, 0.7 * cfg.hinge_kd, 1.2 - a, -w
+    pd = h.inertia * (kp * (e + dt * de) + kd * de) / (1 + kd * dt + kp * dt * dt)
+    np.testing.assert_allclose(along, pd + 0.7 * (h.damping * w + h.friction * torch.tanh(e / 0.02)), rtol=1e-6)
+    assert h.own_inertia > h.inertia > 0  # the base turns too: the pair meets less than the lid's own inertia
 
 
 def test_warp_drives_the_hinge_as_the_cpu(lidded: ObjectShape) -> None:

@@ -98,6 +98,10 @@ class ObjectTarget:
         )  # fmt: skip
 
 
+FRICTION_BAND = 0.02
+"""Angle error [rad] over which the support's push through the hinge's dry friction fades to zero."""
+
+
 @dataclasses.dataclass(frozen=True)
 class HingeInertia:
     """An articulated object's moving part, as the support drives its hinge (`hinge_wrench`)."""
@@ -113,6 +117,10 @@ class HingeInertia:
     """The hinge's axis (3,) in the base body's frame (the same at every angle)."""
     own_inertia: float = 0.0
     """The part's own moment of inertia about the axis [kg m^2]."""
+    damping: float = 0.0
+    """The hinge's passive damping [N m s/rad] (the support cancels it, as it cancels the weight)."""
+    friction: float = 0.0
+    """The hinge's dry friction [N m] (the support pushes through it toward the target)."""
 
     @classmethod
     def of(cls, scene: Scene) -> HingeInertia | None:
@@ -141,7 +149,9 @@ class HingeInertia:
         mujoco.mj_solveM(m, data, solved.reshape(1, -1), unit.reshape(1, -1))
         inertia = float(1.0 / solved[scene.hinge_dof])
         mujoco.mju_quat2Mat(rot, m.body_quat[b])  # the part's frame in the base's (angle 0)
-        return cls(b, float(m.body_mass[b]), inertia, rot.reshape(3, 3) @ axis, own)
+        h = scene.hinge_dof
+        damping, friction = float(m.dof_damping[h]), float(m.dof_frictionloss[h])
+        return cls(b, float(m.body_mass[b]), inertia, rot.reshape(3, 3) @ axis, own, damping, friction)
 
 
 def hinge_wrench(
@@ -150,17 +160,21 @@ def hinge_wrench(
 ) -> Tensor:  # fmt: skip
     """World wrench (N, 6) on the moving part: `beta m g` up (its weight, with `gravity_compensation`)
     and the hinge's PD torque `beta I (kp e + kd de)` about the world axis, `e` the angle error [rad]
-    (`SupportConfig.hinge_kp`, `hinge_kd`; `I` the hinge's effective inertia, `HingeInertia.inertia`).
+    (`SupportConfig.hinge_kp`, `hinge_kd`; `I` the hinge's effective inertia, `HingeInertia.inertia`),
+    plus `beta (c w + f tanh(e / FRICTION_BAND))`: its damping `c` and friction `f` cancelled.
     The base takes the torque's reaction (`ObjectSupport.wrench`), so the pair moves the hinge only.
     `beta` (N, 1)."""
     on = {"dtype": base_quat.dtype, "device": base_quat.device}
     kp, kd = beta * cfg.hinge_kp, beta * cfg.hinge_kd
-    acc = _spd((target_angle - angle).unsqueeze(-1), (target_angle_vel - angle_vel).unsqueeze(-1), kp, kd, dt)
+    e = (target_angle - angle).unsqueeze(-1)
+    acc = _spd(e, (target_angle_vel - angle_vel).unsqueeze(-1), kp, kd, dt)
+    # the hinge's passive resistance cancelled (a ketchup cap's damping is 50 times its PD torque)
+    passive = beta * (hinge.damping * angle_vel.unsqueeze(-1) + hinge.friction * torch.tanh(e / FRICTION_BAND))
     axis = (quat_to_matrix(base_quat) @ torch.as_tensor(hinge.axis, **on)).reshape(-1, 3)
     force = torch.zeros_like(axis)
     if cfg.gravity_compensation:
         force = force + beta * torch.tensor([0.0, 0.0, hinge.mass * gravity], **on)
-    return torch.cat([force, hinge.inertia * acc * axis], dim=-1)
+    return torch.cat([force, (hinge.inertia * acc + passive) * axis], dim=-1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -255,10 +269,12 @@ class ObjectSupport:
             return base
         beta_t = torch.as_tensor(beta, dtype=quat.dtype, device=quat.device).reshape(-1, 1).expand(len(quat), 1)
         angle, rate = state[:, self.angle], state[:, self.angle_vel]
-        goal = angle if target.angle is None else target.angle.expand_as(angle)
-        goal_rate = rate if target.angle_vel is None else target.angle_vel.expand_as(rate)
-        part = hinge_wrench(
-            beta_t, quat, angle, rate, goal, goal_rate, self.hinge, self.cfg, self.gravity, self.hinge_dt
-        )
+        if target.angle is None:  # the hinge is not driven: only the moving part's weight is carried
+            goal, goal_rate, hinge = angle, rate, dataclasses.replace(self.hinge, damping=0.0, friction=0.0)
+        else:
+            goal = target.angle.expand_as(angle)
+            goal_rate = rate if target.angle_vel is None else target.angle_vel.expand_as(rate)
+            hinge = self.hinge
+        part = hinge_wrench(beta_t, quat, angle, rate, goal, goal_rate, hinge, self.cfg, self.gravity, self.hinge_dt)
         base = torch.cat([base[:, :3], base[:, 3:] - part[:, 3:]], dim=-1)
         return torch.cat([base, part], dim=-1)

@@ -9,11 +9,20 @@ reference (and the Warp backend's, on the GPU); a test holds the two equal to 1e
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import numpy.typing as npt
 from torch import Tensor
 
-from unibyd.sim.support import HingeInertia, ObjectInertia, ObjectSupport, ObjectTarget, SupportConfig
+from unibyd.sim.support import (
+    FRICTION_BAND,
+    HingeInertia,
+    ObjectInertia,
+    ObjectSupport,
+    ObjectTarget,
+    SupportConfig,
+)
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -103,12 +112,14 @@ def hinge_wrench_numpy(
 ) -> FloatArray:  # fmt: skip
     """`sim.support.hinge_wrench` (N, 6) with `beta` (N, 1) and the angles (N,)."""
     kp, kd = beta * cfg.hinge_kp, beta * cfg.hinge_kd
-    acc = _spd((target_angle - angle)[:, None], (target_angle_vel - angle_vel)[:, None], kp, kd, dt)
+    e = (target_angle - angle)[:, None]
+    acc = _spd(e, (target_angle_vel - angle_vel)[:, None], kp, kd, dt)
+    passive = beta * (hinge.damping * angle_vel[:, None] + hinge.friction * np.tanh(e / FRICTION_BAND))
     axis = quat_to_matrix(base_quat) @ hinge.axis
     force = np.zeros_like(axis)
     if cfg.gravity_compensation:
         force = force + beta * np.array([0.0, 0.0, hinge.mass * gravity])
-    return np.concatenate([force, hinge.inertia * acc * axis], axis=1)
+    return np.concatenate([force, (hinge.inertia * acc + passive) * axis], axis=1)
 
 
 def object_wrench_numpy(support: ObjectSupport, state: FloatArray, target: ObjectTarget, beta: Tensor) -> FloatArray:
@@ -125,10 +136,15 @@ def object_wrench_numpy(support: ObjectSupport, state: FloatArray, target: Objec
         return base
     b = np.broadcast_to(beta.numpy().reshape(-1, 1), (len(quat), 1))
     angle, rate = state[:, support.angle], state[:, support.angle_vel]
-    goal = angle if target.angle is None else np.broadcast_to(target.angle.numpy(), angle.shape)
-    goal_rate = rate if target.angle_vel is None else np.broadcast_to(target.angle_vel.numpy(), rate.shape)
+    if target.angle is None:  # the hinge is not driven: only the moving part's weight is carried
+        goal, goal_rate = angle, rate
+        hinge = dataclasses.replace(support.hinge, damping=0.0, friction=0.0)
+    else:
+        goal = np.broadcast_to(target.angle.numpy(), angle.shape)
+        goal_rate = rate if target.angle_vel is None else np.broadcast_to(target.angle_vel.numpy(), rate.shape)
+        hinge = support.hinge
     part = hinge_wrench_numpy(
-        b, quat, angle, rate, goal, goal_rate, support.hinge, support.cfg, support.gravity, support.hinge_dt
+        b, quat, angle, rate, goal, goal_rate, hinge, support.cfg, support.gravity, support.hinge_dt
     )
     base[:, 3:] -= part[:, 3:]
     return np.concatenate([base, part], axis=1)
