@@ -9,7 +9,7 @@ image: the same +z and +x, and +y away from the thumb. This is the frame of the 
 UniBYD's built-in robot hands.
 
 Proportions and joint ranges below were measured from the GRAB subject-s1 keypoints
-(`benchmarks/human_hand_stats.py` prints them again from `../shared/data/grab_s1`).
+(`benchmarks/human_grab_stats.py` measures the bones' spread and the palm's rigidity on them).
 """
 
 from __future__ import annotations
