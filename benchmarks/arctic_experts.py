@@ -27,7 +27,7 @@ DEFAULT = ("s1_box_use_01", "s1_laptop_use_01", "s1_microwave_use_01", "s2_ketch
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("folder", type=Path)
     parser.add_argument("--sequences", nargs="+", default=list(DEFAULT))
     parser.add_argument("--hand", default="five_finger_dexterous")

@@ -31,7 +31,7 @@ def speeds(wrists: list[np.ndarray], fps: float) -> np.ndarray:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--rates", type=float, nargs="+", default=[30.0, 60.0, 120.0])
     args = parser.parse_args()
     shared = _shared()
