@@ -93,6 +93,14 @@ class ObjectJoint:
         pts = np.broadcast_to(child_local, (len(rot), *np.shape(child_local)[-2:]))
         return np.einsum("tij,tkj->tki", rot, pts) + np.asarray(self.pos)
 
+    def child_pose(
+        self, obj_pos: FloatArray, obj_quat: FloatArray, angle: npt.ArrayLike
+    ) -> tuple[FloatArray, FloatArray]:
+        """World pose of the moving part, position (T, 3) [m] and rotation (T, 3, 3), for the base's poses
+        (T, 3), (T, 4) (w, x, y, z) and joint angles (T,) [rad]."""
+        base = matrices(obj_quat)
+        return obj_pos + base @ np.asarray(self.pos), base @ self.child_rotation(angle)
+
 
 def _angle_for(shape: ObjectShape, local: FloatArray, angle: FloatArray | None) -> FloatArray:
     if angle is None:

@@ -202,9 +202,7 @@ def moving_parts(demo: HumanDemo, shape: ObjectShape, step: float) -> tuple[Part
     joint, child = shape.geometry.joint, shape.child
     if joint is None or child is None or demo.obj_angle is None:
         return ()
-    base = matrices(demo.obj_quat)  # (T, 3, 3)
-    pos = demo.obj_pos + np.einsum("tij,j->ti", base, np.asarray(joint.pos))
-    rot = base @ joint.child_rotation(demo.obj_angle)
+    pos, rot = joint.child_pose(demo.obj_pos, demo.obj_quat, demo.obj_angle)
     return (PartTrack(object_sdf(child, step), torch.as_tensor(pos), torch.as_tensor(rot), child.radius),)
 
 

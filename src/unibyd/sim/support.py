@@ -253,8 +253,15 @@ class ObjectSupport:
         self.hinge_dt = float(scene.model.opt.timestep)
         """The hinge's PD is always the stable (implicit) form: a lid's inertia is small, and the explicit PD at
         the support's gains diverged on ARCTIC s1/box_use_01 (step 141) where the hinge has no damping."""
+        self._idle_hinge = None if self.hinge is None else dataclasses.replace(self.hinge, damping=0.0, friction=0.0)
         self.bodies = 1 if self.hinge is None else 2
         """Bodies the wrench acts on: the object's, and an articulated object's moving part (the next body)."""
+
+    def hinge_for(self, target: ObjectTarget) -> HingeInertia:
+        """The hinge as `target` drives it: without a target angle only the moving part's weight is carried
+        (the PD error is zero and nothing cancels the hinge's damping or friction)."""
+        assert self.hinge is not None and self._idle_hinge is not None
+        return self.hinge if target.angle is not None else self._idle_hinge
 
     def wrench(self, state: Tensor, target: ObjectTarget, beta: Tensor | float) -> Tensor:
         """(N, 6 `bodies`) world force [N] and torque [N m] at the centre of mass of the object's body (and
@@ -269,12 +276,9 @@ class ObjectSupport:
             return base
         beta_t = torch.as_tensor(beta, dtype=quat.dtype, device=quat.device).reshape(-1, 1).expand(len(quat), 1)
         angle, rate = state[:, self.angle], state[:, self.angle_vel]
-        if target.angle is None:  # the hinge is not driven: only the moving part's weight is carried
-            goal, goal_rate, hinge = angle, rate, dataclasses.replace(self.hinge, damping=0.0, friction=0.0)
-        else:
-            goal = target.angle.expand_as(angle)
-            goal_rate = rate if target.angle_vel is None else target.angle_vel.expand_as(rate)
-            hinge = self.hinge
+        goal = angle if target.angle is None else target.angle.expand_as(angle)
+        goal_rate = rate if target.angle is None or target.angle_vel is None else target.angle_vel.expand_as(rate)
+        hinge = self.hinge_for(target)
         part = hinge_wrench(beta_t, quat, angle, rate, goal, goal_rate, hinge, self.cfg, self.gravity, self.hinge_dt)
         base = torch.cat([base[:, :3], base[:, 3:] - part[:, 3:]], dim=-1)
         return torch.cat([base, part], dim=-1)

@@ -9,8 +9,6 @@ reference (and the Warp backend's, on the GPU); a test holds the two equal to 1e
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import numpy.typing as npt
 from torch import Tensor
@@ -136,13 +134,11 @@ def object_wrench_numpy(support: ObjectSupport, state: FloatArray, target: Objec
         return base
     b = np.broadcast_to(beta.numpy().reshape(-1, 1), (len(quat), 1))
     angle, rate = state[:, support.angle], state[:, support.angle_vel]
-    if target.angle is None:  # the hinge is not driven: only the moving part's weight is carried
-        goal, goal_rate = angle, rate
-        hinge = dataclasses.replace(support.hinge, damping=0.0, friction=0.0)
-    else:
-        goal = np.broadcast_to(target.angle.numpy(), angle.shape)
-        goal_rate = rate if target.angle_vel is None else np.broadcast_to(target.angle_vel.numpy(), rate.shape)
-        hinge = support.hinge
+    goal = angle if target.angle is None else np.broadcast_to(target.angle.numpy(), angle.shape)
+    goal_rate = rate
+    if target.angle is not None and target.angle_vel is not None:
+        goal_rate = np.broadcast_to(target.angle_vel.numpy(), rate.shape)
+    hinge = support.hinge_for(target)
     part = hinge_wrench_numpy(
         b, quat, angle, rate, goal, goal_rate, hinge, support.cfg, support.gravity, support.hinge_dt
     )

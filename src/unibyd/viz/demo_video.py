@@ -19,7 +19,7 @@ from unibyd.errors import RenderError
 from unibyd.fileio import atomic_write
 from unibyd.human.demo import HumanDemo, Side
 from unibyd.human.objects import ObjectShape
-from unibyd.human.rotations import from_matrices, matrices
+from unibyd.human.rotations import from_matrices
 from unibyd.human.skeleton import BONES, TIPS
 from unibyd.sim.compile import compile_spec
 from unibyd.viz.renderer import offscreen_renderer
@@ -112,9 +112,8 @@ def part_pose(demo: HumanDemo, t: int) -> tuple[np.ndarray, np.ndarray]:
     """World position (3,) and orientation (4,) of an articulated object's moving part at frame `t`."""
     joint = demo.obj.joint
     assert joint is not None and demo.obj_angle is not None
-    base = matrices(demo.obj_quat[t])
-    rot = base @ joint.child_rotation(demo.obj_angle[t : t + 1])[0]
-    return demo.obj_pos[t] + base @ np.asarray(joint.pos), from_matrices(rot)
+    pos, rot = joint.child_pose(demo.obj_pos[t : t + 1], demo.obj_quat[t : t + 1], demo.obj_angle[t : t + 1])
+    return pos[0], from_matrices(rot[0])
 
 
 def path_camera(path: np.ndarray, azimuth: float, elevation: float, distance: float | None = None) -> mujoco.MjvCamera:
